@@ -1,0 +1,25 @@
+// Phong materials (GpuMaterial): ambient + diffuse + specular. reflectivity, alpha and ior
+// are read by the secondary-ray stages.
+
+struct Material {
+    diffuse: vec3f,
+    shininess: f32,
+    specular: vec3f,
+    ior: f32,
+    ambient: vec3f,
+    alpha: f32,
+    reflectivity: vec3f,
+    _pad: f32,
+}
+
+@group(1) @binding(5) var<storage, read> materials: array<Material>;
+
+// kd (N.L) + ks (R.V)^n for unit vectors towards the light (l) and the viewer (v), with
+// N.L > 0 already checked by the caller.
+fn phong_reflectance(m: Material, n: vec3f, l: vec3f, v: vec3f) -> vec3f {
+    let r = reflect(-l, n);
+    let rv = max(dot(r, v), 0.0);
+    // pow(0, 0) is undefined in WGSL; shininess 0 means a constant specular term.
+    let spec = select(pow(max(rv, 1e-30), m.shininess), 1.0, m.shininess == 0.0);
+    return m.diffuse * dot(n, l) + m.specular * spec;
+}

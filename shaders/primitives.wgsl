@@ -1,0 +1,68 @@
+// The primitive dispatch: a BVH leaf slot refers either to a triangle or, with
+// SHAPE_REF_BIT set, to an analytic shape. Only the kinds a scene has are compiled in.
+
+// A candidate hit during traversal; the full Surface is built once, after traversal.
+struct Hit {
+    t: f32,
+    // Primitive ref (triangle index or SHAPE_REF_BIT | shape index); NONE for a miss.
+    prim: u32,
+    // Triangle barycentrics (b1, b2).
+    uv: vec2f,
+}
+
+// What shading needs to know about a hit point.
+struct Surface {
+    p: vec3f,
+    // Geometric normal, unit length: the side the surface faces by its winding/shape.
+    ng: vec3f,
+    // Shading normal (interpolated vertex normals, later normal maps).
+    ns: vec3f,
+    uv: vec2f,
+    material: u32,
+}
+
+// Ray constants computed once per traversal.
+struct PreparedRay {
+    inv_direction: vec3f,
+//#if triangles
+    tri: TriangleRay,
+//#endif
+}
+
+fn prepare_ray(ray: Ray) -> PreparedRay {
+    var p: PreparedRay;
+    p.inv_direction = safe_inverse(ray.direction);
+//#if triangles
+    p.tri = triangle_ray(ray);
+//#endif
+    return p;
+}
+
+fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<function, Hit>) -> bool {
+    var found = false;
+    if (prim & SHAPE_REF_BIT) != 0u {
+//#if spheres || boxes
+        found = intersect_shape(prim & ~SHAPE_REF_BIT, ray, t_min, hit);
+//#endif
+    } else {
+//#if triangles
+        found = intersect_triangle(prim, pre.tri, t_min, hit);
+//#endif
+    }
+    return found;
+}
+
+fn surface_at(ray: Ray, hit: Hit) -> Surface {
+    var s: Surface;
+//#if spheres || boxes || planes
+    if (hit.prim & SHAPE_REF_BIT) != 0u {
+        s = shape_surface(hit.prim & ~SHAPE_REF_BIT, ray, hit.t);
+    }
+//#endif
+//#if triangles
+    if (hit.prim & SHAPE_REF_BIT) == 0u {
+        s = triangle_surface(hit.prim, hit.uv);
+    }
+//#endif
+    return s;
+}

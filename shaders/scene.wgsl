@@ -1,0 +1,26 @@
+// Per-render constants (GpuSceneInfo): camera, image size, counts of each buffer.
+
+struct SceneInfo {
+    camera_position: vec3f,
+    tan_half_fov_y: f32,
+    camera_right: vec3f,
+    aspect: f32,
+    camera_up: vec3f,
+    _pad0: f32,
+    camera_forward: vec3f,
+    _pad1: f32,
+    background: vec3f,
+    _pad2: f32,
+    ambient: vec3f,
+    _pad3: f32,
+    width: u32,
+    height: u32,
+    seed: u32,
+    light_count: u32,
+    bounded_shape_count: u32,
+    plane_count: u32,
+    bvh_node_count: u32,
+    _pad4: u32,
+}
+
+@group(0) @binding(0) var<uniform> scene_info: SceneInfo;

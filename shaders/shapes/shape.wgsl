@@ -1,0 +1,80 @@
+// Analytic shapes (GpuShape): each is intersected in its own object space, where it is a
+// unit sphere, the cube [-1, 1]^3 or the plane y = 0. The object-space direction is not
+// renormalised, so the ray parameter t is the same in both spaces.
+
+struct Shape {
+    object_from_world: Affine,
+    world_from_object: Affine,
+    kind: u32,
+    material: u32,
+    id: u32,
+    _pad: u32,
+}
+
+@group(1) @binding(4) var<storage, read> shapes: array<Shape>;
+
+// Tests shape `index`; on a hit nearer than (*hit).t records it and returns true.
+fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) -> bool {
+    let shape = shapes[index];
+    let o = affine_point(shape.object_from_world, ray.origin);
+    let d = affine_vector(shape.object_from_world, ray.direction);
+    var t = -1.0;
+//#if spheres
+    if shape.kind == SHAPE_SPHERE {
+        t = intersect_unit_sphere(o, d, t_min, (*hit).t);
+    }
+//#endif
+//#if boxes
+    if shape.kind == SHAPE_BOX {
+        t = intersect_unit_box(o, d, t_min, (*hit).t);
+    }
+//#endif
+//#if planes
+    if shape.kind == SHAPE_PLANE {
+        t = intersect_unit_plane(o, d, t_min, (*hit).t);
+    }
+//#endif
+    if t < 0.0 {
+        return false;
+    }
+    (*hit).t = t;
+    (*hit).prim = SHAPE_REF_BIT | index;
+    return true;
+}
+
+// Position, normals and uv of a hit on shape `index`.
+fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
+    let shape = shapes[index];
+    let o = affine_point(shape.object_from_world, ray.origin);
+    let d = affine_vector(shape.object_from_world, ray.direction);
+    var p = o + t * d;
+    var n = vec3f(0.0, 1.0, 0.0);
+    var uv = vec2f(0.0);
+//#if spheres
+    if shape.kind == SHAPE_SPHERE {
+        // Reproject onto the sphere: removes the error of o + t d.
+        n = normalize(p);
+        p = n;
+        uv = unit_sphere_uv(n);
+    }
+//#endif
+//#if boxes
+    if shape.kind == SHAPE_BOX {
+        n = unit_box_normal(p);
+        uv = unit_box_uv(p, n);
+    }
+//#endif
+//#if planes
+    if shape.kind == SHAPE_PLANE {
+        p.y = 0.0;
+        uv = p.xz;
+    }
+//#endif
+    var s: Surface;
+    s.p = affine_point(shape.world_from_object, p);
+    s.ng = affine_normal(shape.object_from_world, n);
+    s.ns = s.ng;
+    s.uv = uv;
+    s.material = shape.material;
+    return s;
+}

@@ -1,0 +1,109 @@
+// Triangles (GpuTriangle), world space. Watertight intersection of Woop, Benthin & Wald,
+// "Watertight Ray/Triangle Intersection", JCGT 2(1), 2013: the ray is sheared to +z once
+// per ray (TriangleRay); a point on a shared edge hits at least one of the two triangles.
+
+struct Triangle {
+    p0: vec3f,
+    material: u32,
+    p1: vec3f,
+    normals: u32,
+    p2: vec3f,
+    _pad: u32,
+}
+
+@group(1) @binding(2) var<storage, read> triangles: array<Triangle>;
+
+//#if vertex_normals
+struct TriangleNormals {
+    n0: vec3f,
+    n1: vec3f,
+    n2: vec3f,
+}
+
+@group(1) @binding(3) var<storage, read> triangle_normals: array<TriangleNormals>;
+//#endif
+
+// Per-ray constants of the watertight test.
+struct TriangleRay {
+    origin: vec3f,
+    kx: u32,
+    shear: vec3f,
+    ky: u32,
+    kz: u32,
+}
+
+fn triangle_ray(ray: Ray) -> TriangleRay {
+    let a = abs(ray.direction);
+    var kz = 2u;
+    if a.x > a.y && a.x > a.z {
+        kz = 0u;
+    } else if a.y > a.z {
+        kz = 1u;
+    }
+    var kx = (kz + 1u) % 3u;
+    var ky = (kx + 1u) % 3u;
+    // Swapping keeps the winding, so the sign of the edge functions stays meaningful.
+    if ray.direction[kz] < 0.0 {
+        let k = kx;
+        kx = ky;
+        ky = k;
+    }
+    let dz = ray.direction[kz];
+    let shear = vec3f(ray.direction[kx] / dz, ray.direction[ky] / dz, 1.0 / dz);
+    return TriangleRay(ray.origin, kx, shear, ky, kz);
+}
+
+fn intersect_triangle(index: u32, r: TriangleRay, t_min: f32, hit: ptr<function, Hit>) -> bool {
+    let tri = triangles[index];
+    let a = tri.p0 - r.origin;
+    let b = tri.p1 - r.origin;
+    let c = tri.p2 - r.origin;
+    let ax = a[r.kx] - r.shear.x * a[r.kz];
+    let ay = a[r.ky] - r.shear.y * a[r.kz];
+    let bx = b[r.kx] - r.shear.x * b[r.kz];
+    let by = b[r.ky] - r.shear.y * b[r.kz];
+    let cx = c[r.kx] - r.shear.x * c[r.kz];
+    let cy = c[r.ky] - r.shear.y * c[r.kz];
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return false;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return false;
+    }
+    let t_scaled = (u * a[r.kz] + v * b[r.kz] + w * c[r.kz]) * r.shear.z;
+    let t = t_scaled / det;
+    if !(t > t_min && t < (*hit).t) {
+        return false;
+    }
+    (*hit).t = t;
+    (*hit).prim = index;
+    (*hit).uv = vec2f(v, w) / det;
+    return true;
+}
+
+// Hit point from barycentrics (its error does not grow with t), geometric normal from the
+// winding, shading normal interpolated where the mesh has vertex normals.
+fn triangle_surface(index: u32, b: vec2f) -> Surface {
+    let tri = triangles[index];
+    let b0 = 1.0 - b.x - b.y;
+    var s: Surface;
+    s.p = b0 * tri.p0 + b.x * tri.p1 + b.y * tri.p2;
+    s.ng = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
+    s.ns = s.ng;
+//#if vertex_normals
+    if tri.normals != NONE {
+        let n = triangle_normals[tri.normals];
+        let ns = b0 * n.n0 + b.x * n.n1 + b.y * n.n2;
+        if dot(ns, ns) > 0.0 {
+            s.ns = normalize(ns);
+        }
+    }
+//#endif
+    s.uv = b;
+    s.material = tri.material;
+    return s;
+}

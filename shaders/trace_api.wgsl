@@ -1,0 +1,56 @@
+// The `trace` API kernel: the renderer's own traversal answering a buffer of rays, so users
+// (and the tests) can cast rays on the GPU and get exactly what the renderer would see.
+
+struct TraceRay {
+    origin: vec3f,
+    t_min: f32,
+    direction: vec3f,
+    t_max: f32,
+}
+
+struct TraceHit {
+    t: f32,
+    prim: u32,
+    uv: vec2f,
+    normal: vec3f,
+    _pad: f32,
+}
+
+struct TraceParams {
+    ray_count: u32,
+    any_hit: u32,
+    // Threads per row of the 2D dispatch (rays beyond 65535 workgroups wrap to rows).
+    row_stride: u32,
+    _pad: u32,
+}
+
+@group(0) @binding(5) var<uniform> trace_params: TraceParams;
+@group(0) @binding(6) var<storage, read> trace_rays_in: array<TraceRay>;
+@group(0) @binding(7) var<storage, read_write> trace_hits: array<TraceHit>;
+
+@compute @workgroup_size(64, 1, 1)
+fn trace_rays(@builtin(global_invocation_id) gid: vec3u) {
+    let i = gid.y * trace_params.row_stride + gid.x;
+    if i >= trace_params.ray_count {
+        return;
+    }
+    let r = trace_rays_in[i];
+    let ray = Ray(r.origin, r.direction);
+    let hit = traverse(ray, r.t_min, r.t_max, trace_params.any_hit != 0u);
+    var out = TraceHit(-1.0, NONE, vec2f(0.0), vec3f(0.0), 0.0);
+    if hit.prim != NONE {
+        let s = surface_at(ray, hit);
+        out.t = hit.t;
+        out.normal = s.ng;
+        if (hit.prim & SHAPE_REF_BIT) != 0u {
+//#if spheres || boxes || planes
+            out.prim = shapes[hit.prim & ~SHAPE_REF_BIT].id;
+//#endif
+            out.uv = s.uv;
+        } else {
+            out.prim = scene_info.bounded_shape_count + scene_info.plane_count + hit.prim;
+            out.uv = hit.uv;
+        }
+    }
+    trace_hits[i] = out;
+}

@@ -1,0 +1,99 @@
+//! The feature set of a scene: which code and buffers its shader needs. Derived from the
+//! validated scene on the host, it selects shader files and `//#if` blocks, names the
+//! pipeline in the cache, and is listed in `--stats`.
+
+/// One optional capability of the shader. The name is what `//#if NAME` tests in WGSL.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Feature {
+    Triangles,
+    VertexNormals,
+    Spheres,
+    Boxes,
+    Planes,
+    PointLights,
+}
+
+impl Feature {
+    /// Every feature, in a fixed order (bit order of [`Features`]).
+    pub const ALL: [Feature; 6] = [
+        Feature::Triangles,
+        Feature::VertexNormals,
+        Feature::Spheres,
+        Feature::Boxes,
+        Feature::Planes,
+        Feature::PointLights,
+    ];
+
+    /// The identifier used in shader directives and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Feature::Triangles => "triangles",
+            Feature::VertexNormals => "vertex_normals",
+            Feature::Spheres => "spheres",
+            Feature::Boxes => "boxes",
+            Feature::Planes => "planes",
+            Feature::PointLights => "point_lights",
+        }
+    }
+
+    /// Features that only make sense together with another one.
+    fn requires(self) -> Option<Feature> {
+        match self {
+            Feature::VertexNormals => Some(Feature::Triangles),
+            _ => None,
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Feature> {
+        Feature::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
+
+/// A set of [`Feature`]s, small and hashable so it can key the pipeline cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Features(u32);
+
+impl Features {
+    /// Every feature on: the "full shader" used for comparison and `--full-shader`.
+    pub fn all() -> Features {
+        Feature::ALL.into_iter().collect()
+    }
+
+    pub fn contains(self, f: Feature) -> bool {
+        self.0 & (1 << f as u32) != 0
+    }
+
+    pub fn insert(&mut self, f: Feature) {
+        self.0 |= 1 << f as u32;
+    }
+
+    pub fn with(mut self, f: Feature) -> Features {
+        self.insert(f);
+        self
+    }
+
+    pub fn iter(self) -> impl Iterator<Item = Feature> {
+        Feature::ALL.into_iter().filter(move |f| self.contains(*f))
+    }
+
+    /// Names, in a fixed order, for reports and cache keys.
+    pub fn names(self) -> Vec<&'static str> {
+        self.iter().map(Feature::name).collect()
+    }
+
+    /// False when a feature is present without the one it builds on.
+    pub fn is_consistent(self) -> bool {
+        self.iter()
+            .all(|f| f.requires().is_none_or(|r| self.contains(r)))
+    }
+}
+
+impl FromIterator<Feature> for Features {
+    fn from_iter<I: IntoIterator<Item = Feature>>(iter: I) -> Self {
+        let mut s = Features::default();
+        for f in iter {
+            s.insert(f);
+        }
+        s
+    }
+}

@@ -1,0 +1,281 @@
+//! Validated scene → BVH → flat GPU buffers, plus the scene's feature set.
+
+use super::features::{Feature, Features};
+use super::layout::*;
+use crate::bvh::{self, Aabb, Bvh, BvhStats};
+use crate::scene::{Light, Scene, ShapeKind};
+use glam::{DAffine3, DVec3, Vec3};
+
+/// The scene as the GPU sees it. Buffers that a scene's features do not need are empty and
+/// never bound.
+#[derive(Debug, Clone, Default)]
+pub struct GpuScene {
+    pub nodes: Vec<GpuBvhNode>,
+    /// Leaf slots → triangle index, or `SHAPE_REF_BIT | shape index`.
+    pub prim_refs: Vec<u32>,
+    pub triangles: Vec<GpuTriangle>,
+    pub triangle_normals: Vec<GpuTriangleNormals>,
+    /// Bounded shapes first (referenced from the BVH), then planes.
+    pub shapes: Vec<GpuShape>,
+    pub bounded_shape_count: u32,
+    pub materials: Vec<GpuMaterial>,
+    /// Lights other than ambient (ambient is a constant in `SceneInfo`).
+    pub lights: Vec<GpuLight>,
+    pub features: Features,
+    pub bvh_stats: BvhStats,
+    /// Primitives in the BVH (bounded shapes + triangles).
+    pub bvh_primitives: usize,
+}
+
+impl GpuScene {
+    /// Bytes of all scene buffers together, for reports.
+    pub fn buffer_bytes(&self) -> usize {
+        std::mem::size_of_val(self.nodes.as_slice())
+            + std::mem::size_of_val(self.prim_refs.as_slice())
+            + std::mem::size_of_val(self.triangles.as_slice())
+            + std::mem::size_of_val(self.triangle_normals.as_slice())
+            + std::mem::size_of_val(self.shapes.as_slice())
+            + std::mem::size_of_val(self.materials.as_slice())
+            + std::mem::size_of_val(self.lights.as_slice())
+    }
+}
+
+/// Shape kind constants, mirrored in shapes/shape.wgsl.
+pub fn shape_kind_code(kind: ShapeKind) -> u32 {
+    match kind {
+        ShapeKind::Sphere => 0,
+        ShapeKind::Box => 1,
+        ShapeKind::Plane => 2,
+    }
+}
+
+/// World bounds of a bounded shape, rounded outward so f32 traversal never culls a hit.
+pub fn shape_bounds(kind: ShapeKind, world_from_object: &DAffine3) -> Aabb {
+    debug_assert!(kind != ShapeKind::Plane);
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for i in 0..8 {
+        let corner = DVec3::new(
+            if i & 1 == 0 { -1.0 } else { 1.0 },
+            if i & 2 == 0 { -1.0 } else { 1.0 },
+            if i & 4 == 0 { -1.0 } else { 1.0 },
+        );
+        let p = world_from_object.transform_point3(corner);
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    // A margin of a few f32 ulps of the magnitude covers the shader's rounding.
+    let pad = (lo.abs().max(hi.abs()) + (hi - lo)) * 4.0 * f32::EPSILON as f64;
+    Aabb {
+        min: (lo - pad).as_vec3(),
+        max: (hi + pad).as_vec3(),
+    }
+}
+
+fn affine(m: &DAffine3) -> GpuAffine {
+    let c = m.matrix3;
+    let t = m.translation;
+    let row = |i: usize| {
+        [
+            c.x_axis[i] as f32,
+            c.y_axis[i] as f32,
+            c.z_axis[i] as f32,
+            t[i] as f32,
+        ]
+    };
+    GpuAffine {
+        r0: row(0),
+        r1: row(1),
+        r2: row(2),
+    }
+}
+
+/// The feature set a scene needs.
+pub fn scene_features(scene: &Scene) -> Features {
+    let mut f = Features::default();
+    if scene.triangle_count() > 0 {
+        f.insert(Feature::Triangles);
+    }
+    if scene.meshes.iter().any(|m| m.normals.is_some()) {
+        f.insert(Feature::VertexNormals);
+    }
+    for s in &scene.shapes {
+        f.insert(match s.kind {
+            ShapeKind::Sphere => Feature::Spheres,
+            ShapeKind::Box => Feature::Boxes,
+            ShapeKind::Plane => Feature::Planes,
+        });
+    }
+    if scene
+        .lights
+        .iter()
+        .any(|l| matches!(l, Light::Point { .. }))
+    {
+        f.insert(Feature::PointLights);
+    }
+    f
+}
+
+/// Builds the BVH over every bounded primitive and flattens everything into GPU records.
+pub fn flatten(scene: &Scene) -> GpuScene {
+    let features = scene_features(scene);
+
+    // Bounded shapes keep their scene order; planes go last, outside the BVH.
+    let (bounded, planes): (Vec<_>, Vec<_>) = scene
+        .shapes
+        .iter()
+        .enumerate()
+        .partition(|(_, s)| s.kind != ShapeKind::Plane);
+    let shapes: Vec<GpuShape> = bounded
+        .iter()
+        .chain(planes.iter())
+        .map(|&(id, s)| GpuShape {
+            object_from_world: affine(&s.world_from_object.inverse()),
+            world_from_object: affine(&s.world_from_object),
+            kind: shape_kind_code(s.kind),
+            material: s.material,
+            id: id as u32,
+            _pad: 0,
+        })
+        .collect();
+
+    let mut triangles = Vec::with_capacity(scene.triangle_count());
+    let mut triangle_normals = Vec::new();
+    for mesh in &scene.meshes {
+        for (t, &material) in mesh.triangles.iter().zip(&mesh.materials) {
+            let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize].to_array());
+            let normals = match &mesh.normals {
+                Some(n) => {
+                    let [n0, n1, n2] = t.map(|i| n[i as usize].to_array());
+                    triangle_normals.push(GpuTriangleNormals {
+                        n0,
+                        n1,
+                        n2,
+                        _pad0: 0.0,
+                        _pad1: 0.0,
+                        _pad2: 0.0,
+                    });
+                    triangle_normals.len() as u32 - 1
+                }
+                None => NONE,
+            };
+            triangles.push(GpuTriangle {
+                p0,
+                material,
+                p1,
+                normals,
+                p2,
+                _pad: 0,
+            });
+        }
+    }
+
+    // Primitive list for the BVH: bounded shapes, then triangles.
+    let mut boxes: Vec<Aabb> = bounded
+        .iter()
+        .map(|(_, s)| shape_bounds(s.kind, &s.world_from_object))
+        .collect();
+    let mut refs: Vec<u32> = (0..bounded.len() as u32)
+        .map(|i| SHAPE_REF_BIT | i)
+        .collect();
+    for (i, t) in triangles.iter().enumerate() {
+        let b = Aabb::EMPTY
+            .grow(Vec3::from_array(t.p0))
+            .grow(Vec3::from_array(t.p1))
+            .grow(Vec3::from_array(t.p2));
+        boxes.push(b);
+        refs.push(i as u32);
+    }
+    let bvh: Bvh = bvh::build(&boxes);
+    let prim_refs = bvh.order.iter().map(|&i| refs[i as usize]).collect();
+    let nodes = bvh
+        .nodes
+        .iter()
+        .map(|n| GpuBvhNode {
+            bounds_min: n.bounds.min.to_array(),
+            left_or_first: n.left_or_first,
+            bounds_max: n.bounds.max.to_array(),
+            count: n.count,
+        })
+        .collect();
+
+    let materials = scene
+        .materials
+        .iter()
+        .map(|m| GpuMaterial {
+            diffuse: m.diffuse.to_array(),
+            shininess: m.shininess,
+            specular: m.specular.to_array(),
+            ior: m.ior,
+            ambient: m.ambient.to_array(),
+            alpha: m.alpha,
+            reflectivity: m.reflectivity.to_array(),
+            _pad: 0.0,
+        })
+        .collect();
+    let lights = scene
+        .lights
+        .iter()
+        .filter_map(|l| match l {
+            Light::Point {
+                position,
+                radiance,
+                attenuation,
+            } => Some(GpuLight {
+                position: position.to_array(),
+                kind: 0,
+                radiance: radiance.to_array(),
+                _pad0: 0.0,
+                attenuation: attenuation.to_array(),
+                _pad1: 0.0,
+            }),
+            Light::Ambient { .. } => None,
+        })
+        .collect();
+
+    GpuScene {
+        nodes,
+        prim_refs,
+        triangles,
+        triangle_normals,
+        shapes,
+        bounded_shape_count: bounded.len() as u32,
+        materials,
+        lights,
+        features,
+        bvh_stats: bvh.stats,
+        bvh_primitives: boxes.len(),
+    }
+}
+
+/// Per-render constants for an image of `width × height`.
+pub fn scene_info(
+    scene: &Scene,
+    gpu: &GpuScene,
+    width: u32,
+    height: u32,
+    seed: u32,
+) -> GpuSceneInfo {
+    let (right, up, forward) = scene.camera.basis();
+    GpuSceneInfo {
+        camera_position: scene.camera.position.as_vec3().to_array(),
+        tan_half_fov_y: (scene.camera.fov_y_deg.to_radians() * 0.5).tan() as f32,
+        camera_right: right.as_vec3().to_array(),
+        aspect: width as f32 / height as f32,
+        camera_up: up.as_vec3().to_array(),
+        _pad0: 0.0,
+        camera_forward: forward.as_vec3().to_array(),
+        _pad1: 0.0,
+        background: scene.render.background.to_array(),
+        _pad2: 0.0,
+        ambient: scene.ambient().to_array(),
+        _pad3: 0.0,
+        width,
+        height,
+        seed,
+        light_count: gpu.lights.len() as u32,
+        bounded_shape_count: gpu.bounded_shape_count,
+        plane_count: gpu.shapes.len() as u32 - gpu.bounded_shape_count,
+        bvh_node_count: gpu.nodes.len() as u32,
+        _pad4: 0,
+    }
+}

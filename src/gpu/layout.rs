@@ -1,0 +1,197 @@
+//! Every struct that crosses to WGSL, written once here and mirrored in `shaders/`.
+//! `tests/layout.rs` checks each one's size and field offsets against naga's layout of the
+//! WGSL twin, so the two cannot drift apart. Offsets are noted beside each field.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Marks a primitive reference as an analytic shape (else it is a triangle index).
+pub const SHAPE_REF_BIT: u32 = 0x8000_0000;
+/// "No index": a triangle without vertex normals, a ray that hit nothing.
+pub const NONE: u32 = u32::MAX;
+
+/// `BvhNode` in bvh.wgsl: 32 bytes, two per cache line.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuBvhNode {
+    pub bounds_min: [f32; 3], // 0
+    /// Interior: index of the second child (the first is the next node). Leaf: first ref.
+    pub left_or_first: u32, // 12
+    pub bounds_max: [f32; 3], // 16
+    /// Number of primitive refs; 0 marks an interior node.
+    pub count: u32, // 28
+}
+
+/// `Triangle` in shapes/triangle.wgsl: world-space vertices, stored whole (not indexed) so
+/// the intersection test reads one 48-byte record.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuTriangle {
+    pub p0: [f32; 3],  // 0
+    pub material: u32, // 12
+    pub p1: [f32; 3],  // 16
+    /// Index into the vertex-normal buffer, or [`NONE`].
+    pub normals: u32, // 28
+    pub p2: [f32; 3],  // 32
+    pub _pad: u32,     // 44
+}
+
+/// `TriangleNormals` in shapes/triangle.wgsl: the three shading normals of a smooth triangle.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuTriangleNormals {
+    pub n0: [f32; 3], // 0
+    pub _pad0: f32,   // 12
+    pub n1: [f32; 3], // 16
+    pub _pad1: f32,   // 28
+    pub n2: [f32; 3], // 32
+    pub _pad2: f32,   // 44
+}
+
+/// `Affine` in common.wgsl: a 3×4 row-major affine map, `p' = (r·(p, 1))` per row.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuAffine {
+    pub r0: [f32; 4], // 0
+    pub r1: [f32; 4], // 16
+    pub r2: [f32; 4], // 32
+}
+
+/// `Shape` in shapes/shape.wgsl: an analytic shape intersected in its object space.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuShape {
+    pub object_from_world: GpuAffine, // 0
+    pub world_from_object: GpuAffine, // 48
+    /// `SHAPE_*` constant of shape.wgsl.
+    pub kind: u32, // 96
+    pub material: u32,                // 100
+    /// Primitive id reported by `trace` (the shape's index in the scene).
+    pub id: u32, // 104
+    pub _pad: u32,                    // 108
+}
+
+/// `Material` in materials/phong.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuMaterial {
+    pub diffuse: [f32; 3],      // 0
+    pub shininess: f32,         // 12
+    pub specular: [f32; 3],     // 16
+    pub ior: f32,               // 28
+    pub ambient: [f32; 3],      // 32
+    pub alpha: f32,             // 44
+    pub reflectivity: [f32; 3], // 48
+    pub _pad: f32,              // 60
+}
+
+/// `Light` in lights.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuLight {
+    pub position: [f32; 3], // 0
+    /// `LIGHT_*` constant of lights.wgsl.
+    pub kind: u32, // 12
+    /// Colour × intensity.
+    pub radiance: [f32; 3], // 16
+    pub _pad0: f32,         // 28
+    /// Constant, linear, quadratic attenuation.
+    pub attenuation: [f32; 3], // 32
+    pub _pad1: f32,         // 44
+}
+
+/// `SceneInfo` in scene.wgsl: per-render constants (uniform buffer).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuSceneInfo {
+    pub camera_position: [f32; 3], // 0
+    /// tan(fov_y / 2).
+    pub tan_half_fov_y: f32, // 12
+    pub camera_right: [f32; 3],    // 16
+    /// width / height.
+    pub aspect: f32, // 28
+    pub camera_up: [f32; 3],       // 32
+    pub _pad0: f32,                // 44
+    pub camera_forward: [f32; 3],  // 48
+    pub _pad1: f32,                // 60
+    /// Radiance of rays that hit nothing.
+    pub background: [f32; 3], // 64
+    pub _pad2: f32,                // 76
+    /// Sum of the ambient lights.
+    pub ambient: [f32; 3], // 80
+    pub _pad3: f32,                // 92
+    pub width: u32,                // 96
+    pub height: u32,               // 100
+    pub seed: u32,                 // 104
+    pub light_count: u32,          // 108
+    /// Shapes `[0, bounded_shape_count)` are in the BVH; planes follow them.
+    pub bounded_shape_count: u32, // 112
+    pub plane_count: u32,          // 116
+    pub bvh_node_count: u32,       // 120
+    pub _pad4: u32,                // 124
+}
+
+/// `Dispatch` in integrator.wgsl: which tile and which samples one dispatch renders.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuDispatch {
+    pub tile_origin: [u32; 2], // 0
+    pub tile_size: [u32; 2],   // 8
+    /// First sample index; samples `[sample_begin, sample_begin + sample_count)` are added.
+    pub sample_begin: u32, // 16
+    pub sample_count: u32,     // 20
+    pub _pad: [u32; 2],        // 24
+}
+
+/// `Ray` in trace_api.wgsl: one query of the `trace` API.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuRay {
+    pub origin: [f32; 3],    // 0
+    pub t_min: f32,          // 12
+    pub direction: [f32; 3], // 16
+    pub t_max: f32,          // 28
+}
+
+/// `TraceHit` in trace_api.wgsl: the answer to one [`GpuRay`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuHit {
+    /// Ray parameter of the hit, or −1 for a miss.
+    pub t: f32, // 0
+    /// Primitive id (shapes first, in scene order, then triangles), or [`NONE`].
+    pub prim: u32, // 4
+    /// Barycentrics (b1, b2) for triangles; surface (u, v) for shapes.
+    pub uv: [f32; 2], // 8
+    /// Geometric normal, world space, unit length, facing where the surface faces.
+    pub normal: [f32; 3], // 16
+    pub _pad: f32, // 28
+}
+
+/// `TraceParams` in trace_api.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuTraceParams {
+    pub ray_count: u32, // 0
+    /// 0: closest hit; 1: any hit (shadow-ray query, stops at the first hit).
+    pub any_hit: u32, // 4
+    /// Threads per row of the 2D dispatch grid.
+    pub row_stride: u32, // 8
+    pub _pad: u32,      // 12
+}
+
+/// Counters the render kernel adds to, as (low, high) u32 pairs: camera rays, shadow rays,
+/// secondary rays, samples dropped for being NaN/Inf.
+pub const COUNTER_WORDS: usize = 8;
+
+impl GpuHit {
+    /// What a ray that hits nothing reports.
+    pub fn default_miss() -> GpuHit {
+        GpuHit {
+            t: -1.0,
+            prim: NONE,
+            uv: [0.0; 2],
+            normal: [0.0; 3],
+            _pad: 0.0,
+        }
+    }
+}

@@ -1,0 +1,67 @@
+//! prism: a GPU compute-shader ray tracer.
+//!
+//! Data flows one way, one module per stage:
+//! `scene` (TOML file → validated [`scene::Scene`]) → `bvh` (SAH hierarchy) → `gpu`
+//! (flat `#[repr(C)]` buffers + the scene's [`gpu::Features`]) → `shader` (WGSL assembled for
+//! those features) → `render` (wgpu device, dispatch loop, accumulation, `trace` API) →
+//! `output` (images) and `metrics` (image comparison).
+//!
+//! ```no_run
+//! let scene = prism::scene::load(std::path::Path::new("scenes/showcase.toml"))?;
+//! let prepared = prism::Prepared::new(scene);
+//! let gpu = prism::render::Gpu::new(&Default::default())?;
+//! let options = prism::render::RenderOptions::from_scene(&prepared.scene);
+//! let image = prepared.render(&gpu, &options, &mut |_, _| {})?;
+//! # Ok::<(), prism::Error>(())
+//! ```
+
+pub mod bvh;
+pub mod error;
+pub mod gpu;
+pub mod metrics;
+pub mod output;
+pub mod reference;
+pub mod render;
+pub mod scene;
+pub mod shader;
+
+pub use error::{Error, Result};
+
+use gpu::layout::{GpuHit, GpuRay};
+use std::time::Instant;
+
+/// A scene ready for the GPU: validated, with its BVH built and buffers flattened.
+pub struct Prepared {
+    pub scene: scene::Scene,
+    pub gpu: gpu::GpuScene,
+    /// Seconds spent building the BVH and flattening.
+    pub build_seconds: f64,
+}
+
+impl Prepared {
+    pub fn new(scene: scene::Scene) -> Prepared {
+        let start = Instant::now();
+        let gpu = gpu::flatten(&scene);
+        Prepared {
+            scene,
+            gpu,
+            build_seconds: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Renders progressively; `progress(done, total)` is called as dispatches finish.
+    pub fn render(
+        &self,
+        gpu: &render::Gpu,
+        options: &render::RenderOptions,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<render::Accumulation> {
+        render::render(gpu, &self.scene, &self.gpu, options, progress)
+    }
+
+    /// Casts `rays` through the renderer's traversal: closest hits, or any hit for shadow
+    /// queries. Directions need not be unit length; t is in units of the given direction.
+    pub fn trace(&self, gpu: &render::Gpu, rays: &[GpuRay], any_hit: bool) -> Result<Vec<GpuHit>> {
+        render::trace(gpu, &self.scene, &self.gpu, rays, any_hit)
+    }
+}

@@ -1,0 +1,118 @@
+//! Accumulation → image files. PNG is 8-bit sRGB (clamped), EXR linear float RGB. Every file
+//! is written to a temporary name beside the target and renamed, so a crash never leaves a
+//! half-written image.
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// Linear → sRGB transfer function (IEC 61966-2-1).
+pub fn linear_to_srgb(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    if x <= 0.0031308 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// sRGB → linear, the inverse of [`linear_to_srgb`].
+pub fn srgb_to_linear(x: f32) -> f32 {
+    if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// 8-bit sRGB pixels of a linear image.
+pub fn to_srgb8(pixels: &[[f32; 3]]) -> Vec<u8> {
+    pixels
+        .iter()
+        .flat_map(|p| p.map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8))
+        .collect()
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| Error::Output {
+        path: path.to_path_buf(),
+        message: "not a file name".into(),
+    })?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result =
+        write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e)));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes a linear RGB image; the format follows the extension (.png or .exr).
+pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]]) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let encode_error = |e: image::ImageError| Error::Output {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    match ext.as_deref() {
+        Some("png") => {
+            let img =
+                image::RgbImage::from_raw(width, height, to_srgb8(pixels)).ok_or_else(|| {
+                    Error::Output {
+                        path: path.to_path_buf(),
+                        message: "pixel count does not match the image size".into(),
+                    }
+                })?;
+            write_atomically(path, |tmp| {
+                img.save_with_format(tmp, image::ImageFormat::Png)
+                    .map_err(encode_error)
+            })
+        }
+        Some("exr") => {
+            let flat: Vec<f32> = pixels.iter().flatten().copied().collect();
+            let img =
+                image::Rgb32FImage::from_raw(width, height, flat).ok_or_else(|| Error::Output {
+                    path: path.to_path_buf(),
+                    message: "pixel count does not match the image size".into(),
+                })?;
+            write_atomically(path, |tmp| {
+                img.save_with_format(tmp, image::ImageFormat::OpenExr)
+                    .map_err(encode_error)
+            })
+        }
+        _ => Err(Error::Usage(format!(
+            "{}: unsupported output format: use a .png or .exr file name",
+            path.display()
+        ))),
+    }
+}
+
+/// Reads a PNG/JPEG (as sRGB) or EXR (as linear) image into linear RGB.
+pub fn read_image(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
+    let img = image::open(path).map_err(|e| Error::Asset {
+        path: path.to_path_buf(),
+        message: format!("cannot read the image: {e}"),
+    })?;
+    let linear = matches!(
+        img,
+        image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_)
+    );
+    let rgb = img.to_rgb32f();
+    let (w, h) = rgb.dimensions();
+    let pixels = rgb
+        .pixels()
+        .map(|p| if linear { p.0 } else { p.0.map(srgb_to_linear) })
+        .collect();
+    Ok((w, h, pixels))
+}

@@ -1,0 +1,236 @@
+//! A double-precision CPU ray caster over the same scene: the oracle the tests hold the GPU
+//! traversal to, and a brute-force check of the BVH. Primitive ids match the GPU's: shapes
+//! in scene order, then triangles in mesh order.
+
+use crate::gpu::GpuScene;
+use crate::gpu::layout::SHAPE_REF_BIT;
+use crate::scene::{Scene, ShapeKind};
+use glam::{DAffine3, DVec3};
+
+/// A hit found by the oracle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefHit {
+    pub t: f64,
+    pub prim: u32,
+    /// Geometric normal, world space, unit length.
+    pub normal: DVec3,
+}
+
+struct RefShape {
+    kind: ShapeKind,
+    object_from_world: DAffine3,
+}
+
+/// The scene's primitives in f64.
+pub struct Oracle {
+    shapes: Vec<RefShape>,
+    triangles: Vec<[DVec3; 3]>,
+}
+
+impl Oracle {
+    pub fn new(scene: &Scene) -> Oracle {
+        let shapes = scene
+            .shapes
+            .iter()
+            .map(|s| RefShape {
+                kind: s.kind,
+                object_from_world: s.world_from_object.inverse(),
+            })
+            .collect();
+        let triangles = scene
+            .meshes
+            .iter()
+            .flat_map(|m| {
+                m.triangles
+                    .iter()
+                    .map(|t| t.map(|i| m.positions[i as usize].as_dvec3()))
+            })
+            .collect();
+        Oracle { shapes, triangles }
+    }
+
+    pub fn primitive_count(&self) -> usize {
+        self.shapes.len() + self.triangles.len()
+    }
+
+    /// Ray against primitive `prim`: the nearest t in (t_min, t_max), if any.
+    pub fn intersect(
+        &self,
+        prim: u32,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<RefHit> {
+        let p = prim as usize;
+        if p < self.shapes.len() {
+            let s = &self.shapes[p];
+            let ol = s.object_from_world.transform_point3(o);
+            let dl = s.object_from_world.transform_vector3(d);
+            let (t, n) = match s.kind {
+                ShapeKind::Sphere => sphere(ol, dl, t_min, t_max)?,
+                ShapeKind::Box => unit_box(ol, dl, t_min, t_max)?,
+                ShapeKind::Plane => plane(ol, dl, t_min, t_max)?,
+            };
+            let normal = (s.object_from_world.matrix3.transpose() * n).normalize();
+            Some(RefHit { t, prim, normal })
+        } else {
+            let [a, b, c] = self.triangles[p - self.shapes.len()];
+            let t = triangle(a, b, c, o, d, t_min, t_max)?;
+            Some(RefHit {
+                t,
+                prim,
+                normal: (b - a).cross(c - a).normalize(),
+            })
+        }
+    }
+
+    /// Closest hit by testing every primitive.
+    pub fn closest_brute_force(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<RefHit> {
+        let mut best: Option<RefHit> = None;
+        for prim in 0..self.primitive_count() as u32 {
+            let limit = best.map_or(t_max, |h| h.t);
+            if let Some(h) = self.intersect(prim, o, d, t_min, limit) {
+                best = Some(h);
+            }
+        }
+        best
+    }
+
+    /// Closest hit through the flattened BVH of `gpu` (same tree the shader walks).
+    pub fn closest_bvh(
+        &self,
+        gpu: &GpuScene,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<RefHit> {
+        let mut best: Option<RefHit> = None;
+        let consider = |prim: u32, best: &mut Option<RefHit>| {
+            let limit = best.map_or(t_max, |h| h.t);
+            if let Some(h) = self.intersect(prim, o, d, t_min, limit) {
+                *best = Some(h);
+            }
+        };
+        let id_of = |r: u32| {
+            if r & SHAPE_REF_BIT != 0 {
+                gpu.shapes[(r & !SHAPE_REF_BIT) as usize].id
+            } else {
+                self.shapes.len() as u32 + r
+            }
+        };
+        for plane in &gpu.shapes[gpu.bounded_shape_count as usize..] {
+            consider(plane.id, &mut best);
+        }
+        if gpu.nodes.is_empty() {
+            return best;
+        }
+        let inv = DVec3::ONE / d;
+        let mut stack = vec![0usize];
+        while let Some(i) = stack.pop() {
+            let n = &gpu.nodes[i];
+            let limit = best.map_or(t_max, |h| h.t);
+            let lo = (DVec3::from_array(n.bounds_min.map(f64::from)) - o) * inv;
+            let hi = (DVec3::from_array(n.bounds_max.map(f64::from)) - o) * inv;
+            let t_near = lo.min(hi).max_element().max(t_min);
+            let t_far = lo.max(hi).min_element().min(limit);
+            // NaN (0 · inf on a slab boundary) counts as "maybe": never cull on it.
+            if t_near > t_far {
+                continue;
+            }
+            if n.count > 0 {
+                for slot in n.left_or_first..n.left_or_first + n.count {
+                    consider(id_of(gpu.prim_refs[slot as usize]), &mut best);
+                }
+            } else {
+                stack.push(n.left_or_first as usize);
+                stack.push(i + 1);
+            }
+        }
+        best
+    }
+}
+
+fn in_range(t: f64, t_min: f64, t_max: f64) -> bool {
+    t > t_min && t < t_max
+}
+
+fn sphere(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
+    let a = d.dot(d);
+    let b = o.dot(d);
+    let c = o.dot(o) - 1.0;
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    let q = -b - s.copysign(b);
+    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (c / q, q / a) };
+    let (t0, t1) = (t0.min(t1), t0.max(t1));
+    let t = [t0, t1].into_iter().find(|&t| in_range(t, t_min, t_max))?;
+    Some((t, (o + t * d).normalize()))
+}
+
+fn unit_box(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
+    let inv = DVec3::ONE / d;
+    let t0 = (DVec3::NEG_ONE - o) * inv;
+    let t1 = (DVec3::ONE - o) * inv;
+    let near = t0.min(t1).max_element();
+    let far = t0.max(t1).min_element();
+    if near > far {
+        return None;
+    }
+    let t = [near, far]
+        .into_iter()
+        .find(|&t| in_range(t, t_min, t_max))?;
+    let p = o + t * d;
+    let a = p.abs();
+    let n = if a.x >= a.y && a.x >= a.z {
+        DVec3::new(p.x.signum(), 0.0, 0.0)
+    } else if a.y >= a.z {
+        DVec3::new(0.0, p.y.signum(), 0.0)
+    } else {
+        DVec3::new(0.0, 0.0, p.z.signum())
+    };
+    Some((t, n))
+}
+
+fn plane(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
+    let t = -o.y / d.y;
+    in_range(t, t_min, t_max).then_some((t, DVec3::Y))
+}
+
+/// Möller–Trumbore in f64 (exact enough as an oracle; edge-on rays are the tests' margin).
+fn triangle(
+    a: DVec3,
+    b: DVec3,
+    c: DVec3,
+    o: DVec3,
+    d: DVec3,
+    t_min: f64,
+    t_max: f64,
+) -> Option<f64> {
+    let e1 = b - a;
+    let e2 = c - a;
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 {
+        return None;
+    }
+    let s = o - a;
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = d.dot(q) / det;
+    if u < 0.0 || v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) / det;
+    in_range(t, t_min, t_max).then_some(t)
+}

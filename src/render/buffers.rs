@@ -1,0 +1,194 @@
+//! Uploads a [`GpuScene`] into storage buffers and binds exactly the ones a kernel uses.
+
+use super::device::Gpu;
+use crate::error::{Error, Result};
+use crate::gpu::{Feature, GpuScene};
+use crate::shader::Kernel;
+use wgpu::util::DeviceExt;
+
+/// The scene's storage buffers; `None` where the scene lacks the feature.
+pub struct SceneBuffers {
+    nodes: wgpu::Buffer,
+    prim_refs: wgpu::Buffer,
+    triangles: Option<wgpu::Buffer>,
+    triangle_normals: Option<wgpu::Buffer>,
+    shapes: Option<wgpu::Buffer>,
+    materials: wgpu::Buffer,
+    lights: Option<wgpu::Buffer>,
+}
+
+/// A storage buffer of `data`, refused with the figures when the device cannot bind it.
+pub fn storage<T: bytemuck::Pod>(
+    gpu: &Gpu,
+    label: &str,
+    data: &[T],
+    usage: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer> {
+    let bytes: &[u8] = bytemuck::cast_slice(data);
+    let limit = gpu.device.limits().max_storage_buffer_binding_size as u64;
+    if bytes.len() as u64 > limit {
+        return Err(Error::Usage(format!(
+            "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); use a smaller mesh or a GPU with larger limits",
+            bytes.len(),
+            gpu.info.name
+        )));
+    }
+    Ok(gpu
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytes,
+            usage: wgpu::BufferUsages::STORAGE | usage,
+        }))
+}
+
+fn optional<T: bytemuck::Pod>(
+    gpu: &Gpu,
+    label: &str,
+    data: &[T],
+    present: bool,
+) -> Result<Option<wgpu::Buffer>> {
+    if present && !data.is_empty() {
+        Ok(Some(storage(
+            gpu,
+            label,
+            data,
+            wgpu::BufferUsages::empty(),
+        )?))
+    } else {
+        Ok(None)
+    }
+}
+
+impl SceneBuffers {
+    pub fn upload(gpu: &Gpu, scene: &GpuScene) -> Result<SceneBuffers> {
+        let f = scene.features;
+        // The traversal always binds the tree; an empty scene gets one unused node.
+        let dummy_node = [crate::gpu::layout::GpuBvhNode {
+            bounds_min: [0.0; 3],
+            left_or_first: 0,
+            bounds_max: [0.0; 3],
+            count: 0,
+        }];
+        let nodes = if scene.nodes.is_empty() {
+            &dummy_node[..]
+        } else {
+            &scene.nodes[..]
+        };
+        let prim_refs = if scene.prim_refs.is_empty() {
+            &[0u32][..]
+        } else {
+            &scene.prim_refs[..]
+        };
+        let has_shapes = f.contains(Feature::Spheres)
+            || f.contains(Feature::Boxes)
+            || f.contains(Feature::Planes);
+        gpu.scoped("uploading the scene", || -> Result<SceneBuffers> {
+            Ok(SceneBuffers {
+                nodes: storage(gpu, "bvh nodes", nodes, wgpu::BufferUsages::empty())?,
+                prim_refs: storage(
+                    gpu,
+                    "primitive refs",
+                    prim_refs,
+                    wgpu::BufferUsages::empty(),
+                )?,
+                triangles: optional(
+                    gpu,
+                    "triangles",
+                    &scene.triangles,
+                    f.contains(Feature::Triangles),
+                )?,
+                triangle_normals: optional(
+                    gpu,
+                    "triangle normals",
+                    &scene.triangle_normals,
+                    f.contains(Feature::VertexNormals),
+                )?,
+                shapes: optional(gpu, "shapes", &scene.shapes, has_shapes)?,
+                materials: storage(
+                    gpu,
+                    "materials",
+                    &scene.materials,
+                    wgpu::BufferUsages::empty(),
+                )?,
+                lights: optional(
+                    gpu,
+                    "lights",
+                    &scene.lights,
+                    f.contains(Feature::PointLights),
+                )?,
+            })
+        })?
+    }
+
+    /// Group 1 for `kernel`: the scene buffers that kernel's shader declares.
+    pub fn bind_group(
+        &self,
+        gpu: &Gpu,
+        pipeline: &wgpu::ComputePipeline,
+        kernel: Kernel,
+    ) -> wgpu::BindGroup {
+        let mut entries = vec![entry(0, &self.nodes), entry(1, &self.prim_refs)];
+        let optional = [
+            (2, self.triangles.as_ref()),
+            (3, self.triangle_normals.as_ref()),
+            (4, self.shapes.as_ref()),
+        ];
+        entries.extend(
+            optional
+                .iter()
+                .filter_map(|(b, buf)| buf.map(|buf| entry(*b, buf))),
+        );
+        if kernel == Kernel::Render {
+            entries.push(entry(5, &self.materials));
+            if let Some(l) = &self.lights {
+                entries.push(entry(6, l));
+            }
+        }
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene"),
+            layout: &pipeline.get_bind_group_layout(1),
+            entries: &entries,
+        })
+    }
+}
+
+/// A whole-buffer binding.
+pub fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: buffer.as_entire_binding(),
+    }
+}
+
+/// Copies `buffer` (which needs COPY_SRC) back to the host.
+pub fn read_back(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+    let size = buffer.size();
+    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+    gpu.queue.submit([encoder.finish()]);
+    let slice = staging.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+    gpu.check_lost()?;
+    rx.recv()
+        .map_err(|_| Error::Gpu("readback callback never ran".into()))?
+        .map_err(|e| Error::Gpu(format!("mapping the readback buffer: {e}")))?;
+    let data = slice
+        .get_mapped_range()
+        .map_err(|e| Error::Gpu(format!("reading the readback buffer: {e:?}")))?
+        .to_vec();
+    staging.unmap();
+    Ok(data)
+}

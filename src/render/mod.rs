@@ -1,0 +1,10 @@
+//! Everything that talks to wgpu: the device, scene upload, the render loop, the trace API.
+
+mod buffers;
+pub mod device;
+pub mod trace;
+pub mod tracer;
+
+pub use device::{Gpu, GpuOptions, list_adapters};
+pub use trace::trace;
+pub use tracer::{Accumulation, RayCounts, RenderOptions, render};

@@ -1,0 +1,121 @@
+//! The serde mirror of the TOML scene format (documented in docs/scene-format.md).
+//!
+//! Every field is optional here; defaults and range checks live in `load.rs`, which turns
+//! this raw form into a validated [`crate::scene::Scene`]. Values that get range-checked are
+//! `Spanned` so the error can point at the exact line and column.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use toml::Spanned;
+
+/// Three numbers: a point, a direction or an RGB colour.
+pub type Vec3Desc = [f64; 3];
+
+/// The whole scene file.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    #[serde(default)]
+    pub camera: CameraDesc,
+    #[serde(default)]
+    pub render: RenderDesc,
+    #[serde(default)]
+    pub materials: BTreeMap<String, Spanned<MaterialDesc>>,
+    #[serde(default)]
+    pub objects: Vec<Spanned<ObjectDesc>>,
+    #[serde(default)]
+    pub lights: Vec<Spanned<LightDesc>>,
+}
+
+/// `[camera]`: a pinhole camera and the image size.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    pub position: Option<Spanned<Vec3Desc>>,
+    pub look_at: Option<Spanned<Vec3Desc>>,
+    pub up: Option<Spanned<Vec3Desc>>,
+    /// Vertical field of view in degrees.
+    pub fov_deg: Option<Spanned<f64>>,
+    pub width: Option<Spanned<u32>>,
+    pub height: Option<Spanned<u32>>,
+}
+
+/// `[render]`: how many samples, which seed, what a miss sees.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RenderDesc {
+    pub spp: Option<Spanned<u32>>,
+    pub seed: Option<u32>,
+    pub background: Option<Spanned<Vec3Desc>>,
+}
+
+/// `[materials.NAME]`: Phong coefficients plus the fields secondary rays use.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    pub diffuse: Option<Spanned<Vec3Desc>>,
+    pub specular: Option<Spanned<Vec3Desc>>,
+    pub shininess: Option<Spanned<f64>>,
+    pub ambient: Option<Spanned<Vec3Desc>>,
+    pub reflectivity: Option<Spanned<Vec3Desc>>,
+    pub alpha: Option<Spanned<f64>>,
+    pub ior: Option<Spanned<f64>>,
+}
+
+/// The kinds of `[[objects]]`.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectKind {
+    Sphere,
+    Plane,
+    Box,
+    Mesh,
+}
+
+/// A uniform scale factor or one per axis.
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(untagged, expecting = "a number or an array of 3 numbers")]
+pub enum ScaleDesc {
+    Uniform(f64),
+    PerAxis(Vec3Desc),
+}
+
+/// `[[objects]]`: one shape. Which fields apply depends on `type`; `load.rs` rejects the rest.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    #[serde(rename = "type")]
+    pub kind: ObjectKind,
+    pub material: Option<Spanned<String>>,
+    pub center: Option<Spanned<Vec3Desc>>,
+    pub radius: Option<Spanned<f64>>,
+    pub point: Option<Spanned<Vec3Desc>>,
+    pub normal: Option<Spanned<Vec3Desc>>,
+    pub file: Option<Spanned<String>>,
+    pub smooth: Option<bool>,
+    pub translate: Option<Spanned<Vec3Desc>>,
+    /// Euler angles in degrees, applied about x, then y, then z.
+    pub rotate: Option<Spanned<Vec3Desc>>,
+    pub scale: Option<Spanned<ScaleDesc>>,
+}
+
+/// The kinds of `[[lights]]`.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum LightKind {
+    Point,
+    Ambient,
+}
+
+/// `[[lights]]`: one light.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightDesc {
+    #[serde(rename = "type")]
+    pub kind: LightKind,
+    pub position: Option<Spanned<Vec3Desc>>,
+    pub color: Option<Spanned<Vec3Desc>>,
+    pub intensity: Option<Spanned<f64>>,
+    /// Constant, linear and quadratic distance attenuation, as in classic Phong lighting.
+    pub attenuation: Option<Spanned<Vec3Desc>>,
+}

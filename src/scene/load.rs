@@ -1,0 +1,472 @@
+//! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
+
+use super::format::{
+    CameraDesc, LightDesc, LightKind, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, ScaleDesc,
+    SceneFile, Vec3Desc,
+};
+use super::mesh::load_obj;
+use super::{Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind};
+use crate::error::{Error, Result};
+use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+/// Largest image side accepted before the device is even asked; the device limit is checked
+/// again at render time.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// Reads and validates a scene file. Relative asset paths resolve against its folder.
+pub fn load(path: &Path) -> Result<Scene> {
+    let source = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    parse_str(&source, path, base)
+}
+
+/// Validates scene text; `path` is only used in messages, `base_dir` to resolve assets.
+pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
+    let ctx = Ctx { path, source };
+    let file: SceneFile = toml::from_str(source).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        ctx.error(span, e.message().to_string())
+    })?;
+    ctx.scene(file, base_dir)
+}
+
+/// Source text and its path, to turn byte spans into `file:line:column` errors.
+struct Ctx<'a> {
+    path: &'a Path,
+    source: &'a str,
+}
+
+impl Ctx<'_> {
+    fn error(&self, span: Range<usize>, message: impl Into<String>) -> Error {
+        let start = span.start.min(self.source.len());
+        let before = &self.source[..start];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        Error::Scene {
+            path: self.path.to_path_buf(),
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+
+    fn finite(&self, v: &Spanned<f64>, what: &str) -> Result<f64> {
+        let x = *v.get_ref();
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.error(
+                v.span(),
+                format!("{what}: expected a finite number, got {x}"),
+            ))
+        }
+    }
+
+    fn vec3(&self, v: &Spanned<Vec3Desc>, what: &str) -> Result<DVec3> {
+        let a = *v.get_ref();
+        if a.iter().all(|x| x.is_finite()) {
+            Ok(DVec3::from_array(a))
+        } else {
+            Err(self.error(
+                v.span(),
+                format!("{what}: expected finite numbers, got {a:?}"),
+            ))
+        }
+    }
+
+    fn vec3_or(&self, v: &Option<Spanned<Vec3Desc>>, what: &str, default: DVec3) -> Result<DVec3> {
+        v.as_ref().map_or(Ok(default), |v| self.vec3(v, what))
+    }
+
+    fn colour_or(&self, v: &Option<Spanned<Vec3Desc>>, what: &str, default: Vec3) -> Result<Vec3> {
+        let Some(v) = v else { return Ok(default) };
+        let c = self.vec3(v, what)?;
+        if c.min_element() < 0.0 {
+            return Err(self.error(v.span(), format!("{what}: expected colour components ≥ 0")));
+        }
+        Ok(c.as_vec3())
+    }
+
+    /// A finite number checked against `ok`, with `expected` naming the allowed range.
+    fn number_or(
+        &self,
+        v: &Option<Spanned<f64>>,
+        what: &str,
+        default: f64,
+        ok: impl Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64> {
+        let Some(v) = v else { return Ok(default) };
+        let x = self.finite(v, what)?;
+        if ok(x) {
+            Ok(x)
+        } else {
+            Err(self.error(v.span(), format!("{what}: expected {expected}, got {x}")))
+        }
+    }
+
+    fn direction(&self, v: &Spanned<Vec3Desc>, what: &str) -> Result<DVec3> {
+        let d = self.vec3(v, what)?;
+        if d.length_squared() > 0.0 && d.length_squared().is_finite() {
+            Ok(d)
+        } else {
+            Err(self.error(v.span(), format!("{what}: expected a non-zero direction")))
+        }
+    }
+
+    fn scene(&self, file: SceneFile, base_dir: &Path) -> Result<Scene> {
+        let camera = self.camera(&file.camera)?;
+        let render = self.render(&file.render)?;
+
+        let mut materials = vec![Material::default()];
+        let mut material_ids = HashMap::new();
+        for (name, desc) in &file.materials {
+            material_ids.insert(name.clone(), materials.len() as u32);
+            materials.push(self.material(desc.get_ref(), name)?);
+        }
+
+        let mut shapes = Vec::new();
+        let mut meshes = Vec::new();
+        let mut dropped_triangles = 0;
+        for (i, obj) in file.objects.iter().enumerate() {
+            let what = format!("objects[{i}] ({:?})", obj.get_ref().kind).to_lowercase();
+            let desc = obj.get_ref();
+            self.reject_foreign_fields(obj, &what)?;
+            let material = match &desc.material {
+                None => None,
+                Some(m) => Some(*material_ids.get(m.get_ref()).ok_or_else(|| {
+                    let known: Vec<_> = material_ids.keys().map(String::as_str).collect();
+                    self.error(
+                        m.span(),
+                        format!(
+                            "{what}: unknown material {:?} (defined: {})",
+                            m.get_ref(),
+                            if known.is_empty() {
+                                "none".to_string()
+                            } else {
+                                known.join(", ")
+                            }
+                        ),
+                    )
+                })?),
+            };
+            let world_from_object = self.transform(desc, &what, obj.span())?;
+            match desc.kind {
+                ObjectKind::Mesh => {
+                    let file_field = desc.file.as_ref().ok_or_else(|| {
+                        self.error(obj.span(), format!("{what}: missing field `file`"))
+                    })?;
+                    let mesh_path = base_dir.join(file_field.get_ref());
+                    let loaded = load_obj(
+                        &mesh_path,
+                        &world_from_object,
+                        desc.smooth.unwrap_or(true),
+                        material,
+                        &mut materials,
+                    )
+                    .map_err(|e| match e {
+                        Error::Io { source, .. } => self.error(
+                            file_field.span(),
+                            format!("{what}: cannot read {}: {source}", mesh_path.display()),
+                        ),
+                        other => other,
+                    })?;
+                    dropped_triangles += loaded.dropped;
+                    meshes.push(loaded.mesh);
+                }
+                kind => {
+                    let (kind, local) = self.shape_local(desc, kind, &what, obj.span())?;
+                    shapes.push(Shape {
+                        kind,
+                        world_from_object: world_from_object * local,
+                        material: material.unwrap_or(0),
+                    });
+                }
+            }
+        }
+
+        let lights = file
+            .lights
+            .iter()
+            .enumerate()
+            .map(|(i, l)| self.light(l, i))
+            .collect::<Result<Vec<_>>>()?;
+
+        Ok(Scene {
+            camera,
+            render,
+            materials,
+            shapes,
+            meshes,
+            lights,
+            dropped_triangles,
+        })
+    }
+
+    fn camera(&self, c: &CameraDesc) -> Result<Camera> {
+        let position = self.vec3_or(&c.position, "camera.position", DVec3::new(0.0, 0.0, 5.0))?;
+        let look_at = self.vec3_or(&c.look_at, "camera.look_at", DVec3::ZERO)?;
+        let up = match &c.up {
+            Some(u) => self.direction(u, "camera.up")?,
+            None => DVec3::Y,
+        };
+        let forward = look_at - position;
+        let here = c
+            .look_at
+            .as_ref()
+            .or(c.position.as_ref())
+            .map_or(0..0, |s| s.span());
+        if forward.length_squared() == 0.0 {
+            return Err(self.error(here, "camera.look_at: must differ from camera.position"));
+        }
+        if forward.normalize().cross(up.normalize()).length() < 1e-6 {
+            let span = c.up.as_ref().map_or(here, |s| s.span());
+            return Err(self.error(
+                span,
+                "camera.up: must not be parallel to the view direction",
+            ));
+        }
+        let fov_y_deg = self.number_or(
+            &c.fov_deg,
+            "camera.fov_deg",
+            45.0,
+            |x| x > 0.0 && x < 180.0,
+            "degrees in (0, 180)",
+        )?;
+        let side = |v: &Option<Spanned<u32>>, what: &str| -> Result<u32> {
+            let Some(v) = v else { return Ok(512) };
+            let x = *v.get_ref();
+            if (1..=MAX_IMAGE_SIDE).contains(&x) {
+                Ok(x)
+            } else {
+                Err(self.error(
+                    v.span(),
+                    format!("{what}: expected 1..={MAX_IMAGE_SIDE}, got {x}"),
+                ))
+            }
+        };
+        Ok(Camera {
+            position,
+            look_at,
+            up,
+            fov_y_deg,
+            width: side(&c.width, "camera.width")?,
+            height: side(&c.height, "camera.height")?,
+        })
+    }
+
+    fn render(&self, r: &RenderDesc) -> Result<RenderSettings> {
+        let spp = match &r.spp {
+            None => 16,
+            Some(s) if *s.get_ref() == 0 => {
+                return Err(self.error(s.span(), "render.spp: expected at least 1"));
+            }
+            Some(s) => *s.get_ref(),
+        };
+        Ok(RenderSettings {
+            spp,
+            seed: r.seed.unwrap_or(0),
+            background: self.colour_or(&r.background, "render.background", Vec3::ZERO)?,
+        })
+    }
+
+    fn material(&self, m: &MaterialDesc, name: &str) -> Result<Material> {
+        let what = |f: &str| format!("materials.{name}.{f}");
+        let d = Material::default();
+        let diffuse = self.colour_or(&m.diffuse, &what("diffuse"), d.diffuse)?;
+        Ok(Material {
+            diffuse,
+            specular: self.colour_or(&m.specular, &what("specular"), d.specular)?,
+            shininess: self.number_or(
+                &m.shininess,
+                &what("shininess"),
+                d.shininess as f64,
+                |x| x >= 0.0,
+                "a number ≥ 0",
+            )? as f32,
+            ambient: self.colour_or(&m.ambient, &what("ambient"), diffuse)?,
+            reflectivity: self.colour_or(&m.reflectivity, &what("reflectivity"), d.reflectivity)?,
+            alpha: self.number_or(
+                &m.alpha,
+                &what("alpha"),
+                1.0,
+                |x| (0.0..=1.0).contains(&x),
+                "a number in [0, 1]",
+            )? as f32,
+            ior: self.number_or(&m.ior, &what("ior"), 1.0, |x| x > 0.0, "a number > 0")? as f32,
+        })
+    }
+
+    /// Fields valid for each object type; anything else set on the object is an error, so a
+    /// typo such as `radius` on a box never passes silently.
+    fn reject_foreign_fields(&self, obj: &Spanned<ObjectDesc>, what: &str) -> Result<()> {
+        let d = obj.get_ref();
+        let present = [
+            ("center", d.center.as_ref().map(Spanned::span)),
+            ("radius", d.radius.as_ref().map(Spanned::span)),
+            ("point", d.point.as_ref().map(Spanned::span)),
+            ("normal", d.normal.as_ref().map(Spanned::span)),
+            ("file", d.file.as_ref().map(Spanned::span)),
+            ("smooth", d.smooth.map(|_| obj.span())),
+        ];
+        let allowed: &[&str] = match d.kind {
+            ObjectKind::Sphere => &["center", "radius"],
+            ObjectKind::Plane => &["point", "normal"],
+            ObjectKind::Box => &[],
+            ObjectKind::Mesh => &["file", "smooth"],
+        };
+        for (name, span) in present {
+            if let Some(span) = span {
+                if !allowed.contains(&name) {
+                    return Err(self.error(
+                        span,
+                        format!(
+                            "{what}: field `{name}` does not apply to this type (its own fields: {}; all objects: material, translate, rotate, scale)",
+                            if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// translate · rotate(z·y·x) · scale, checked to be invertible.
+    fn transform(&self, d: &ObjectDesc, what: &str, span: Range<usize>) -> Result<DAffine3> {
+        let t = self.vec3_or(&d.translate, &format!("{what}.translate"), DVec3::ZERO)?;
+        let r = self.vec3_or(&d.rotate, &format!("{what}.rotate"), DVec3::ZERO)?;
+        let (s, s_span) = match &d.scale {
+            None => (DVec3::ONE, span),
+            Some(s) => {
+                let v = match *s.get_ref() {
+                    ScaleDesc::Uniform(x) => DVec3::splat(x),
+                    ScaleDesc::PerAxis(a) => DVec3::from_array(a),
+                };
+                (v, s.span())
+            }
+        };
+        if !s.is_finite() || s.abs().min_element() < 1e-30 {
+            return Err(self.error(
+                s_span,
+                format!("{what}.scale: expected finite non-zero factors (a zero factor makes the transform singular), got {s:?}"),
+            ));
+        }
+        let rotation = DQuat::from_euler(
+            EulerRot::ZYX,
+            r.z.to_radians(),
+            r.y.to_radians(),
+            r.x.to_radians(),
+        );
+        Ok(DAffine3::from_scale_rotation_translation(s, rotation, t))
+    }
+
+    /// The shape's placement inside its object frame (centre and radius, plane point/normal).
+    fn shape_local(
+        &self,
+        d: &ObjectDesc,
+        kind: ObjectKind,
+        what: &str,
+        span: Range<usize>,
+    ) -> Result<(ShapeKind, DAffine3)> {
+        Ok(match kind {
+            ObjectKind::Sphere => {
+                let c = self.vec3_or(&d.center, &format!("{what}.center"), DVec3::ZERO)?;
+                let r = self.number_or(
+                    &d.radius,
+                    &format!("{what}.radius"),
+                    1.0,
+                    |x| x > 0.0,
+                    "a radius > 0",
+                )?;
+                (
+                    ShapeKind::Sphere,
+                    DAffine3::from_scale_rotation_translation(DVec3::splat(r), DQuat::IDENTITY, c),
+                )
+            }
+            ObjectKind::Plane => {
+                let p = self.vec3_or(&d.point, &format!("{what}.point"), DVec3::ZERO)?;
+                let n = match &d.normal {
+                    Some(n) => self.direction(n, &format!("{what}.normal"))?.normalize(),
+                    None => DVec3::Y,
+                };
+                // Any orthonormal frame whose y axis is the normal.
+                let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Z };
+                let tangent = helper.cross(n).normalize();
+                let bitangent = n.cross(tangent);
+                let m = DMat3::from_cols(bitangent, n, tangent);
+                (ShapeKind::Plane, DAffine3::from_mat3_translation(m, p))
+            }
+            ObjectKind::Box => (ShapeKind::Box, DAffine3::IDENTITY),
+            ObjectKind::Mesh => {
+                return Err(self.error(span, format!("{what}: a mesh is not an analytic shape")));
+            }
+        })
+    }
+
+    fn light(&self, l: &Spanned<LightDesc>, i: usize) -> Result<Light> {
+        let d = l.get_ref();
+        let what = |f: &str| format!("lights[{i}].{f}");
+        let colour = self.colour_or(&d.color, &what("color"), Vec3::ONE)?;
+        let intensity = self.number_or(
+            &d.intensity,
+            &what("intensity"),
+            1.0,
+            |x| x >= 0.0,
+            "a number ≥ 0",
+        )?;
+        let radiance = colour * intensity as f32;
+        match d.kind {
+            LightKind::Ambient => {
+                for (name, set) in [
+                    ("position", d.position.as_ref().map(Spanned::span)),
+                    ("attenuation", d.attenuation.as_ref().map(Spanned::span)),
+                ] {
+                    if let Some(span) = set {
+                        return Err(self.error(
+                            span,
+                            format!(
+                                "lights[{i}]: field `{name}` does not apply to an ambient light"
+                            ),
+                        ));
+                    }
+                }
+                Ok(Light::Ambient { radiance })
+            }
+            LightKind::Point => {
+                let position = match &d.position {
+                    Some(p) => self.vec3(p, &what("position"))?,
+                    None => {
+                        return Err(
+                            self.error(l.span(), format!("lights[{i}]: missing field `position`"))
+                        );
+                    }
+                };
+                let attenuation = match &d.attenuation {
+                    None => DVec3::X,
+                    Some(a) => {
+                        let v = self.vec3(a, &what("attenuation"))?;
+                        if v.min_element() < 0.0 || v.max_element() <= 0.0 {
+                            return Err(self.error(
+                                a.span(),
+                                format!(
+                                    "{}: expected [constant, linear, quadratic] ≥ 0, not all 0",
+                                    what("attenuation")
+                                ),
+                            ));
+                        }
+                        v
+                    }
+                };
+                Ok(Light::Point {
+                    position: position.as_vec3(),
+                    radiance,
+                    attenuation: attenuation.as_vec3(),
+                })
+            }
+        }
+    }
+}

@@ -1,0 +1,138 @@
+//! OBJ/MTL meshes through tobj, transformed to world space, with degenerate triangles dropped.
+
+use super::{Material, Mesh};
+use crate::error::{Error, Result};
+use glam::{DAffine3, DVec3, Vec3};
+use std::path::Path;
+
+/// A mesh as loaded, plus what was dropped on the way.
+pub struct LoadedMesh {
+    pub mesh: Mesh,
+    /// Triangles with zero area or non-finite vertices.
+    pub dropped: usize,
+}
+
+/// Loads `path`, places it with `world_from_object`, and appends its MTL materials to
+/// `materials` unless `override_material` is given.
+pub fn load_obj(
+    path: &Path,
+    world_from_object: &DAffine3,
+    smooth: bool,
+    override_material: Option<u32>,
+    materials: &mut Vec<Material>,
+) -> Result<LoadedMesh> {
+    // Open it ourselves first: tobj's OpenFileFailed says nothing about why.
+    std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let asset_error = |message: String| Error::Asset {
+        path: path.to_path_buf(),
+        message,
+    };
+    let options = tobj::LoadOptions {
+        single_index: true,
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let (models, mtl) = tobj::load_obj(path, &options)
+        .map_err(|e| asset_error(format!("not a valid OBJ file: {e}")))?;
+
+    // MTL materials map onto ours; a missing MTL only matters when no material is given.
+    let mut mtl_ids = Vec::new();
+    if override_material.is_none() {
+        match mtl {
+            Ok(list) => {
+                for m in &list {
+                    mtl_ids.push(materials.len() as u32);
+                    materials.push(from_mtl(m));
+                }
+            }
+            Err(tobj::LoadError::OpenFileFailed) => {}
+            Err(e) => return Err(asset_error(format!("its MTL file is invalid: {e}"))),
+        }
+    }
+
+    let normal_from_object = world_from_object.matrix3.inverse().transpose();
+    let mut mesh = Mesh::default();
+    let mut normals = Vec::new();
+    let mut all_have_normals = smooth;
+    let mut dropped = 0;
+    for model in &models {
+        let m = &model.mesh;
+        let base = mesh.positions.len() as u32;
+        let vertex_count = m.positions.len() / 3;
+        for p in m.positions.chunks_exact(3) {
+            let p = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+            mesh.positions
+                .push(world_from_object.transform_point3(p).as_vec3());
+        }
+        if m.normals.len() == m.positions.len() {
+            for n in m.normals.chunks_exact(3) {
+                let n = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                let w = (normal_from_object * n).normalize_or_zero().as_vec3();
+                normals.push(w);
+            }
+        } else {
+            all_have_normals = false;
+            normals.resize(mesh.positions.len(), Vec3::ZERO);
+        }
+        let material = override_material
+            .or_else(|| m.material_id.and_then(|id| mtl_ids.get(id).copied()))
+            .unwrap_or(0);
+        for f in m.indices.chunks_exact(3) {
+            if f.iter().any(|&i| i as usize >= vertex_count) {
+                return Err(asset_error(format!(
+                    "face index {} out of range (the model has {vertex_count} vertices)",
+                    f.iter().max().unwrap_or(&0) + 1
+                )));
+            }
+            let tri = [base + f[0], base + f[1], base + f[2]];
+            let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
+            let area2 = (b - a).cross(c - a).length_squared();
+            if !(area2 > 0.0 && area2.is_finite()) {
+                dropped += 1;
+                continue;
+            }
+            mesh.triangles.push(tri);
+            mesh.materials.push(material);
+        }
+    }
+    if mesh.triangles.is_empty() {
+        return Err(asset_error(if dropped > 0 {
+            format!("all {dropped} faces are degenerate (zero area or non-finite vertices)")
+        } else {
+            "the OBJ file has no faces".to_string()
+        }));
+    }
+    let normals_usable = all_have_normals
+        && mesh
+            .triangles
+            .iter()
+            .flatten()
+            .all(|&i| normals[i as usize].length_squared() > 0.5);
+    if normals_usable {
+        mesh.normals = Some(normals);
+    }
+    Ok(LoadedMesh { mesh, dropped })
+}
+
+/// MTL Kd/Ks/Ns/Ni/d onto the Phong material.
+fn from_mtl(m: &tobj::Material) -> Material {
+    let d = Material::default();
+    let diffuse = m.diffuse.map_or(d.diffuse, Vec3::from_array);
+    let finite_or = |x: Option<f32>, default: f32, lo: f32, hi: f32| {
+        x.filter(|v| v.is_finite())
+            .map_or(default, |v| v.clamp(lo, hi))
+    };
+    Material {
+        diffuse: diffuse.max(Vec3::ZERO),
+        specular: m
+            .specular
+            .map_or(d.specular, Vec3::from_array)
+            .max(Vec3::ZERO),
+        shininess: finite_or(m.shininess, d.shininess, 0.0, 1e4),
+        ambient: diffuse.max(Vec3::ZERO),
+        reflectivity: Vec3::ZERO,
+        alpha: finite_or(m.dissolve, 1.0, 0.0, 1.0),
+        ior: finite_or(m.optical_density, 1.0, 1e-3, 10.0),
+    }
+}

@@ -1,0 +1,209 @@
+//! Shader assembly: the WGSL a scene gets is the concatenation of the `shaders/` files its
+//! features need, each filtered by `//#if EXPR` … `//#else` … `//#endif` line directives
+//! (EXPR: feature names joined by `||`, `&&`, with `!`), behind a generated header of the
+//! constants Rust and WGSL share. Files stay plain WGSL, readable on their own.
+
+use crate::bvh;
+use crate::error::{Error, Result};
+use crate::gpu::layout::{NONE, SHAPE_REF_BIT};
+use crate::gpu::{Feature, Features};
+use crate::scene::ShapeKind;
+
+/// Which kernel a module is assembled for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// The progressive renderer (`render` entry point).
+    Render,
+    /// The ray-casting API (`trace_rays` entry point).
+    Trace,
+}
+
+impl Kernel {
+    pub fn entry_point(self) -> &'static str {
+        match self {
+            Kernel::Render => "render",
+            Kernel::Trace => "trace_rays",
+        }
+    }
+}
+
+/// The shader files, embedded so the binary needs no files beside it.
+const SOURCES: &[(&str, &str)] = &[
+    ("common.wgsl", include_str!("../shaders/common.wgsl")),
+    ("rng.wgsl", include_str!("../shaders/rng.wgsl")),
+    ("scene.wgsl", include_str!("../shaders/scene.wgsl")),
+    (
+        "shapes/shape.wgsl",
+        include_str!("../shaders/shapes/shape.wgsl"),
+    ),
+    (
+        "shapes/sphere.wgsl",
+        include_str!("../shaders/shapes/sphere.wgsl"),
+    ),
+    (
+        "shapes/box.wgsl",
+        include_str!("../shaders/shapes/box.wgsl"),
+    ),
+    (
+        "shapes/plane.wgsl",
+        include_str!("../shaders/shapes/plane.wgsl"),
+    ),
+    (
+        "shapes/triangle.wgsl",
+        include_str!("../shaders/shapes/triangle.wgsl"),
+    ),
+    (
+        "primitives.wgsl",
+        include_str!("../shaders/primitives.wgsl"),
+    ),
+    ("bvh.wgsl", include_str!("../shaders/bvh.wgsl")),
+    ("camera.wgsl", include_str!("../shaders/camera.wgsl")),
+    ("lights.wgsl", include_str!("../shaders/lights.wgsl")),
+    (
+        "materials/phong.wgsl",
+        include_str!("../shaders/materials/phong.wgsl"),
+    ),
+    (
+        "integrator.wgsl",
+        include_str!("../shaders/integrator.wgsl"),
+    ),
+    ("trace_api.wgsl", include_str!("../shaders/trace_api.wgsl")),
+];
+
+fn source(name: &str) -> &'static str {
+    SOURCES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| *s)
+        .unwrap_or_else(|| panic!("shader file {name} is not in SOURCES"))
+}
+
+/// The files a kernel needs for a feature set, in dependency order.
+fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
+    let has = |f| features.contains(f);
+    let shapes = has(Feature::Spheres) || has(Feature::Boxes) || has(Feature::Planes);
+    let mut list = vec!["common.wgsl", "rng.wgsl", "scene.wgsl"];
+    let optional = [
+        ("shapes/shape.wgsl", shapes),
+        ("shapes/sphere.wgsl", has(Feature::Spheres)),
+        ("shapes/box.wgsl", has(Feature::Boxes)),
+        ("shapes/plane.wgsl", has(Feature::Planes)),
+        ("shapes/triangle.wgsl", has(Feature::Triangles)),
+    ];
+    list.extend(optional.iter().filter(|(_, on)| *on).map(|(f, _)| *f));
+    list.extend(["primitives.wgsl", "bvh.wgsl"]);
+    match kernel {
+        Kernel::Render => {
+            list.push("camera.wgsl");
+            if has(Feature::PointLights) {
+                list.push("lights.wgsl");
+            }
+            list.extend(["materials/phong.wgsl", "integrator.wgsl"]);
+        }
+        Kernel::Trace => list.push("trace_api.wgsl"),
+    }
+    list
+}
+
+/// Constants whose one true definition is on the Rust side.
+fn header(features: Features, kernel: Kernel) -> String {
+    let code = crate::gpu::flatten::shape_kind_code;
+    format!(
+        "// prism assembled shader: kernel {kernel:?}, features [{}]\n\
+         const NONE: u32 = {NONE}u;\n\
+         const SHAPE_REF_BIT: u32 = {SHAPE_REF_BIT}u;\n\
+         const BVH_STACK_SIZE: u32 = {}u;\n\
+         const SHAPE_SPHERE: u32 = {}u;\n\
+         const SHAPE_BOX: u32 = {}u;\n\
+         const SHAPE_PLANE: u32 = {}u;\n",
+        features.names().join(", "),
+        bvh::MAX_DEPTH,
+        code(ShapeKind::Sphere),
+        code(ShapeKind::Box),
+        code(ShapeKind::Plane),
+    )
+}
+
+/// The WGSL for `kernel` with exactly the code `features` needs.
+pub fn assemble(features: Features, kernel: Kernel) -> String {
+    let mut out = header(features, kernel);
+    for name in files(features, kernel) {
+        out.push_str(&format!("\n// ---- {name} ----\n"));
+        out.push_str(&preprocess(source(name), name, features));
+    }
+    out
+}
+
+/// Evaluates `a || !b && c` over feature names. Unknown names are a bug in a shader file.
+fn eval(expr: &str, features: Features, file: &str) -> bool {
+    expr.split("||").any(|term| {
+        term.split("&&").all(|atom| {
+            let atom = atom.trim();
+            let (negate, name) = match atom.strip_prefix('!') {
+                Some(rest) => (true, rest.trim()),
+                None => (false, atom),
+            };
+            let f = Feature::from_name(name)
+                .unwrap_or_else(|| panic!("{file}: unknown feature `{name}` in //#if"));
+            features.contains(f) != negate
+        })
+    })
+}
+
+/// Keeps the lines whose enclosing `//#if` conditions hold.
+fn preprocess(src: &str, file: &str, features: Features) -> String {
+    let mut out = String::with_capacity(src.len());
+    // One entry per open block: (this branch active, some branch of the block taken).
+    let mut stack: Vec<(bool, bool)> = Vec::new();
+    for line in src.lines() {
+        let t = line.trim_start();
+        let parent_active = stack.iter().all(|(active, _)| *active);
+        if let Some(expr) = t.strip_prefix("//#if ") {
+            let on = parent_active && eval(expr, features, file);
+            stack.push((on, on));
+        } else if t.starts_with("//#else") {
+            let (_, taken) = stack
+                .pop()
+                .unwrap_or_else(|| panic!("{file}: //#else without //#if"));
+            let parent_active = stack.iter().all(|(active, _)| *active);
+            stack.push((parent_active && !taken, true));
+        } else if t.starts_with("//#endif") {
+            stack
+                .pop()
+                .unwrap_or_else(|| panic!("{file}: //#endif without //#if"));
+        } else if parent_active {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    assert!(stack.is_empty(), "{file}: unterminated //#if");
+    out
+}
+
+/// Parses and validates WGSL with naga, so a broken assembly is reported with its source
+/// position instead of as a driver failure.
+pub fn validate(wgsl: &str) -> Result<naga::Module> {
+    let module =
+        naga::front::wgsl::parse_str(wgsl).map_err(|e| Error::Shader(e.emit_to_string(wgsl)))?;
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .map_err(|e| Error::Shader(e.emit_to_string(wgsl)))?;
+    Ok(module)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn directives_select_lines() {
+        let src = "a\n//#if triangles\nb\n//#else\nc\n//#endif\n//#if !triangles && spheres\nd\n//#endif\n";
+        let tri = Features::default().with(Feature::Triangles);
+        let sph = Features::default().with(Feature::Spheres);
+        assert_eq!(preprocess(src, "t", tri), "a\nb\n");
+        assert_eq!(preprocess(src, "t", sph), "a\nc\nd\n");
+    }
+}
