@@ -210,10 +210,12 @@ fn best_split(
 ) -> Option<(usize, usize, f32)> {
     let parent_area = bounds.area().max(f32::MIN_POSITIVE);
     let mut best: Option<(usize, usize, f32)> = None;
+    #[allow(clippy::needless_range_loop)] // `axis` indexes vectors, not a slice
     for axis in 0..3 {
         let lo = centroid_bounds.min[axis];
         let extent = centroid_bounds.max[axis] - lo;
-        if !(extent > 0.0) {
+        // Also skips NaN extents.
+        if extent.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
         let scale = BINS as f32 / extent;

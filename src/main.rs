@@ -65,9 +65,17 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            let code = e.downcast_ref::<Error>().map_or(1, Error::exit_code);
-            eprintln!("error: {e:#}");
-            ExitCode::from(code as u8)
+            match e.downcast_ref::<Error>() {
+                // Library errors carry their whole story (path, position, cause) already.
+                Some(lib) => {
+                    eprintln!("error: {lib}");
+                    ExitCode::from(lib.exit_code() as u8)
+                }
+                None => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(1)
+                }
+            }
         }
     }
 }
@@ -177,6 +185,15 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     ] {
         if v == Some(0) {
             return Err(Error::Usage(format!("{name} must be at least 1")).into());
+        }
+    }
+    for (name, v) in [("--width", args.width), ("--height", args.height)] {
+        if v.is_some_and(|v| v > prism::scene::MAX_IMAGE_SIDE) {
+            return Err(Error::Usage(format!(
+                "{name} must be at most {}",
+                prism::scene::MAX_IMAGE_SIDE
+            ))
+            .into());
         }
     }
     let setup_start = Instant::now();

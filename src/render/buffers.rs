@@ -25,7 +25,7 @@ pub fn storage<T: bytemuck::Pod>(
     usage: wgpu::BufferUsages,
 ) -> Result<wgpu::Buffer> {
     let bytes: &[u8] = bytemuck::cast_slice(data);
-    let limit = gpu.device.limits().max_storage_buffer_binding_size as u64;
+    let limit = gpu.device.limits().max_storage_buffer_binding_size;
     if bytes.len() as u64 > limit {
         return Err(Error::Usage(format!(
             "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); use a smaller mesh or a GPU with larger limits",

@@ -92,7 +92,7 @@ pub struct ObjectDesc {
     pub point: Option<Spanned<Vec3Desc>>,
     pub normal: Option<Spanned<Vec3Desc>>,
     pub file: Option<Spanned<String>>,
-    pub smooth: Option<bool>,
+    pub smooth: Option<Spanned<bool>>,
     pub translate: Option<Spanned<Vec3Desc>>,
     /// Euler angles in degrees, applied about x, then y, then z.
     pub rotate: Option<Spanned<Vec3Desc>>,

@@ -164,7 +164,7 @@ impl Ctx<'_> {
                     let loaded = load_obj(
                         &mesh_path,
                         &world_from_object,
-                        desc.smooth.unwrap_or(true),
+                        desc.smooth.as_ref().is_none_or(|s| *s.get_ref()),
                         material,
                         &mut materials,
                     )
@@ -311,7 +311,7 @@ impl Ctx<'_> {
             ("point", d.point.as_ref().map(Spanned::span)),
             ("normal", d.normal.as_ref().map(Spanned::span)),
             ("file", d.file.as_ref().map(Spanned::span)),
-            ("smooth", d.smooth.map(|_| obj.span())),
+            ("smooth", d.smooth.as_ref().map(Spanned::span)),
         ];
         let allowed: &[&str] = match d.kind {
             ObjectKind::Sphere => &["center", "radius"],
@@ -320,16 +320,16 @@ impl Ctx<'_> {
             ObjectKind::Mesh => &["file", "smooth"],
         };
         for (name, span) in present {
-            if let Some(span) = span {
-                if !allowed.contains(&name) {
-                    return Err(self.error(
-                        span,
-                        format!(
-                            "{what}: field `{name}` does not apply to this type (its own fields: {}; all objects: material, translate, rotate, scale)",
-                            if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
-                        ),
-                    ));
-                }
+            if let Some(span) = span
+                && !allowed.contains(&name)
+            {
+                return Err(self.error(
+                    span,
+                    format!(
+                        "{what}: field `{name}` does not apply to this type (its own fields: {}; all objects: material, translate, rotate, scale)",
+                        if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
+                    ),
+                ));
             }
         }
         Ok(())

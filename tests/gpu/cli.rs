@@ -1,0 +1,84 @@
+//! The command line end to end: output files, the summary line, stats, exit codes.
+
+use crate::common::*;
+use crate::gpu;
+use std::process::Command;
+
+fn prism() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_prism"))
+}
+
+#[test]
+fn render_writes_png_exr_and_stats() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("prism-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = repo_path("scenes/hard_shadows.toml");
+    for ext in ["png", "exr"] {
+        let out = dir.join(format!("img.{ext}"));
+        let stats = dir.join("stats.json");
+        let run = prism()
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(&out)
+            .args(["--width", "48", "--height", "32", "--spp", "2", "--stats"])
+            .arg(&stats)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "{stderr}");
+        assert!(
+            stderr.contains("48x32, 2 spp") && stderr.contains("Mrays/s"),
+            "{stderr}"
+        );
+        let (w, h, _) = prism::output::read_image(&out).unwrap();
+        assert_eq!((w, h), (48, 32));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        for key in [
+            "width",
+            "height",
+            "spp",
+            "seconds",
+            "setup_seconds",
+            "rays",
+            "mrays_per_s",
+            "adapter",
+            "bvh_nodes",
+            "primitives",
+        ] {
+            assert!(json.get(key).is_some(), "stats lack {key}");
+        }
+        assert_eq!(json["rays_by_kind"]["camera"], 48 * 32 * 2);
+    }
+    // No temporary files are left beside the outputs.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn unknown_adapter_exits_3_with_a_hint() {
+    let run = prism()
+        .arg("render")
+        .arg(repo_path("scenes/hard_shadows.toml"))
+        .args([
+            "-o",
+            "/tmp/prism-never-written.png",
+            "--adapter",
+            "no-such-adapter-xyz",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("no-such-adapter-xyz"), "{stderr}");
+    assert!(!std::path::Path::new("/tmp/prism-never-written.png").exists());
+}

@@ -1,0 +1,152 @@
+//! Every `#[repr(C)]` struct that crosses to WGSL has the size and field offsets that naga
+//! computes for its WGSL twin in the assembled shader.
+
+use naga::proc::Layouter;
+use prism::gpu::Features;
+use prism::gpu::layout::*;
+use prism::shader::{Kernel, assemble, validate};
+use std::mem::{offset_of, size_of};
+
+/// (WGSL struct name, Rust size, [(field, Rust offset)]).
+type Expected = (&'static str, usize, Vec<(&'static str, usize)>);
+
+macro_rules! fields {
+    ($t:ty, $wgsl:literal, [$($f:ident),* $(,)?]) => {
+        ($wgsl, size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f))),*])
+    };
+}
+
+fn expected() -> Vec<Expected> {
+    vec![
+        fields!(
+            GpuBvhNode,
+            "BvhNode",
+            [bounds_min, left_or_first, bounds_max, count]
+        ),
+        fields!(
+            GpuTriangle,
+            "Triangle",
+            [p0, material, p1, normals, p2, _pad]
+        ),
+        fields!(GpuTriangleNormals, "TriangleNormals", [n0, n1, n2]),
+        fields!(GpuAffine, "Affine", [r0, r1, r2]),
+        fields!(
+            GpuShape,
+            "Shape",
+            [
+                object_from_world,
+                world_from_object,
+                kind,
+                material,
+                id,
+                _pad
+            ]
+        ),
+        fields!(
+            GpuMaterial,
+            "Material",
+            [
+                diffuse,
+                shininess,
+                specular,
+                ior,
+                ambient,
+                alpha,
+                reflectivity,
+                _pad
+            ]
+        ),
+        fields!(
+            GpuLight,
+            "Light",
+            [position, kind, radiance, _pad0, attenuation, _pad1]
+        ),
+        fields!(
+            GpuSceneInfo,
+            "SceneInfo",
+            [
+                camera_position,
+                tan_half_fov_y,
+                camera_right,
+                aspect,
+                camera_up,
+                _pad0,
+                camera_forward,
+                _pad1,
+                background,
+                _pad2,
+                ambient,
+                _pad3,
+                width,
+                height,
+                seed,
+                light_count,
+                bounded_shape_count,
+                plane_count,
+                bvh_node_count,
+                _pad4,
+            ]
+        ),
+        fields!(
+            GpuDispatch,
+            "Dispatch",
+            [tile_origin, tile_size, sample_begin, sample_count, _pad]
+        ),
+        fields!(GpuRay, "TraceRay", [origin, t_min, direction, t_max]),
+        fields!(GpuHit, "TraceHit", [t, prim, uv, normal, _pad]),
+        fields!(
+            GpuTraceParams,
+            "TraceParams",
+            [ray_count, any_hit, row_stride, _pad]
+        ),
+    ]
+}
+
+#[test]
+fn rust_and_wgsl_layouts_agree() {
+    let mut checked = Vec::new();
+    for kernel in [Kernel::Render, Kernel::Trace] {
+        let module = validate(&assemble(Features::all(), kernel)).expect("full shader validates");
+        let mut layouter = Layouter::default();
+        layouter.update(module.to_ctx()).expect("layout");
+        for (handle, ty) in module.types.iter() {
+            let (Some(name), naga::TypeInner::Struct { members, span }) = (&ty.name, &ty.inner)
+            else {
+                continue;
+            };
+            let Some((_, size, fields)) = expected().into_iter().find(|(n, _, _)| n == name) else {
+                continue;
+            };
+            assert_eq!(
+                *span as usize, size,
+                "{name}: WGSL size {span} vs Rust {size}"
+            );
+            assert_eq!(
+                layouter[handle].size as usize, size,
+                "{name}: layouter size"
+            );
+            // Rust pads vec3 + scalar pairs explicitly; WGSL may fold a pad into alignment.
+            // Every Rust field that exists in WGSL must sit at the same offset.
+            for (field, offset) in &fields {
+                match members.iter().find(|m| m.name.as_deref() == Some(field)) {
+                    Some(m) => assert_eq!(m.offset as usize, *offset, "{name}.{field}"),
+                    None => assert!(field.starts_with("_pad"), "{name}.{field} missing in WGSL"),
+                }
+            }
+            for m in members {
+                let n = m.name.as_deref().unwrap_or("");
+                assert!(
+                    fields.iter().any(|(f, _)| *f == n),
+                    "{name}.{n} exists in WGSL only"
+                );
+            }
+            checked.push(name.clone());
+        }
+    }
+    for (name, _, _) in expected() {
+        assert!(
+            checked.iter().any(|c| c == name),
+            "{name} was not found in any assembled shader"
+        );
+    }
+}

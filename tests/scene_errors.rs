@@ -1,0 +1,202 @@
+//! Bad scene input: each case gets its expected message (with file:line:column where the
+//! file has one) and exit code 2 from the CLI, before any GPU is touched.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+struct Case {
+    name: &'static str,
+    scene: &'static str,
+    /// Extra files beside the scene: (name, contents).
+    files: &'static [(&'static str, &'static str)],
+    /// Substrings the error must contain, the location first.
+    expect: &'static [&'static str],
+}
+
+const CASES: &[Case] = &[
+    Case {
+        name: "unknown field",
+        scene: "[camera]\nposition = [0, 0, 5]\nzoom = 2\n",
+        files: &[],
+        expect: &["scene.toml:3:1", "unknown field `zoom`", "expected one of"],
+    },
+    Case {
+        name: "wrong type",
+        scene: "[camera]\nfov_deg = \"wide\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:11",
+            "invalid type: string \"wide\", expected f64",
+        ],
+    },
+    Case {
+        name: "malformed TOML",
+        scene: "[camera\nfov_deg = 40\n",
+        files: &[],
+        expect: &["scene.toml:1:8"],
+    },
+    Case {
+        name: "NaN",
+        scene: "[[objects]]\ntype = \"sphere\"\ncenter = [0, nan, 0]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:10",
+            "objects[0] (sphere).center: expected finite numbers",
+        ],
+    },
+    Case {
+        name: "negative radius",
+        scene: "[[objects]]\ntype = \"sphere\"\nradius = -1.5\n",
+        files: &[],
+        expect: &["scene.toml:3:10", "radius: expected a radius > 0, got -1.5"],
+    },
+    Case {
+        name: "field of another type",
+        scene: "[[objects]]\ntype = \"box\"\nradius = 2\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:10",
+            "field `radius` does not apply to this type",
+        ],
+    },
+    Case {
+        name: "unknown object type",
+        scene: "[[objects]]\ntype = \"cone\"\n",
+        files: &[],
+        expect: &["scene.toml:2:8", "unknown variant `cone`"],
+    },
+    Case {
+        name: "unknown material",
+        scene: "[materials.red]\n[[objects]]\ntype = \"sphere\"\nmaterial = \"blue\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:12",
+            "unknown material \"blue\" (defined: red)",
+        ],
+    },
+    Case {
+        name: "zero spp",
+        scene: "[render]\nspp = 0\n",
+        files: &[],
+        expect: &["scene.toml:2:7", "render.spp: expected at least 1"],
+    },
+    Case {
+        name: "negative image size",
+        scene: "[camera]\nwidth = -4\n",
+        files: &[],
+        expect: &["scene.toml:2:9", "expected u32"],
+    },
+    Case {
+        name: "singular transform",
+        scene: "[[objects]]\ntype = \"box\"\nscale = [1, 0, 1]\n",
+        files: &[],
+        expect: &["scene.toml:3:9", "scale: expected finite non-zero factors"],
+    },
+    Case {
+        name: "degenerate camera",
+        scene: "[camera]\nposition = [0, 5, 0]\nlook_at = [0, 0, 0]\n",
+        files: &[],
+        expect: &["camera.up: must not be parallel to the view direction"],
+    },
+    Case {
+        name: "missing mesh file",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"nothere.obj\"\n",
+        files: &[],
+        expect: &["scene.toml:3:8", "cannot read", "nothere.obj"],
+    },
+    Case {
+        name: "OBJ with no faces",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"empty.obj\"\n",
+        files: &[("empty.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n")],
+        expect: &["empty.obj: the OBJ file has no faces"],
+    },
+    Case {
+        name: "OBJ with only degenerate faces",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"flat.obj\"\n",
+        files: &[("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")],
+        expect: &["flat.obj: all 1 faces are degenerate"],
+    },
+    Case {
+        name: "OBJ index out of range",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"bad.obj\"\n",
+        files: &[("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")],
+        expect: &["bad.obj: not a valid OBJ file"],
+    },
+];
+
+fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "prism-scene-errors-{}-{}",
+        std::process::id(),
+        name.replace(' ', "_")
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn bad_scenes_fail_with_location_message_and_exit_code_2() {
+    let mut failures = Vec::new();
+    for case in CASES {
+        let dir = scratch_dir(case.name);
+        std::fs::write(dir.join("scene.toml"), case.scene).unwrap();
+        for (name, text) in case.files {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+        let out_png = dir.join("out.png");
+        let out = Command::new(env!("CARGO_BIN_EXE_prism"))
+            .args(["render", "scene.toml", "-o", "out.png"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if out.status.code() != Some(2) {
+            failures.push(format!(
+                "{}: exit {:?}, stderr: {stderr}",
+                case.name,
+                out.status.code()
+            ));
+        }
+        for e in case.expect {
+            if !stderr.contains(e) {
+                failures.push(format!("{}: stderr lacks {e:?}: {stderr}", case.name));
+            }
+        }
+        if stderr.contains("panicked") {
+            failures.push(format!("{}: panicked: {stderr}", case.name));
+        }
+        if out_png.exists() {
+            failures.push(format!("{}: an output file was written", case.name));
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn missing_scene_file_is_reported() {
+    let out = Command::new(env!("CARGO_BIN_EXE_prism"))
+        .args(["render", "/nonexistent/scene.toml", "-o", "/tmp/x.png"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("/nonexistent/scene.toml") && stderr.contains("No such file"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn every_scene_in_scenes_folder_loads() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            prism::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 2);
+}
