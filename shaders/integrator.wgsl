@@ -1,7 +1,7 @@
 // The render kernel: one thread per pixel of a tile, `sample_count` samples each, added in
 // sample order to the running sums so the result does not depend on how a render is split
-// into dispatches. Direct lighting: ambient + Phong from each point light with one hard
-// shadow ray.
+// into dispatches. Direct lighting: ambient + Phong from each light, its visibility from
+// one hard shadow ray or N soft-shadow rays.
 
 struct Dispatch {
     tile_origin: vec2u,
@@ -30,7 +30,7 @@ struct RayCounts {
     n: array<u32, 4>,
 }
 
-fn direct_light(s: Surface, ray: Ray, counts: ptr<function, RayCounts>) -> vec3f {
+fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
     let m = materials[s.material];
     let v = -ray.direction;
     // Shade the side the ray arrived on.
@@ -48,34 +48,63 @@ fn direct_light(s: Surface, ray: Ray, counts: ptr<function, RayCounts>) -> vec3f
         if dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
             continue;
         }
-        (*counts).n[COUNT_SHADOW] += 1u;
-        let blocker = traverse(Ray(origin, l), 0.0, distance, true);
-        if blocker.prim != NONE {
+        var spot = 1.0;
+//#if spot_lights
+        if (light.flags & LIGHT_SPOT) != 0u {
+            spot = spot_factor(light, -l);
+            if spot <= 0.0 {
+                continue;
+            }
+        }
+//#endif
+        let visible = light_visibility(light, origin, l, distance, rng, counts);
+        if visible <= 0.0 {
             continue;
         }
-        c += light.radiance * light_attenuation(light, distance) * phong_reflectance(m, ns, l, v);
+        c += light.radiance * (light_attenuation(light, distance) * spot * visible) * phong_reflectance(m, ns, l, v);
     }
 //#endif
     return c;
 }
 
-fn radiance(ray: Ray, counts: ptr<function, RayCounts>) -> vec3f {
+fn radiance(ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
     (*counts).n[COUNT_CAMERA] += 1u;
     let hit = traverse(ray, 0.0, F32_MAX, false);
     if hit.prim == NONE {
         return scene_info.background;
     }
-    return direct_light(surface_at(ray, hit), ray, counts);
+    return direct_light(surface_at(ray, hit), ray, rng, counts);
 }
+
+//#if sampler_adaptive
+// The adaptive sampler's stopping rule: the standard error of the pixel mean, in its
+// noisiest channel, is at most the threshold (after the minimum sample count).
+fn adaptive_done(sum: vec4f, sq: vec4f) -> bool {
+    let n = sum.w;
+    if scene_info.pixel_sampler != SAMPLER_ADAPTIVE || n < f32(scene_info.adaptive_min_spp) {
+        return false;
+    }
+    let variance = max(sq.xyz - sum.xyz * sum.xyz / n, vec3f(0.0)) / (n - 1.0);
+    let standard_error = sqrt(max(max(variance.x, variance.y), variance.z) / n);
+    return standard_error <= scene_info.adaptive_threshold;
+}
+//#endif
 
 fn render_pixel(pixel: vec2u, counts: ptr<function, RayCounts>) {
     let index = pixel.y * scene_info.width + pixel.x;
     var sum = accum_sum[index];
     var sq = accum_sq[index];
     for (var k = 0u; k < dispatch.sample_count; k++) {
-        var rng = rng_new(pixel, dispatch.sample_begin + k, scene_info.seed);
-        let offset = rng_next4(&rng).xy;
-        let c = radiance(camera_ray(pixel, offset), counts);
+//#if sampler_adaptive
+        if adaptive_done(sum, sq) {
+            break;
+        }
+//#endif
+        let sample_index = dispatch.sample_begin + k;
+        var rng = rng_new(pixel, sample_index, scene_info.seed);
+        let u = rng_next4(&rng);
+        let film = vec2f(pixel) + pixel_sample(pixel, sample_index, u.xy);
+        let c = radiance(camera_ray(film, u.zw), &rng, counts);
         // A NaN or Inf sample is dropped and counted, never averaged into the image.
         if is_finite3(c) && is_finite3(c * c) {
             sum += vec4f(c, 1.0);

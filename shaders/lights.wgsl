@@ -1,12 +1,21 @@
-// Point lights (GpuLight). Ambient light is a constant in SceneInfo.
+// Point, sphere and spot lights (GpuLight). Ambient light is a constant in SceneInfo.
+// A sphere light is seen as its cross-section disk facing the shading point: N shadow rays
+// go to stratified points of that disk and the light is scaled by unblocked / fired (the
+// lecture's soft-shadow model); radius 0 is exactly a point light's hard shadow.
 
 struct Light {
     position: vec3f,
-    kind: u32,
+    flags: u32,
     radiance: vec3f,
-    _pad0: f32,
+    radius: f32,
     attenuation: vec3f,
-    _pad1: f32,
+    shadow_rays: u32,
+    spot_direction: vec3f,
+    spot_exponent: f32,
+    spot_cos_outer: f32,
+    spot_cos_inner: f32,
+    strata_x: u32,
+    _pad: u32,
 }
 
 @group(1) @binding(6) var<storage, read> lights: array<Light>;
@@ -15,4 +24,58 @@ struct Light {
 fn light_attenuation(light: Light, distance: f32) -> f32 {
     let a = light.attenuation;
     return 1.0 / (a.x + distance * (a.y + distance * a.z));
+}
+
+//#if spot_lights
+// max(L.S, 0)^m, or for a hard cone 1 inside and 0 outside with an optional soft rim;
+// `from_light` is the unit direction from the light to the shaded point.
+fn spot_factor(light: Light, from_light: vec3f) -> f32 {
+    let c = dot(from_light, light.spot_direction);
+    if (light.flags & LIGHT_HARD_CONE) != 0u {
+        if light.spot_cos_inner <= light.spot_cos_outer {
+            return select(0.0, 1.0, c >= light.spot_cos_outer);
+        }
+        return smoothstep(light.spot_cos_outer, light.spot_cos_inner, c);
+    }
+    if c <= 0.0 {
+        return 0.0;
+    }
+    return select(pow(c, light.spot_exponent), 1.0, light.spot_exponent == 0.0);
+}
+//#endif
+
+// Fraction of the light seen from `origin` (1 or 0 for a hard shadow).
+fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> f32 {
+//#if soft_shadows
+    if light.radius > 0.0 {
+        // Orthonormal basis of the disk facing the shading point (Duff et al., JCGT 6(1) 2017).
+        let s = select(-1.0, 1.0, l.z >= 0.0);
+        let a = -1.0 / (s + l.z);
+        let b = l.x * l.y * a;
+        let t1 = vec3f(1.0 + s * l.x * l.x * a, s * b, -s * l.x);
+        let t2 = vec3f(b, s + l.y * l.y * a, -l.y);
+        let nx = light.strata_x;
+        let ny = light.shadow_rays / nx;
+        var unblocked = 0u;
+        var u = vec4f(0.0);
+        for (var i = 0u; i < light.shadow_rays; i++) {
+            if (i & 1u) == 0u {
+                u = rng_next4(rng);
+            }
+            let jitter = select(u.zw, u.xy, (i & 1u) == 0u);
+            let cell = vec2f(f32(i % nx), f32(i / nx));
+            let d = light.radius * concentric_disk((cell + jitter) / vec2f(f32(nx), f32(ny)));
+            let target_point = light.position + d.x * t1 + d.y * t2;
+            let to_target = target_point - origin;
+            let reach = length(to_target);
+            (*counts).n[COUNT_SHADOW] += 1u;
+            if traverse(Ray(origin, to_target / reach), 0.0, reach, true).prim == NONE {
+                unblocked += 1u;
+            }
+        }
+        return f32(unblocked) / f32(light.shadow_rays);
+    }
+//#endif
+    (*counts).n[COUNT_SHADOW] += 1u;
+    return select(0.0, 1.0, traverse(Ray(origin, l), 0.0, distance, true).prim == NONE);
 }

@@ -20,7 +20,15 @@ struct SceneInfo {
     bounded_shape_count: u32,
     plane_count: u32,
     bvh_node_count: u32,
-    _pad4: u32,
+    spp: u32,
+    pixel_sampler: u32,
+    pixel_filter: u32,
+    strata_x: u32,
+    strata_y: u32,
+    adaptive_min_spp: u32,
+    adaptive_threshold: f32,
+    aperture: f32,
+    focus_distance: f32,
 }
 
 @group(0) @binding(0) var<uniform> scene_info: SceneInfo;

@@ -15,6 +15,7 @@
 //! # Ok::<(), prism::Error>(())
 //! ```
 
+pub mod bench;
 pub mod bvh;
 pub mod error;
 pub mod gpu;
@@ -22,6 +23,7 @@ pub mod metrics;
 pub mod output;
 pub mod reference;
 pub mod render;
+pub mod sampling;
 pub mod scene;
 pub mod shader;
 

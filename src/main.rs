@@ -22,6 +22,12 @@ struct Cli {
     /// Use the adapter whose name contains this text (see `prism info`).
     #[arg(long, global = true, env = "PRISM_ADAPTER")]
     adapter: Option<String>,
+    /// Folder for compiled pipelines (default: the user cache folder, e.g. ~/.cache/prism).
+    #[arg(long, global = true, env = "PRISM_CACHE_DIR")]
+    cache_dir: Option<PathBuf>,
+    /// Keep no compiled pipelines on disk.
+    #[arg(long, global = true)]
+    no_pipeline_cache: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -48,6 +54,18 @@ enum Command {
         /// Write run statistics as JSON.
         #[arg(long)]
         stats: Option<PathBuf>,
+        /// Use the shader with every feature instead of the scene's specialised one.
+        #[arg(long)]
+        full_shader: bool,
+        /// Pixel sampler: center, grid, random, jittered, poisson or adaptive.
+        #[arg(long)]
+        sampler: Option<prism::scene::SamplerKind>,
+        /// Reconstruction filter: box, tent or gaussian.
+        #[arg(long)]
+        filter: Option<prism::scene::FilterKind>,
+        /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
+        #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
+        aov: Vec<String>,
     },
     /// Print the assembled WGSL a scene gets.
     Shader {
@@ -58,6 +76,22 @@ enum Command {
     },
     /// List the GPU adapters, their limits and features.
     Info,
+    /// Benchmarks: specialised vs full shader (compile and render time).
+    Bench {
+        /// Scenes to measure.
+        #[arg(default_values = ["scenes/minimal.toml", "scenes/showcase.toml"])]
+        scenes: Vec<PathBuf>,
+        #[arg(long, default_value_t = 256)]
+        size: u32,
+        #[arg(long, default_value_t = 4)]
+        spp: u32,
+        /// Repeats per variant (the median is reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Write the rows as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -84,9 +118,30 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let gpu_options = GpuOptions {
         backend: cli.backend.clone(),
         adapter: cli.adapter.clone(),
+        cache_dir: if cli.no_pipeline_cache {
+            None
+        } else {
+            cli.cache_dir
+                .clone()
+                .or_else(prism::render::device::default_cache_dir)
+        },
     };
     match cli.command {
         Command::Info => info(&gpu_options),
+        Command::Bench {
+            scenes,
+            size,
+            spp,
+            repeats,
+            json,
+        } => bench(
+            &scenes,
+            &gpu_options,
+            size,
+            spp,
+            repeats.max(1),
+            json.as_deref(),
+        ),
         Command::Shader { scene, trace } => {
             let scene = prism::scene::load(&scene)?;
             let features = prism::gpu::flatten::scene_features(&scene);
@@ -103,6 +158,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             tile,
             stats,
+            full_shader,
+            sampler,
+            filter,
+            aov,
         } => {
             let args = RenderArgs {
                 scene_path: &scene,
@@ -113,6 +172,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 seed,
                 tile,
                 stats: stats.as_deref(),
+                full_shader,
+                sampler,
+                filter,
+                aov: &aov,
             };
             render(&args, &gpu_options)
         }
@@ -153,6 +216,46 @@ fn info(options: &GpuOptions) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn bench(
+    scenes: &[PathBuf],
+    gpu_options: &GpuOptions,
+    size: u32,
+    spp: u32,
+    repeats: usize,
+    json: Option<&Path>,
+) -> anyhow::Result<()> {
+    let paths: Vec<&Path> = scenes.iter().map(PathBuf::as_path).collect();
+    let rows = prism::bench::specialisation(&paths, gpu_options, size, spp, repeats)?;
+    println!("| scene | shader | WGSL bytes | compile s | render s ({size}², {spp} spp) |");
+    println!("|---|---|---:|---:|---:|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {} | {:.3} | {:.3} |",
+            r.scene, r.shader, r.wgsl_bytes, r.compile_seconds, r.render_seconds
+        );
+    }
+    for pair in rows.chunks(2) {
+        if let [s, f] = pair {
+            println!(
+                "{}: full / specialised = {:.2}× compile, {:.2}× render",
+                s.scene,
+                f.compile_seconds / s.compile_seconds,
+                f.render_seconds / s.render_seconds
+            );
+        }
+    }
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&rows).context("encoding bench rows")?;
+        prism::output::write_atomically(path, |tmp| {
+            std::fs::write(tmp, &text).map_err(|e| Error::Io {
+                path: tmp.to_path_buf(),
+                source: e,
+            })
+        })?;
+    }
+    Ok(())
+}
+
 struct RenderArgs<'a> {
     scene_path: &'a Path,
     output: &'a Path,
@@ -162,6 +265,10 @@ struct RenderArgs<'a> {
     seed: Option<u32>,
     tile: u32,
     stats: Option<&'a Path>,
+    full_shader: bool,
+    sampler: Option<prism::scene::SamplerKind>,
+    filter: Option<prism::scene::FilterKind>,
+    aov: &'a [String],
 }
 
 fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
@@ -205,6 +312,18 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.spp = args.spp.unwrap_or(options.spp);
     options.seed = args.seed.unwrap_or(options.seed);
     options.tile_size = args.tile;
+    options.full_shader = args.full_shader;
+    options.sampler = args.sampler.unwrap_or(options.sampler);
+    options.filter = args.filter.unwrap_or(options.filter);
+    options.validate()?;
+    let spp_image = match args.aov {
+        [] => None,
+        [kind, file] if kind == "spp" => Some(PathBuf::from(file)),
+        [kind, _] => {
+            return Err(Error::Usage(format!("--aov: unknown kind {kind:?}: expected spp")).into());
+        }
+        _ => return Err(Error::Usage("--aov takes a kind and a file".into()).into()),
+    };
 
     let gpu = Gpu::new(gpu_options)?;
     let max_side = gpu
@@ -219,7 +338,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         ))
         .into());
     }
-    gpu.pipeline(prepared.gpu.features, Kernel::Render)?;
+    gpu.pipeline(options.shader_features(&prepared.gpu), Kernel::Render)?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
 
     let bar = indicatif::ProgressBar::new(1);
@@ -236,6 +355,17 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     bar.finish_and_clear();
 
     prism::output::write_image(args.output, image.width, image.height, &image.mean())?;
+    if let Some(path) = &spp_image {
+        // Sample count per pixel, scaled so the render's maximum spp is white.
+        let scale = 1.0 / options.spp as f32;
+        // Stored linearly so the PNG's sRGB value is proportional to the count.
+        let counts: Vec<[f32; 3]> = image
+            .sum
+            .iter()
+            .map(|s| [prism::output::srgb_to_linear(s[3] * scale); 3])
+            .collect();
+        prism::output::write_image(path, image.width, image.height, &counts)?;
+    }
     let rays = image.rays.total();
     let mrays = rays as f64 / image.seconds.max(1e-9) / 1e6;
     eprintln!(
@@ -262,6 +392,9 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             "width": image.width,
             "height": image.height,
             "spp": options.spp,
+            "sampler": options.sampler.name(),
+            "filter": options.filter.name(),
+            "mean_spp": image.sum.iter().map(|s| s[3] as f64).sum::<f64>() / image.sum.len() as f64,
             "seed": options.seed,
             "seconds": image.seconds,
             "setup_seconds": setup_seconds,
@@ -279,6 +412,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             "dropped_triangles": prepared.scene.dropped_triangles,
             "gpu_scene_bytes": prepared.gpu.buffer_bytes(),
             "features": prepared.gpu.features.names(),
+            "shader_features": options.shader_features(&prepared.gpu).names(),
             "dispatches": image.dispatches,
         });
         let text = serde_json::to_string_pretty(&stats).context("encoding stats")?;

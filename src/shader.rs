@@ -57,6 +57,7 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/primitives.wgsl"),
     ),
     ("bvh.wgsl", include_str!("../shaders/bvh.wgsl")),
+    ("samplers.wgsl", include_str!("../shaders/samplers.wgsl")),
     ("camera.wgsl", include_str!("../shaders/camera.wgsl")),
     ("lights.wgsl", include_str!("../shaders/lights.wgsl")),
     (
@@ -94,7 +95,7 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
     list.extend(["primitives.wgsl", "bvh.wgsl"]);
     match kernel {
         Kernel::Render => {
-            list.push("camera.wgsl");
+            list.extend(["samplers.wgsl", "camera.wgsl"]);
             if has(Feature::PointLights) {
                 list.push("lights.wgsl");
             }
@@ -121,7 +122,23 @@ fn header(features: Features, kernel: Kernel) -> String {
         code(ShapeKind::Sphere),
         code(ShapeKind::Box),
         code(ShapeKind::Plane),
-    )
+    ) + &shared_codes()
+}
+
+/// Sampler, filter and light-flag codes, from their Rust tables.
+fn shared_codes() -> String {
+    use crate::gpu::layout::{FILTER_CODES, LIGHT_HARD_CONE, LIGHT_SPOT, SAMPLER_CODES};
+    let mut out = String::new();
+    for (name, value) in SAMPLER_CODES {
+        out.push_str(&format!("const SAMPLER_{name}: u32 = {value}u;\n"));
+    }
+    for (name, value) in FILTER_CODES {
+        out.push_str(&format!("const FILTER_{name}: u32 = {value}u;\n"));
+    }
+    out.push_str(&format!(
+        "const LIGHT_SPOT: u32 = {LIGHT_SPOT}u;\nconst LIGHT_HARD_CONE: u32 = {LIGHT_HARD_CONE}u;\n"
+    ));
+    out
 }
 
 /// The WGSL for `kernel` with exactly the code `features` needs.

@@ -59,7 +59,20 @@ fn expected() -> Vec<Expected> {
         fields!(
             GpuLight,
             "Light",
-            [position, kind, radiance, _pad0, attenuation, _pad1]
+            [
+                position,
+                flags,
+                radiance,
+                radius,
+                attenuation,
+                shadow_rays,
+                spot_direction,
+                spot_exponent,
+                spot_cos_outer,
+                spot_cos_inner,
+                strata_x,
+                _pad,
+            ]
         ),
         fields!(
             GpuSceneInfo,
@@ -84,7 +97,15 @@ fn expected() -> Vec<Expected> {
                 bounded_shape_count,
                 plane_count,
                 bvh_node_count,
-                _pad4,
+                spp,
+                pixel_sampler,
+                pixel_filter,
+                strata_x,
+                strata_y,
+                adaptive_min_spp,
+                adaptive_threshold,
+                aperture,
+                focus_distance,
             ]
         ),
         fields!(

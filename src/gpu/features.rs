@@ -10,18 +10,42 @@ pub enum Feature {
     Spheres,
     Boxes,
     Planes,
+    /// Any light other than ambient: the light loop and shadow rays.
     PointLights,
+    /// Lights with a radius: N stratified shadow rays per shadow test.
+    SoftShadows,
+    SpotLights,
+    DepthOfField,
+    SamplerCenter,
+    SamplerGrid,
+    SamplerRandom,
+    SamplerJittered,
+    SamplerPoisson,
+    SamplerAdaptive,
+    FilterTent,
+    FilterGaussian,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 6] = [
+    pub const ALL: [Feature; 17] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
         Feature::Boxes,
         Feature::Planes,
         Feature::PointLights,
+        Feature::SoftShadows,
+        Feature::SpotLights,
+        Feature::DepthOfField,
+        Feature::SamplerCenter,
+        Feature::SamplerGrid,
+        Feature::SamplerRandom,
+        Feature::SamplerJittered,
+        Feature::SamplerPoisson,
+        Feature::SamplerAdaptive,
+        Feature::FilterTent,
+        Feature::FilterGaussian,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -33,6 +57,17 @@ impl Feature {
             Feature::Boxes => "boxes",
             Feature::Planes => "planes",
             Feature::PointLights => "point_lights",
+            Feature::SoftShadows => "soft_shadows",
+            Feature::SpotLights => "spot_lights",
+            Feature::DepthOfField => "depth_of_field",
+            Feature::SamplerCenter => "sampler_center",
+            Feature::SamplerGrid => "sampler_grid",
+            Feature::SamplerRandom => "sampler_random",
+            Feature::SamplerJittered => "sampler_jittered",
+            Feature::SamplerPoisson => "sampler_poisson",
+            Feature::SamplerAdaptive => "sampler_adaptive",
+            Feature::FilterTent => "filter_tent",
+            Feature::FilterGaussian => "filter_gaussian",
         }
     }
 
@@ -40,6 +75,7 @@ impl Feature {
     fn requires(self) -> Option<Feature> {
         match self {
             Feature::VertexNormals => Some(Feature::Triangles),
+            Feature::SoftShadows | Feature::SpotLights => Some(Feature::PointLights),
             _ => None,
         }
     }
@@ -65,6 +101,10 @@ impl Features {
 
     pub fn insert(&mut self, f: Feature) {
         self.0 |= 1 << f as u32;
+    }
+
+    pub fn union(self, other: Features) -> Features {
+        Features(self.0 | other.0)
     }
 
     pub fn with(mut self, f: Feature) -> Features {

@@ -3,7 +3,7 @@
 use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
-use crate::scene::{Light, Scene, ShapeKind};
+use crate::scene::{FilterKind, Light, SamplerKind, Scene, ShapeKind};
 use glam::{DAffine3, DVec3, Vec3};
 
 /// The scene as the GPU sees it. Buffers that a scene's features do not need are empty and
@@ -105,12 +105,42 @@ pub fn scene_features(scene: &Scene) -> Features {
             ShapeKind::Plane => Feature::Planes,
         });
     }
-    if scene
-        .lights
-        .iter()
-        .any(|l| matches!(l, Light::Point { .. }))
-    {
-        f.insert(Feature::PointLights);
+    for l in &scene.lights {
+        match l {
+            Light::Ambient { .. } => {}
+            Light::Point { .. } => f.insert(Feature::PointLights),
+            Light::Sphere { radius, spot, .. } => {
+                f.insert(Feature::PointLights);
+                if *radius > 0.0 {
+                    f.insert(Feature::SoftShadows);
+                }
+                if spot.is_some() {
+                    f.insert(Feature::SpotLights);
+                }
+            }
+        }
+    }
+    if scene.camera.aperture > 0.0 {
+        f.insert(Feature::DepthOfField);
+    }
+    f
+}
+
+/// The sampling features of a sampler and filter choice.
+pub fn sampling_features(sampler: SamplerKind, filter: FilterKind) -> Features {
+    let mut f = Features::default();
+    f.insert(match sampler {
+        SamplerKind::Center => Feature::SamplerCenter,
+        SamplerKind::Grid => Feature::SamplerGrid,
+        SamplerKind::Random => Feature::SamplerRandom,
+        SamplerKind::Jittered => Feature::SamplerJittered,
+        SamplerKind::Poisson => Feature::SamplerPoisson,
+        SamplerKind::Adaptive => Feature::SamplerAdaptive,
+    });
+    match filter {
+        FilterKind::Box => {}
+        FilterKind::Tent => f.insert(Feature::FilterTent),
+        FilterKind::Gaussian => f.insert(Feature::FilterGaussian),
     }
     f
 }
@@ -212,25 +242,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
             _pad: 0.0,
         })
         .collect();
-    let lights = scene
-        .lights
-        .iter()
-        .filter_map(|l| match l {
-            Light::Point {
-                position,
-                radiance,
-                attenuation,
-            } => Some(GpuLight {
-                position: position.to_array(),
-                kind: 0,
-                radiance: radiance.to_array(),
-                _pad0: 0.0,
-                attenuation: attenuation.to_array(),
-                _pad1: 0.0,
-            }),
-            Light::Ambient { .. } => None,
-        })
-        .collect();
+    let lights = scene.lights.iter().filter_map(gpu_light).collect();
 
     GpuScene {
         nodes,
@@ -247,20 +259,100 @@ pub fn flatten(scene: &Scene) -> GpuScene {
     }
 }
 
-/// Per-render constants for an image of `width × height`.
-pub fn scene_info(
-    scene: &Scene,
-    gpu: &GpuScene,
-    width: u32,
-    height: u32,
-    seed: u32,
-) -> GpuSceneInfo {
+/// A light's GPU record; ambient lights become a constant instead.
+fn gpu_light(l: &Light) -> Option<GpuLight> {
+    let mut g = GpuLight {
+        position: [0.0; 3],
+        flags: 0,
+        radiance: [0.0; 3],
+        radius: 0.0,
+        attenuation: [1.0, 0.0, 0.0],
+        shadow_rays: 1,
+        spot_direction: [0.0, -1.0, 0.0],
+        spot_exponent: 0.0,
+        spot_cos_outer: -1.0,
+        spot_cos_inner: -1.0,
+        strata_x: 1,
+        _pad: 0,
+    };
+    match l {
+        Light::Ambient { .. } => return None,
+        Light::Point {
+            position,
+            radiance,
+            attenuation,
+        } => {
+            g.position = position.to_array();
+            g.radiance = radiance.to_array();
+            g.attenuation = attenuation.to_array();
+        }
+        Light::Sphere {
+            position,
+            radiance,
+            attenuation,
+            radius,
+            rays,
+            spot,
+        } => {
+            g.position = position.to_array();
+            g.radiance = radiance.to_array();
+            g.attenuation = attenuation.to_array();
+            g.radius = *radius;
+            // A light without volume needs one shadow ray, however many were asked for.
+            g.shadow_rays = if *radius > 0.0 { *rays } else { 1 };
+            g.strata_x = crate::sampling::strata(g.shadow_rays).0;
+            if let Some(spot) = spot {
+                g.flags |= LIGHT_SPOT;
+                g.spot_direction = spot.direction.to_array();
+                g.spot_exponent = spot.exponent;
+                if let Some(cone) = spot.cone_deg {
+                    g.flags |= LIGHT_HARD_CONE;
+                    g.spot_cos_outer = cone.to_radians().cos();
+                    g.spot_cos_inner = (cone - spot.soft_edge_deg).to_radians().cos();
+                }
+            }
+        }
+    }
+    Some(g)
+}
+
+/// What a render asks of the image's sampling: the part of the per-render constants that
+/// does not come from the scene's content.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameSettings {
+    pub width: u32,
+    pub height: u32,
+    pub seed: u32,
+    pub spp: u32,
+    pub sampler: SamplerKind,
+    pub filter: FilterKind,
+    pub adaptive_min_spp: u32,
+    pub adaptive_threshold: f32,
+}
+
+fn code(table: &[(&str, u32)], name: &str) -> u32 {
+    table
+        .iter()
+        .find(|(n, _)| n.eq_ignore_ascii_case(name))
+        .map(|(_, c)| *c)
+        .expect("every kind has a code")
+}
+
+/// Per-render constants.
+pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSceneInfo {
     let (right, up, forward) = scene.camera.basis();
+    let (strata_x, strata_y) = match frame.sampler {
+        SamplerKind::Grid => {
+            let n = (frame.spp as f64).sqrt().round() as u32;
+            (n, n)
+        }
+        _ => crate::sampling::strata(frame.spp),
+    };
     GpuSceneInfo {
         camera_position: scene.camera.position.as_vec3().to_array(),
         tan_half_fov_y: (scene.camera.fov_y_deg.to_radians() * 0.5).tan() as f32,
         camera_right: right.as_vec3().to_array(),
-        aspect: width as f32 / height as f32,
+        aspect: frame.width as f32 / frame.height as f32,
         camera_up: up.as_vec3().to_array(),
         _pad0: 0.0,
         camera_forward: forward.as_vec3().to_array(),
@@ -269,13 +361,21 @@ pub fn scene_info(
         _pad2: 0.0,
         ambient: scene.ambient().to_array(),
         _pad3: 0.0,
-        width,
-        height,
-        seed,
+        width: frame.width,
+        height: frame.height,
+        seed: frame.seed,
         light_count: gpu.lights.len() as u32,
         bounded_shape_count: gpu.bounded_shape_count,
         plane_count: gpu.shapes.len() as u32 - gpu.bounded_shape_count,
         bvh_node_count: gpu.nodes.len() as u32,
-        _pad4: 0,
+        spp: frame.spp,
+        pixel_sampler: code(&SAMPLER_CODES, frame.sampler.name()),
+        pixel_filter: code(&FILTER_CODES, frame.filter.name()),
+        strata_x,
+        strata_y,
+        adaptive_min_spp: frame.adaptive_min_spp,
+        adaptive_threshold: frame.adaptive_threshold,
+        aperture: scene.camera.aperture as f32,
+        focus_distance: scene.camera.focus_distance as f32,
     }
 }

@@ -84,20 +84,46 @@ pub struct GpuMaterial {
     pub _pad: f32,              // 60
 }
 
-/// `Light` in lights.wgsl.
+/// `Light` in lights.wgsl: point, sphere and spot lights in one record.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuLight {
     pub position: [f32; 3], // 0
-    /// `LIGHT_*` constant of lights.wgsl.
-    pub kind: u32, // 12
+    /// `LIGHT_*` flag bits of lights.wgsl (spot, hard cone).
+    pub flags: u32, // 12
     /// Colour × intensity.
     pub radiance: [f32; 3], // 16
-    pub _pad0: f32,         // 28
+    /// Radius of the light's volume; 0 fires one hard shadow ray.
+    pub radius: f32, // 28
     /// Constant, linear, quadratic attenuation.
     pub attenuation: [f32; 3], // 32
-    pub _pad1: f32,         // 44
+    /// Shadow rays per shadow test, on `strata_x × (shadow_rays / strata_x)` strata.
+    pub shadow_rays: u32, // 44
+    /// Spot axis S (unit).
+    pub spot_direction: [f32; 3], // 48
+    pub spot_exponent: f32, // 60
+    /// cos of the hard cone's half-angle, and of the inner edge of its soft rim.
+    pub spot_cos_outer: f32, // 64
+    pub spot_cos_inner: f32, // 68
+    pub strata_x: u32,      // 72
+    pub _pad: u32,          // 76
 }
+
+/// Light flag bits, mirrored in lights.wgsl.
+pub const LIGHT_SPOT: u32 = 1;
+pub const LIGHT_HARD_CONE: u32 = 2;
+
+/// Sampler codes (`SceneInfo::sampler`), mirrored in samplers.wgsl.
+pub const SAMPLER_CODES: [(&str, u32); 6] = [
+    ("CENTER", 0),
+    ("GRID", 1),
+    ("RANDOM", 2),
+    ("JITTERED", 3),
+    ("POISSON", 4),
+    ("ADAPTIVE", 5),
+];
+/// Filter codes (`SceneInfo::filter`).
+pub const FILTER_CODES: [(&str, u32); 3] = [("BOX", 0), ("TENT", 1), ("GAUSSIAN", 2)];
 
 /// `SceneInfo` in scene.wgsl: per-render constants (uniform buffer).
 #[repr(C)]
@@ -127,7 +153,21 @@ pub struct GpuSceneInfo {
     pub bounded_shape_count: u32, // 112
     pub plane_count: u32,          // 116
     pub bvh_node_count: u32,       // 120
-    pub _pad4: u32,                // 124
+    /// Samples per pixel of the whole render (the adaptive sampler's maximum).
+    pub spp: u32, // 124
+    /// `SAMPLER_CODES` value.
+    pub pixel_sampler: u32, // 128
+    /// `FILTER_CODES` value.
+    pub pixel_filter: u32, // 132
+    /// Pixel strata along x (grid side; jittered: spp = strata_x · strata_y).
+    pub strata_x: u32, // 136
+    pub strata_y: u32,             // 140
+    pub adaptive_min_spp: u32,     // 144
+    /// Stop when the standard error of the pixel mean (largest channel) is at most this.
+    pub adaptive_threshold: f32, // 148
+    /// Thin-lens radius (0: pinhole) and the distance in focus along the view direction.
+    pub aperture: f32, // 152
+    pub focus_distance: f32,       // 156
 }
 
 /// `Dispatch` in integrator.wgsl: which tile and which samples one dispatch renders.

@@ -2,7 +2,7 @@
 
 use super::device::Gpu;
 use crate::error::{Error, Result};
-use crate::gpu::{Feature, GpuScene};
+use crate::gpu::{Feature, Features, GpuScene};
 use crate::shader::Kernel;
 use wgpu::util::DeviceExt;
 
@@ -42,80 +42,62 @@ pub fn storage<T: bytemuck::Pod>(
         }))
 }
 
+/// A buffer for a binding the shader declares: the scene's data, one zeroed record when the
+/// shader has the feature but the scene does not (the `--full-shader` comparison), or
+/// nothing when the shader leaves the binding out.
 fn optional<T: bytemuck::Pod>(
     gpu: &Gpu,
     label: &str,
     data: &[T],
-    present: bool,
+    in_shader: bool,
 ) -> Result<Option<wgpu::Buffer>> {
-    if present && !data.is_empty() {
-        Ok(Some(storage(
-            gpu,
-            label,
-            data,
-            wgpu::BufferUsages::empty(),
-        )?))
-    } else {
-        Ok(None)
+    if !in_shader {
+        return Ok(None);
     }
+    let placeholder = [T::zeroed()];
+    let data = if data.is_empty() {
+        &placeholder[..]
+    } else {
+        data
+    };
+    Ok(Some(storage(
+        gpu,
+        label,
+        data,
+        wgpu::BufferUsages::empty(),
+    )?))
 }
 
 impl SceneBuffers {
-    pub fn upload(gpu: &Gpu, scene: &GpuScene) -> Result<SceneBuffers> {
-        let f = scene.features;
-        // The traversal always binds the tree; an empty scene gets one unused node.
-        let dummy_node = [crate::gpu::layout::GpuBvhNode {
-            bounds_min: [0.0; 3],
-            left_or_first: 0,
-            bounds_max: [0.0; 3],
-            count: 0,
-        }];
-        let nodes = if scene.nodes.is_empty() {
-            &dummy_node[..]
-        } else {
-            &scene.nodes[..]
-        };
-        let prim_refs = if scene.prim_refs.is_empty() {
-            &[0u32][..]
-        } else {
-            &scene.prim_refs[..]
-        };
-        let has_shapes = f.contains(Feature::Spheres)
-            || f.contains(Feature::Boxes)
-            || f.contains(Feature::Planes);
+    /// Uploads the buffers a shader built for `shader` features binds (a superset of the
+    /// scene's own features for the full shader).
+    pub fn upload(gpu: &Gpu, scene: &GpuScene, shader: Features) -> Result<SceneBuffers> {
+        let has_shapes = shader.contains(Feature::Spheres)
+            || shader.contains(Feature::Boxes)
+            || shader.contains(Feature::Planes);
         gpu.scoped("uploading the scene", || -> Result<SceneBuffers> {
             Ok(SceneBuffers {
-                nodes: storage(gpu, "bvh nodes", nodes, wgpu::BufferUsages::empty())?,
-                prim_refs: storage(
-                    gpu,
-                    "primitive refs",
-                    prim_refs,
-                    wgpu::BufferUsages::empty(),
-                )?,
+                nodes: required(optional(gpu, "bvh nodes", &scene.nodes, true)?),
+                prim_refs: required(optional(gpu, "primitive refs", &scene.prim_refs, true)?),
                 triangles: optional(
                     gpu,
                     "triangles",
                     &scene.triangles,
-                    f.contains(Feature::Triangles),
+                    shader.contains(Feature::Triangles),
                 )?,
                 triangle_normals: optional(
                     gpu,
                     "triangle normals",
                     &scene.triangle_normals,
-                    f.contains(Feature::VertexNormals),
+                    shader.contains(Feature::VertexNormals),
                 )?,
                 shapes: optional(gpu, "shapes", &scene.shapes, has_shapes)?,
-                materials: storage(
-                    gpu,
-                    "materials",
-                    &scene.materials,
-                    wgpu::BufferUsages::empty(),
-                )?,
+                materials: required(optional(gpu, "materials", &scene.materials, true)?),
                 lights: optional(
                     gpu,
                     "lights",
                     &scene.lights,
-                    f.contains(Feature::PointLights),
+                    shader.contains(Feature::PointLights),
                 )?,
             })
         })?
@@ -151,6 +133,10 @@ impl SceneBuffers {
             entries: &entries,
         })
     }
+}
+
+fn required(b: Option<wgpu::Buffer>) -> wgpu::Buffer {
+    b.expect("always-present bindings are uploaded")
 }
 
 /// A whole-buffer binding.

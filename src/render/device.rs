@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use crate::gpu::Features;
 use crate::shader::{self, Kernel};
 use std::collections::HashMap;
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 /// What the user can do when no adapter is usable.
@@ -19,6 +20,24 @@ pub struct GpuOptions {
     pub backend: Option<String>,
     /// Case-insensitive substring of the adapter name to pick.
     pub adapter: Option<String>,
+    /// Folder for the driver's compiled-pipeline cache (where the backend supports one);
+    /// `None` keeps nothing on disk.
+    pub cache_dir: Option<PathBuf>,
+}
+
+/// The default on-disk pipeline cache folder: `$XDG_CACHE_HOME/prism` or `~/.cache/prism`.
+pub fn default_cache_dir() -> Option<PathBuf> {
+    std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .filter(|p| p.is_absolute())
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .map(|c| c.join("prism"))
+}
+
+/// A driver pipeline cache and the file it is saved to.
+struct DiskCache {
+    cache: wgpu::PipelineCache,
+    file: PathBuf,
 }
 
 /// One adapter as `prism info` reports it.
@@ -35,6 +54,7 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
     pipelines: Mutex<HashMap<(Features, Kernel), Arc<wgpu::ComputePipeline>>>,
+    disk_cache: Option<DiskCache>,
     lost: Arc<Mutex<Option<String>>>,
 }
 
@@ -112,9 +132,19 @@ impl Gpu {
             .next()
             .ok_or_else(|| Error::NoGpu(NO_ADAPTER_HINT.into()))?;
         let info = adapter.get_info();
+        let cache_file = options
+            .cache_dir
+            .as_ref()
+            .filter(|_| adapter.features().contains(wgpu::Features::PIPELINE_CACHE))
+            .and_then(|dir| Some(dir.join(wgpu::util::pipeline_cache_key(&info)?)));
+        let required_features = if cache_file.is_some() {
+            wgpu::Features::PIPELINE_CACHE
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("prism"),
-            required_features: wgpu::Features::empty(),
+            required_features,
             required_limits: adapter.limits(),
             ..Default::default()
         }))
@@ -130,11 +160,25 @@ impl Gpu {
         // Errors outside an error scope must not abort the process; they surface through
         // the scopes around each operation, this only keeps wgpu from panicking.
         device.on_uncaptured_error(Arc::new(|e| eprintln!("prism: uncaptured GPU error: {e}")));
+        let disk_cache = cache_file.map(|file| {
+            let data = std::fs::read(&file).ok();
+            // SAFETY: the data was written by `get_data` of a cache for an adapter with the
+            // same cache key (the file name); `fallback` makes wgpu ignore data it rejects.
+            let cache = unsafe {
+                device.create_pipeline_cache(&wgpu::PipelineCacheDescriptor {
+                    label: Some("prism"),
+                    data: data.as_deref(),
+                    fallback: true,
+                })
+            };
+            DiskCache { cache, file }
+        });
         Ok(Gpu {
             device,
             queue,
             info,
             pipelines: Mutex::new(HashMap::new()),
+            disk_cache,
             lost,
         })
     }
@@ -186,8 +230,59 @@ impl Gpu {
         if let Some(p) = self.pipelines.lock().map_err(poisoned)?.get(&key) {
             return Ok(p.clone());
         }
+        let pipeline = self.compile(features, kernel, true)?;
+        let pipeline = Arc::new(pipeline);
+        self.pipelines
+            .lock()
+            .map_err(poisoned)?
+            .insert(key, pipeline.clone());
+        Ok(pipeline)
+    }
+}
+
+impl Gpu {
+    /// Writes the driver's pipeline cache to disk; a failure only costs compile time later.
+    fn save_disk_cache(&self) {
+        let Some(c) = &self.disk_cache else { return };
+        let Some(data) = c.cache.get_data() else {
+            return;
+        };
+        let saved = c
+            .file
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .and_then(|_| {
+                let tmp = c.file.with_extension(format!("tmp-{}", std::process::id()));
+                std::fs::write(&tmp, &data).and_then(|_| std::fs::rename(&tmp, &c.file))
+            });
+        if let Err(e) = saved {
+            eprintln!(
+                "prism: could not save the pipeline cache to {}: {e}",
+                c.file.display()
+            );
+        }
+    }
+
+    /// Whether compiled pipelines persist across runs on this device.
+    pub fn has_disk_cache(&self) -> bool {
+        self.disk_cache.is_some()
+    }
+
+    /// Compiles a pipeline, through the driver's disk cache when `use_disk_cache`. Skips
+    /// the in-process cache: benchmarks call this to measure compile time.
+    pub fn compile(
+        &self,
+        features: Features,
+        kernel: Kernel,
+        use_disk_cache: bool,
+    ) -> Result<wgpu::ComputePipeline> {
         let wgsl = shader::assemble(features, kernel);
         shader::validate(&wgsl)?;
+        let cache = self
+            .disk_cache
+            .as_ref()
+            .filter(|_| use_disk_cache)
+            .map(|c| &c.cache);
         let pipeline = self.scoped("creating the compute pipeline", || {
             let module = self
                 .device
@@ -202,14 +297,12 @@ impl Gpu {
                     module: &module,
                     entry_point: Some(kernel.entry_point()),
                     compilation_options: Default::default(),
-                    cache: None,
+                    cache,
                 })
         })?;
-        let pipeline = Arc::new(pipeline);
-        self.pipelines
-            .lock()
-            .map_err(poisoned)?
-            .insert(key, pipeline.clone());
+        if cache.is_some() {
+            self.save_disk_cache();
+        }
         Ok(pipeline)
     }
 }

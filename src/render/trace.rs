@@ -4,9 +4,10 @@ use super::buffers::{SceneBuffers, entry, read_back, storage};
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
-use crate::gpu::flatten::scene_info;
+use crate::gpu::flatten::{FrameSettings, scene_info};
 use crate::gpu::layout::{GpuHit, GpuRay, GpuTraceParams};
 use crate::scene::Scene;
+use crate::scene::{FilterKind, SamplerKind};
 use crate::shader::Kernel;
 use wgpu::util::DeviceExt;
 
@@ -27,11 +28,21 @@ pub fn trace(
         return Ok(Vec::new());
     }
     let pipeline = gpu.pipeline(gpu_scene.features, Kernel::Trace)?;
-    let buffers = SceneBuffers::upload(gpu, gpu_scene)?;
+    let buffers = SceneBuffers::upload(gpu, gpu_scene, gpu_scene.features)?;
     let bind1 = gpu.scoped("binding the scene", || {
         buffers.bind_group(gpu, &pipeline, Kernel::Trace)
     })?;
-    let info = scene_info(scene, gpu_scene, 1, 1, 0);
+    let frame = FrameSettings {
+        width: 1,
+        height: 1,
+        seed: 0,
+        spp: 1,
+        sampler: SamplerKind::Center,
+        filter: FilterKind::Box,
+        adaptive_min_spp: 2,
+        adaptive_threshold: 1.0,
+    };
+    let info = scene_info(scene, gpu_scene, &frame);
     let mut hits = Vec::with_capacity(rays.len());
     for chunk in rays.chunks(CHUNK) {
         let groups = (chunk.len() as u32).div_ceil(64);

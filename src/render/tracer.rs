@@ -5,9 +5,11 @@ use super::buffers::{SceneBuffers, entry, read_back, storage};
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
-use crate::gpu::flatten::scene_info;
+use crate::gpu::flatten::{FrameSettings, sampling_features, scene_info};
 use crate::gpu::layout::{COUNTER_WORDS, GpuDispatch};
+use crate::gpu::{Feature, Features};
 use crate::scene::Scene;
+use crate::scene::{FilterKind, SamplerKind};
 use crate::shader::Kernel;
 use std::time::Instant;
 use wgpu::util::DeviceExt;
@@ -23,8 +25,15 @@ pub struct RenderOptions {
     pub height: u32,
     pub spp: u32,
     pub seed: u32,
+    pub sampler: SamplerKind,
+    pub filter: FilterKind,
+    pub adaptive_min_spp: u32,
+    pub adaptive_threshold: f32,
     /// Side of the square tiles one dispatch covers.
     pub tile_size: u32,
+    /// Use the shader with every feature instead of the scene's specialised one (for
+    /// comparison; the image is the same).
+    pub full_shader: bool,
 }
 
 impl RenderOptions {
@@ -35,8 +44,53 @@ impl RenderOptions {
             height: scene.camera.height,
             spp: scene.render.spp,
             seed: scene.render.seed,
+            sampler: scene.render.sampler,
+            filter: scene.render.filter,
+            adaptive_min_spp: scene.render.adaptive_min_spp,
+            adaptive_threshold: scene.render.adaptive_threshold,
             tile_size: 256,
+            full_shader: false,
         }
+    }
+}
+
+impl RenderOptions {
+    /// The feature set the render's shader is built for.
+    pub fn shader_features(&self, scene: &GpuScene) -> Features {
+        if self.full_shader {
+            Features::all()
+        } else {
+            scene
+                .features
+                .union(sampling_features(self.sampler, self.filter))
+        }
+    }
+
+    /// The sampling half of the per-render constants.
+    pub fn frame(&self) -> FrameSettings {
+        FrameSettings {
+            width: self.width,
+            height: self.height,
+            seed: self.seed,
+            spp: self.spp,
+            sampler: self.sampler,
+            filter: self.filter,
+            adaptive_min_spp: self.adaptive_min_spp,
+            adaptive_threshold: self.adaptive_threshold,
+        }
+    }
+
+    /// Checks that need the sampler: the grid wants a square sample count.
+    pub fn validate(&self) -> Result<()> {
+        if self.width == 0 || self.height == 0 || self.spp == 0 || self.tile_size == 0 {
+            return Err(Error::Usage(
+                "width, height, spp and tile size must be at least 1".into(),
+            ));
+        }
+        if self.sampler == SamplerKind::Grid {
+            crate::scene::check_grid_spp(self.spp).map_err(Error::Usage)?;
+        }
+        Ok(())
     }
 }
 
@@ -94,16 +148,13 @@ pub fn render(
     options: &RenderOptions,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Accumulation> {
+    options.validate()?;
     let (w, h) = (options.width, options.height);
-    if w == 0 || h == 0 || options.spp == 0 || options.tile_size == 0 {
-        return Err(Error::Usage(
-            "width, height, spp and tile size must be at least 1".into(),
-        ));
-    }
-    let pipeline = gpu.pipeline(gpu_scene.features, Kernel::Render)?;
-    let scene_buffers = SceneBuffers::upload(gpu, gpu_scene)?;
+    let shader_features = options.shader_features(gpu_scene);
+    let pipeline = gpu.pipeline(shader_features, Kernel::Render)?;
+    let scene_buffers = SceneBuffers::upload(gpu, gpu_scene, shader_features)?;
     let pixels = w as u64 * h as u64;
-    let info = scene_info(scene, gpu_scene, w, h, options.seed);
+    let info = scene_info(scene, gpu_scene, &options.frame());
 
     let (info_buf, dispatch_buf, sum_buf, sq_buf, counter_buf, bind0) =
         gpu.scoped("allocating the image", || -> Result<_> {
@@ -134,16 +185,32 @@ pub fn render(
                 &[0u32; COUNTER_WORDS],
                 wgpu::BufferUsages::COPY_SRC,
             )?;
+            // Poisson-disk table: only a shader with that sampler declares the binding.
+            let poisson_buf = if shader_features.contains(Feature::SamplerPoisson) {
+                let (table, _) = crate::sampling::poisson_disk(options.spp, options.seed as u64);
+                Some(storage(
+                    gpu,
+                    "poisson table",
+                    &table,
+                    wgpu::BufferUsages::empty(),
+                )?)
+            } else {
+                None
+            };
+            let mut frame_entries = vec![
+                entry(0, &info_buf),
+                entry(1, &dispatch_buf),
+                entry(2, &sum_buf),
+                entry(3, &sq_buf),
+                entry(4, &counter_buf),
+            ];
+            if let Some(p) = &poisson_buf {
+                frame_entries.push(entry(8, p));
+            }
             let bind0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("frame"),
                 layout: &pipeline.get_bind_group_layout(0),
-                entries: &[
-                    entry(0, &info_buf),
-                    entry(1, &dispatch_buf),
-                    entry(2, &sum_buf),
-                    entry(3, &sq_buf),
-                    entry(4, &counter_buf),
-                ],
+                entries: &frame_entries,
             });
             Ok((info_buf, dispatch_buf, sum_buf, sq_buf, counter_buf, bind0))
         })??;

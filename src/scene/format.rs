@@ -38,6 +38,10 @@ pub struct CameraDesc {
     pub fov_deg: Option<Spanned<f64>>,
     pub width: Option<Spanned<u32>>,
     pub height: Option<Spanned<u32>>,
+    /// Thin-lens aperture radius in scene units; 0 (default) is a pinhole.
+    pub aperture: Option<Spanned<f64>>,
+    /// Distance of the plane in focus (default: camera to look_at).
+    pub focus_distance: Option<Spanned<f64>>,
 }
 
 /// `[render]`: how many samples, which seed, what a miss sees.
@@ -47,6 +51,43 @@ pub struct RenderDesc {
     pub spp: Option<Spanned<u32>>,
     pub seed: Option<u32>,
     pub background: Option<Spanned<Vec3Desc>>,
+    pub sampler: Option<Spanned<SamplerKind>>,
+    pub filter: Option<FilterKind>,
+    /// Adaptive sampler: stop a pixel once the standard error of its mean luminance is
+    /// at most this (linear radiance units).
+    pub adaptive_threshold: Option<Spanned<f64>>,
+    /// Adaptive sampler: samples every pixel gets before its error is estimated.
+    pub adaptive_min_spp: Option<Spanned<u32>>,
+}
+
+/// Where in the pixel the samples go.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SamplerKind {
+    /// One ray through the pixel centre, every sample.
+    Center,
+    /// An n×n regular grid of sub-pixel centres (spp must be n²).
+    Grid,
+    /// Uniform random points.
+    Random,
+    /// One random point in each of spp strata.
+    Jittered,
+    /// A Poisson-disk pattern, toroidally shifted per pixel.
+    Poisson,
+    /// Random points until the pixel's error estimate is below the threshold.
+    Adaptive,
+}
+
+/// The pixel reconstruction filter, applied by importance sampling its footprint.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FilterKind {
+    /// The pixel square.
+    Box,
+    /// A triangle of radius one pixel.
+    Tent,
+    /// A Gaussian, σ = 0.5 pixel, truncated at 1.5 pixels.
+    Gaussian,
 }
 
 /// `[materials.NAME]`: Phong coefficients plus the fields secondary rays use.
@@ -104,6 +145,10 @@ pub struct ObjectDesc {
 #[serde(rename_all = "lowercase")]
 pub enum LightKind {
     Point,
+    /// A sphere of `radius`: soft shadows from `rays` shadow rays.
+    Sphere,
+    /// A spotlight along `direction`.
+    Spot,
     Ambient,
 }
 
@@ -118,4 +163,42 @@ pub struct LightDesc {
     pub intensity: Option<Spanned<f64>>,
     /// Constant, linear and quadratic distance attenuation, as in classic Phong lighting.
     pub attenuation: Option<Spanned<Vec3Desc>>,
+    /// Sphere and spot lights: radius of the light's volume (0: hard shadows).
+    pub radius: Option<Spanned<f64>>,
+    /// Sphere and spot lights: shadow rays per shadow test.
+    pub rays: Option<Spanned<u32>>,
+    /// Spot: the axis S the light points along.
+    pub direction: Option<Spanned<Vec3Desc>>,
+    /// Spot: falloff exponent m of max(L·S, 0)^m (used when no cone is given).
+    pub exponent: Option<Spanned<f64>>,
+    /// Spot: half-angle of a hard-edged cone, degrees.
+    pub cone_deg: Option<Spanned<f64>>,
+    /// Spot: width of a soft edge inside the cone, degrees.
+    pub soft_edge_deg: Option<Spanned<f64>>,
 }
+
+/// The names the scene file and the command line use.
+macro_rules! named_enum {
+    ($t:ty, $($name:literal => $v:expr),+) => {
+        impl $t {
+            pub fn name(self) -> &'static str {
+                match self { $(v if v == $v => $name,)+ _ => unreachable!() }
+            }
+        }
+        impl std::str::FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s {
+                    $($name => Ok($v),)+
+                    _ => Err(format!("expected one of: {}", [$($name),+].join(", "))),
+                }
+            }
+        }
+    };
+}
+
+named_enum!(SamplerKind, "center" => SamplerKind::Center, "grid" => SamplerKind::Grid,
+    "random" => SamplerKind::Random, "jittered" => SamplerKind::Jittered,
+    "poisson" => SamplerKind::Poisson, "adaptive" => SamplerKind::Adaptive);
+named_enum!(FilterKind, "box" => FilterKind::Box, "tent" => FilterKind::Tent,
+    "gaussian" => FilterKind::Gaussian);

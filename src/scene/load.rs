@@ -1,17 +1,34 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    CameraDesc, LightDesc, LightKind, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, ScaleDesc,
-    SceneFile, Vec3Desc,
+    CameraDesc, FilterKind, LightDesc, LightKind, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc,
+    SamplerKind, ScaleDesc, SceneFile, Vec3Desc,
 };
 use super::mesh::load_obj;
-use super::{Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind};
+use super::{Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot};
 use crate::error::{Error, Result};
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
+
+/// Most shadow rays one light may fire per shadow test.
+pub const MAX_SHADOW_RAYS: u32 = 1024;
+
+/// The grid sampler needs a square sample count.
+pub fn check_grid_spp(spp: u32) -> std::result::Result<(), String> {
+    let n = (spp as f64).sqrt().floor() as u32;
+    if n * n == spp {
+        Ok(())
+    } else {
+        Err(format!(
+            "the grid sampler needs a square sample count (got {spp}; use {} or {})",
+            n * n,
+            (n + 1) * (n + 1)
+        ))
+    }
+}
 
 /// Largest image side accepted before the device is even asked; the device limit is checked
 /// again at render time.
@@ -249,11 +266,27 @@ impl Ctx<'_> {
                 ))
             }
         };
+        let aperture = self.number_or(
+            &c.aperture,
+            "camera.aperture",
+            0.0,
+            |x| x >= 0.0,
+            "a radius ≥ 0",
+        )?;
+        let focus_distance = self.number_or(
+            &c.focus_distance,
+            "camera.focus_distance",
+            forward.length(),
+            |x| x > 0.0,
+            "a distance > 0",
+        )?;
         Ok(Camera {
             position,
             look_at,
             up,
             fov_y_deg,
+            aperture,
+            focus_distance,
             width: side(&c.width, "camera.width")?,
             height: side(&c.height, "camera.height")?,
         })
@@ -267,10 +300,44 @@ impl Ctx<'_> {
             }
             Some(s) => *s.get_ref(),
         };
+        let sampler = r
+            .sampler
+            .as_ref()
+            .map_or(SamplerKind::Jittered, |s| *s.get_ref());
+        if sampler == SamplerKind::Grid {
+            check_grid_spp(spp).map_err(|m| {
+                let span = match (&r.spp, &r.sampler) {
+                    (Some(s), _) => s.span(),
+                    (None, Some(s)) => s.span(),
+                    (None, None) => 0..0,
+                };
+                self.error(span, format!("render.spp: {m}"))
+            })?;
+        }
+        let adaptive_min_spp = match &r.adaptive_min_spp {
+            None => 8,
+            Some(m) if *m.get_ref() < 2 => {
+                return Err(self.error(
+                    m.span(),
+                    "render.adaptive_min_spp: expected at least 2 (a variance needs two samples)",
+                ));
+            }
+            Some(m) => *m.get_ref(),
+        };
         Ok(RenderSettings {
             spp,
             seed: r.seed.unwrap_or(0),
             background: self.colour_or(&r.background, "render.background", Vec3::ZERO)?,
+            sampler,
+            filter: r.filter.unwrap_or(FilterKind::Box),
+            adaptive_threshold: self.number_or(
+                &r.adaptive_threshold,
+                "render.adaptive_threshold",
+                0.01,
+                |x| x > 0.0,
+                "a number > 0",
+            )? as f32,
+            adaptive_min_spp,
         })
     }
 
@@ -419,54 +486,156 @@ impl Ctx<'_> {
             "a number ≥ 0",
         )?;
         let radiance = colour * intensity as f32;
-        match d.kind {
-            LightKind::Ambient => {
-                for (name, set) in [
-                    ("position", d.position.as_ref().map(Spanned::span)),
-                    ("attenuation", d.attenuation.as_ref().map(Spanned::span)),
-                ] {
-                    if let Some(span) = set {
-                        return Err(self.error(
-                            span,
-                            format!(
-                                "lights[{i}]: field `{name}` does not apply to an ambient light"
-                            ),
-                        ));
-                    }
-                }
-                Ok(Light::Ambient { radiance })
-            }
-            LightKind::Point => {
-                let position = match &d.position {
-                    Some(p) => self.vec3(p, &what("position"))?,
-                    None => {
-                        return Err(
-                            self.error(l.span(), format!("lights[{i}]: missing field `position`"))
-                        );
-                    }
-                };
-                let attenuation = match &d.attenuation {
-                    None => DVec3::X,
-                    Some(a) => {
-                        let v = self.vec3(a, &what("attenuation"))?;
-                        if v.min_element() < 0.0 || v.max_element() <= 0.0 {
-                            return Err(self.error(
-                                a.span(),
-                                format!(
-                                    "{}: expected [constant, linear, quadratic] ≥ 0, not all 0",
-                                    what("attenuation")
-                                ),
-                            ));
-                        }
-                        v
-                    }
-                };
-                Ok(Light::Point {
-                    position: position.as_vec3(),
-                    radiance,
-                    attenuation: attenuation.as_vec3(),
-                })
+        // Fields each kind accepts besides color and intensity.
+        let allowed: &[&str] = match d.kind {
+            LightKind::Ambient => &[],
+            LightKind::Point => &["position", "attenuation"],
+            LightKind::Sphere => &["position", "attenuation", "radius", "rays"],
+            LightKind::Spot => &[
+                "position",
+                "attenuation",
+                "radius",
+                "rays",
+                "direction",
+                "exponent",
+                "cone_deg",
+                "soft_edge_deg",
+            ],
+        };
+        let present = [
+            ("position", d.position.as_ref().map(Spanned::span)),
+            ("attenuation", d.attenuation.as_ref().map(Spanned::span)),
+            ("radius", d.radius.as_ref().map(Spanned::span)),
+            ("rays", d.rays.as_ref().map(Spanned::span)),
+            ("direction", d.direction.as_ref().map(Spanned::span)),
+            ("exponent", d.exponent.as_ref().map(Spanned::span)),
+            ("cone_deg", d.cone_deg.as_ref().map(Spanned::span)),
+            ("soft_edge_deg", d.soft_edge_deg.as_ref().map(Spanned::span)),
+        ];
+        for (name, span) in present {
+            if let Some(span) = span
+                && !allowed.contains(&name)
+            {
+                return Err(self.error(
+                    span,
+                    format!(
+                        "lights[{i}]: field `{name}` does not apply to a {:?} light",
+                        d.kind
+                    )
+                    .to_lowercase(),
+                ));
             }
         }
+        if d.kind == LightKind::Ambient {
+            return Ok(Light::Ambient { radiance });
+        }
+        let position = match &d.position {
+            Some(p) => self.vec3(p, &what("position"))?.as_vec3(),
+            None => {
+                return Err(self.error(l.span(), format!("lights[{i}]: missing field `position`")));
+            }
+        };
+        let attenuation = match &d.attenuation {
+            None => Vec3::X,
+            Some(a) => {
+                let v = self.vec3(a, &what("attenuation"))?;
+                if v.min_element() < 0.0 || v.max_element() <= 0.0 {
+                    return Err(self.error(
+                        a.span(),
+                        format!(
+                            "{}: expected [constant, linear, quadratic] ≥ 0, not all 0",
+                            what("attenuation")
+                        ),
+                    ));
+                }
+                v.as_vec3()
+            }
+        };
+        if d.kind == LightKind::Point {
+            return Ok(Light::Point {
+                position,
+                radiance,
+                attenuation,
+            });
+        }
+        let radius = self.number_or(
+            &d.radius,
+            &what("radius"),
+            if d.kind == LightKind::Sphere {
+                1.0
+            } else {
+                0.0
+            },
+            |x| x >= 0.0,
+            "a radius ≥ 0",
+        )? as f32;
+        let rays = match &d.rays {
+            None => 16,
+            Some(r) if !(1..=MAX_SHADOW_RAYS).contains(r.get_ref()) => {
+                return Err(self.error(
+                    r.span(),
+                    format!("{}: expected 1..={MAX_SHADOW_RAYS}", what("rays")),
+                ));
+            }
+            Some(r) => *r.get_ref(),
+        };
+        let spot = if d.kind == LightKind::Spot {
+            let direction = match &d.direction {
+                Some(v) => self.direction(v, &what("direction"))?.normalize().as_vec3(),
+                None => {
+                    return Err(self.error(
+                        l.span(),
+                        format!("lights[{i}]: a spot light needs `direction`"),
+                    ));
+                }
+            };
+            let cone_deg = match &d.cone_deg {
+                None => None,
+                Some(c) => Some(self.number_or(
+                    &Some(c.clone()),
+                    &what("cone_deg"),
+                    0.0,
+                    |x| x > 0.0 && x < 90.0,
+                    "degrees in (0, 90)",
+                )? as f32),
+            };
+            let soft_edge_deg = self.number_or(
+                &d.soft_edge_deg,
+                &what("soft_edge_deg"),
+                0.0,
+                |x| x >= 0.0,
+                "degrees ≥ 0",
+            )? as f32;
+            if let (Some(c), Some(e)) = (cone_deg, &d.soft_edge_deg)
+                && soft_edge_deg > c
+            {
+                return Err(self.error(
+                    e.span(),
+                    format!("{}: must not exceed cone_deg ({c})", what("soft_edge_deg")),
+                ));
+            }
+            Some(Spot {
+                direction,
+                exponent: self.number_or(
+                    &d.exponent,
+                    &what("exponent"),
+                    1.0,
+                    |x| x >= 0.0,
+                    "a number ≥ 0",
+                )? as f32,
+                cone_deg,
+                soft_edge_deg,
+            })
+        } else {
+            None
+        };
+        Ok(Light::Sphere {
+            position,
+            radiance,
+            attenuation,
+            radius,
+            rays,
+            spot,
+        })
     }
 }

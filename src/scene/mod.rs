@@ -5,7 +5,8 @@ pub mod format;
 mod load;
 mod mesh;
 
-pub use load::{MAX_IMAGE_SIDE, load, parse_str};
+pub use format::{FilterKind, SamplerKind};
+pub use load::{MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str};
 
 use glam::{DAffine3, DVec3, Vec3};
 
@@ -19,6 +20,10 @@ pub struct Camera {
     pub fov_y_deg: f64,
     pub width: u32,
     pub height: u32,
+    /// Thin-lens radius; 0 is a pinhole.
+    pub aperture: f64,
+    /// Distance along the view direction that is in focus.
+    pub focus_distance: f64,
 }
 
 impl Camera {
@@ -39,6 +44,12 @@ pub struct RenderSettings {
     pub seed: u32,
     /// Linear RGB radiance seen by rays that hit nothing.
     pub background: Vec3,
+    pub sampler: SamplerKind,
+    pub filter: FilterKind,
+    /// Adaptive sampler: stop at this standard error of the pixel's mean luminance.
+    pub adaptive_threshold: f32,
+    /// Adaptive sampler: samples before the first error estimate (≥ 2).
+    pub adaptive_min_spp: u32,
 }
 
 /// A Phong material. `reflectivity`, `alpha` and `ior` are carried to the GPU for the
@@ -115,8 +126,29 @@ pub enum Light {
         /// Constant, linear, quadratic attenuation with distance.
         attenuation: Vec3,
     },
+    /// A light with volume (radius > 0: soft shadows from `rays` shadow rays), optionally a
+    /// spotlight.
+    Sphere {
+        position: Vec3,
+        radiance: Vec3,
+        attenuation: Vec3,
+        radius: f32,
+        rays: u32,
+        spot: Option<Spot>,
+    },
     /// Light reaching every point from everywhere, scaled by the material's ambient colour.
     Ambient { radiance: Vec3 },
+}
+
+/// A spotlight's shape: either a power falloff max(L·S, 0)^exponent or a hard cone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spot {
+    /// Unit axis S.
+    pub direction: Vec3,
+    pub exponent: f32,
+    /// Half-angle of a hard cone in degrees, with a soft edge of `soft_edge_deg` inside it.
+    pub cone_deg: Option<f32>,
+    pub soft_edge_deg: f32,
 }
 
 /// A complete, validated scene.

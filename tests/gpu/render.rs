@@ -23,6 +23,7 @@ fn render(
         spp,
         seed,
         tile_size: tile,
+        ..RenderOptions::from_scene(&prepared.scene)
     };
     Some(
         prepared
@@ -105,4 +106,53 @@ fn same_seed_is_bit_identical_whatever_the_tiling() {
     assert_eq!(bits(&a), bits(&b), "two runs differ");
     assert_eq!(bits(&a), bits(&tiled), "tiling changed the image");
     assert_ne!(bits(&a), bits(&other_seed), "the seed has no effect");
+}
+
+/// Specialisation only removes code a scene cannot reach, so the specialised and the full
+/// shader give the same image for every scene in scenes/. Expected bit-identical; allowed
+/// a relative difference of 1e-5 per pixel in case the driver's optimiser contracts float
+/// operations differently in the two shaders (it has not so far; the test prints it).
+#[test]
+fn specialised_and_full_shader_render_the_same_image() {
+    let Some(gpu) = gpu() else { return };
+    let mut scenes: Vec<_> = std::fs::read_dir(repo_path("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    scenes.sort();
+    assert!(!scenes.is_empty());
+    for path in scenes {
+        let prepared = Prepared::new(prism::scene::load(&path).unwrap());
+        let mut options = RenderOptions::from_scene(&prepared.scene);
+        options.width = 32;
+        options.height = 32;
+        options.spp = 4;
+        let special = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+        options.full_shader = true;
+        let full = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+        let (a, b) = (special.mean(), full.mean());
+        let identical = a
+            .iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+        let worst = a
+            .iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| ((x - y).abs() / x.abs().max(1e-3)) as f64)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{}: specialised vs full: bit-identical {identical}, worst relative difference {worst:.2e}",
+            path.display()
+        );
+        assert!(worst <= 1e-5, "{}: {worst}", path.display());
+        assert_eq!(
+            special.rays,
+            full.rays,
+            "{}: different rays traced",
+            path.display()
+        );
+    }
 }
