@@ -338,7 +338,18 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         ))
         .into());
     }
-    gpu.pipeline(options.shader_features(&prepared.gpu), Kernel::Render)?;
+    // A one-pixel render compiles the pipeline and runs it once: some drivers (lavapipe)
+    // compile lazily at the first dispatch, and that belongs to setup, not render time.
+    prepared.render(
+        &gpu,
+        &RenderOptions {
+            width: 1,
+            height: 1,
+            spp: 1,
+            ..options.clone()
+        },
+        &mut |_, _| {},
+    )?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
 
     let bar = indicatif::ProgressBar::new(1);

@@ -151,6 +151,29 @@ pub fn assemble(features: Features, kernel: Kernel) -> String {
     out
 }
 
+/// A probe module: the sampling and numerics files plus `body`, which defines
+/// `fn probe(i: u32) -> vec4f`; the entry point `probe_main` stores `probe(i)` for every i.
+/// Tests use it to hold single shader functions to their CPU formulas.
+pub fn assemble_probe(features: Features, body: &str) -> String {
+    let mut out = header(features, Kernel::Render);
+    for name in ["common.wgsl", "rng.wgsl", "scene.wgsl", "samplers.wgsl"] {
+        out.push_str(&format!("\n// ---- {name} ----\n"));
+        out.push_str(&preprocess(source(name), name, features));
+    }
+    out.push_str("\n// ---- probe ----\n");
+    out.push_str(body);
+    out.push_str(
+        "\n@group(0) @binding(9) var<storage, read_write> probe_out: array<vec4f>;\n\
+         @compute @workgroup_size(64, 1, 1)\n\
+         fn probe_main(@builtin(global_invocation_id) gid: vec3u) {\n\
+         \x20   if gid.x < arrayLength(&probe_out) {\n\
+         \x20       probe_out[gid.x] = probe(gid.x);\n\
+         \x20   }\n\
+         }\n",
+    );
+    out
+}
+
 /// Evaluates `a || !b && c` over feature names. Unknown names are a bug in a shader file.
 fn eval(expr: &str, features: Features, file: &str) -> bool {
     expr.split("||").any(|term| {

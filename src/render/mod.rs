@@ -2,6 +2,7 @@
 
 mod buffers;
 pub mod device;
+pub mod probe;
 pub mod trace;
 pub mod tracer;
 

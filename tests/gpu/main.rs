@@ -7,6 +7,7 @@ mod common;
 mod cli;
 mod golden;
 mod render;
+mod sampling;
 mod trace;
 
 use prism::render::{Gpu, GpuOptions};

@@ -1,0 +1,83 @@
+//! Probe kernels: run one WGSL function of the shader library over an index range and read
+//! the results back, so tests can compare shader code with its CPU formula directly.
+
+use super::buffers::{entry, read_back, storage};
+use super::device::Gpu;
+use crate::error::Result;
+use crate::gpu::layout::GpuSceneInfo;
+use crate::gpu::{Feature, Features};
+use wgpu::util::DeviceExt;
+
+/// Evaluates `body`'s `fn probe(i: u32) -> vec4f` for i in 0..n with the constants `info`
+/// (and a Poisson table when `features` has that sampler).
+pub fn probe(
+    gpu: &Gpu,
+    features: Features,
+    info: &GpuSceneInfo,
+    poisson: &[[f32; 2]],
+    body: &str,
+    n: u32,
+) -> Result<Vec<[f32; 4]>> {
+    let wgsl = crate::shader::assemble_probe(features, body);
+    crate::shader::validate(&wgsl)?;
+    let out = gpu.scoped("running a probe kernel", || -> Result<wgpu::Buffer> {
+        let module = gpu
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("probe"),
+                source: wgpu::ShaderSource::Wgsl(wgsl.into()),
+            });
+        let pipeline = gpu
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("probe"),
+                layout: None,
+                module: &module,
+                entry_point: Some("probe_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        let info_buf = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("scene info"),
+                contents: bytemuck::bytes_of(info),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let out = storage(
+            gpu,
+            "probe output",
+            &vec![[0f32; 4]; n.max(1) as usize],
+            wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let poisson_buf = if features.contains(Feature::SamplerPoisson) {
+            Some(storage(
+                gpu,
+                "poisson table",
+                poisson,
+                wgpu::BufferUsages::empty(),
+            )?)
+        } else {
+            None
+        };
+        let mut entries = vec![entry(0, &info_buf), entry(9, &out)];
+        if let Some(p) = &poisson_buf {
+            entries.push(entry(8, p));
+        }
+        let bind = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("probe"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        });
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(n.div_ceil(64).max(1), 1, 1);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        Ok(out)
+    })??;
+    Ok(bytemuck::pod_collect_to_vec(&read_back(gpu, &out)?))
+}

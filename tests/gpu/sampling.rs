@@ -1,0 +1,515 @@
+//! Distribution ray tracing: sample patterns (through probe kernels running the shader's own
+//! sampling code), sampler error against a reference, soft shadows against the analytic
+//! visible fraction of a sphere light, spotlight falloff, adaptive sampling.
+
+use crate::common::*;
+use crate::gpu;
+use prism::Prepared;
+use prism::gpu::flatten::{FrameSettings, sampling_features, scene_info};
+use prism::render::{Accumulation, RenderOptions};
+use prism::scene::{FilterKind, SamplerKind};
+use std::sync::OnceLock;
+
+fn parse(text: &str) -> prism::scene::Scene {
+    let dir = repo_path("scenes");
+    prism::scene::parse_str(text, &dir.join("test.toml"), &dir).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs the shader's `pattern_point` and `pixel_sample` for samples 0..n of one pixel.
+fn pattern(
+    sampler: SamplerKind,
+    filter: FilterKind,
+    spp: u32,
+    pixel: (u32, u32),
+    n: u32,
+) -> Option<(Vec<[f32; 4]>, f32)> {
+    let gpu = gpu()?;
+    let prepared = Prepared::new(parse("[camera]\nwidth = 8\nheight = 8\n"));
+    let frame = FrameSettings {
+        width: 8,
+        height: 8,
+        seed: 3,
+        spp,
+        sampler,
+        filter,
+        adaptive_min_spp: 8,
+        adaptive_threshold: 0.01,
+    };
+    let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
+    let (table, eps) = prism::sampling::poisson_disk(spp, 3);
+    let body = format!(
+        "fn probe(i: u32) -> vec4f {{
+            let pixel = vec2u({}u, {}u);
+            var rng = rng_new(pixel, i, scene_info.seed);
+            let u = rng_next4(&rng);
+            return vec4f(pattern_point(pixel, i, u.xy), pixel_sample(pixel, i, u.xy));
+        }}",
+        pixel.0, pixel.1
+    );
+    let out = prism::render::probe::probe(
+        gpu,
+        sampling_features(sampler, filter),
+        &info,
+        &table,
+        &body,
+        n,
+    )
+    .expect("probe");
+    Some((out, eps))
+}
+
+#[test]
+fn center_sampler_hits_exactly_the_pixel_centre() {
+    let Some((out, _)) = pattern(SamplerKind::Center, FilterKind::Gaussian, 16, (2, 7), 16) else {
+        return;
+    };
+    assert!(out.iter().all(|p| p[2] == 0.5 && p[3] == 0.5), "{out:?}");
+}
+
+#[test]
+fn jittered_puts_exactly_one_sample_in_each_stratum() {
+    for spp in [16u32, 20, 7] {
+        let Some((out, _)) = pattern(SamplerKind::Jittered, FilterKind::Box, spp, (3, 5), spp)
+        else {
+            return;
+        };
+        let (nx, ny) = prism::sampling::strata(spp);
+        let mut seen = vec![0; spp as usize];
+        for p in &out {
+            assert!((0.0..1.0).contains(&p[0]) && (0.0..1.0).contains(&p[1]));
+            let cell = (p[0] * nx as f32) as u32 + nx * (p[1] * ny as f32) as u32;
+            seen[cell as usize] += 1;
+        }
+        assert!(seen.iter().all(|&s| s == 1), "spp {spp}: {seen:?}");
+    }
+}
+
+#[test]
+fn grid_sampler_uses_sub_pixel_centres() {
+    let Some((out, _)) = pattern(SamplerKind::Grid, FilterKind::Box, 9, (1, 1), 9) else {
+        return;
+    };
+    let mut cells: Vec<(u32, u32)> = out
+        .iter()
+        .map(|p| ((p[0] * 3.0) as u32, (p[1] * 3.0) as u32))
+        .collect();
+    for (p, c) in out.iter().zip(&cells) {
+        assert_eq!(p[0], (c.0 as f32 + 0.5) / 3.0);
+        assert_eq!(p[1], (c.1 as f32 + 0.5) / 3.0);
+    }
+    cells.sort();
+    cells.dedup();
+    assert_eq!(cells.len(), 9);
+}
+
+#[test]
+fn poisson_pattern_in_the_shader_keeps_its_minimum_distance() {
+    for spp in [16u32, 64] {
+        for pixel in [(0, 0), (5, 2)] {
+            let Some((out, eps)) = pattern(SamplerKind::Poisson, FilterKind::Box, spp, pixel, spp)
+            else {
+                return;
+            };
+            for i in 0..out.len() {
+                for j in 0..i {
+                    let d = prism::sampling::toroidal_distance(
+                        [out[i][0], out[i][1]],
+                        [out[j][0], out[j][1]],
+                    );
+                    // The per-pixel shift adds one rounding per coordinate.
+                    assert!(d >= eps - 1e-6, "spp {spp} pixel {pixel:?}: {d} < {eps}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn filters_have_their_stated_spread() {
+    // Per-axis variance of the offset from the pixel centre: tent on [-1, 1] has 1/6; the
+    // radial Gaussian (σ 0.5, truncated at 1.5) has E[r²]/2 = σ²(1 − 4.5 e^-4.5 / (1 − e^-4.5)).
+    let n = 8192;
+    let e = (-4.5f64).exp();
+    for (filter, expected) in [
+        (FilterKind::Tent, 1.0 / 6.0),
+        (FilterKind::Gaussian, 0.25 * (1.0 - 4.5 * e / (1.0 - e))),
+        (FilterKind::Box, 1.0 / 12.0),
+    ] {
+        let Some((out, _)) = pattern(SamplerKind::Random, filter, 16, (4, 4), n) else {
+            return;
+        };
+        let var = out
+            .iter()
+            .map(|p| ((p[2] as f64 - 0.5).powi(2) + (p[3] as f64 - 0.5).powi(2)) / 2.0)
+            .sum::<f64>()
+            / n as f64;
+        assert!(
+            (var / expected - 1.0).abs() < 0.05,
+            "{filter:?}: variance {var}, expected {expected}"
+        );
+    }
+}
+
+/// Edge-heavy and flat elsewhere: ambient light only, so every pixel's integrand is
+/// piecewise constant and the error is pure edge aliasing.
+const EDGES: &str = r#"
+    [camera]
+    position = [0, 0, 8]
+    look_at = [0, 0, 0]
+    fov_deg = 40
+    [materials.a]
+    ambient = [1.0, 0.9, 0.2]
+    [materials.b]
+    ambient = [0.1, 0.4, 1.0]
+    [[objects]]
+    type = "box"
+    rotate = [10, 20, 35]
+    scale = [0.9, 0.25, 0.5]
+    material = "a"
+    [[objects]]
+    type = "sphere"
+    center = [-1.6, 1.2, 0]
+    radius = 0.7
+    material = "b"
+    [[objects]]
+    type = "sphere"
+    center = [1.5, -1.3, 0]
+    radius = 0.5
+    material = "b"
+    [[objects]]
+    type = "box"
+    translate = [1.4, 1.4, -1]
+    rotate = [0, 0, 17]
+    scale = [0.6, 0.08, 0.3]
+    material = "a"
+    [[lights]]
+    type = "ambient"
+"#;
+
+const EDGE_SIZE: u32 = 48;
+
+fn render_edges(
+    sampler: SamplerKind,
+    spp: u32,
+    seed: u32,
+    adaptive_threshold: f32,
+) -> Option<Accumulation> {
+    let gpu = gpu()?;
+    let prepared = Prepared::new(parse(EDGES));
+    let options = RenderOptions {
+        width: EDGE_SIZE,
+        height: EDGE_SIZE,
+        spp,
+        seed,
+        sampler,
+        adaptive_threshold,
+        adaptive_min_spp: 8,
+        ..RenderOptions::from_scene(&prepared.scene)
+    };
+    Some(
+        prepared
+            .render(gpu, &options, &mut |_, _| {})
+            .expect("render"),
+    )
+}
+
+/// 1024 jittered samples per pixel: its error is far below the 16-spp errors compared.
+fn reference() -> Option<&'static Vec<[f32; 3]>> {
+    static REF: OnceLock<Option<Vec<[f32; 3]>>> = OnceLock::new();
+    REF.get_or_init(|| render_edges(SamplerKind::Jittered, 1024, 999, 1.0).map(|a| a.mean()))
+        .as_ref()
+}
+
+#[test]
+fn stratified_samplers_beat_random_at_equal_spp() {
+    let Some(reference) = reference() else { return };
+    for seed in [1, 2, 3] {
+        let rmse =
+            |s| prism::metrics::rmse(&render_edges(s, 16, seed, 1.0).unwrap().mean(), reference);
+        let (random, jittered, poisson, grid) = (
+            rmse(SamplerKind::Random),
+            rmse(SamplerKind::Jittered),
+            rmse(SamplerKind::Poisson),
+            rmse(SamplerKind::Grid),
+        );
+        eprintln!(
+            "seed {seed}, 16 spp RMSE: random {random:.5}, jittered {jittered:.5}, poisson {poisson:.5}, grid {grid:.5}"
+        );
+        assert!(
+            jittered < 0.85 * random,
+            "seed {seed}: jittered {jittered} vs random {random}"
+        );
+        assert!(
+            poisson < 0.85 * random,
+            "seed {seed}: poisson {poisson} vs random {random}"
+        );
+    }
+}
+
+#[test]
+fn adaptive_spends_rays_on_edges_and_saves_rays_for_equal_error() {
+    let Some(reference) = reference() else { return };
+    let adaptive = render_edges(SamplerKind::Adaptive, 256, 4, 0.02).unwrap();
+    let adaptive_rmse = prism::metrics::rmse(&adaptive.mean(), reference);
+
+    // Flat pixels (all four neighbours equal in the reference) against edge pixels.
+    let n = EDGE_SIZE as usize;
+    let (mut flat, mut edge) = (Vec::new(), Vec::new());
+    for y in 1..n - 1 {
+        for x in 1..n - 1 {
+            let c = reference[y * n + x];
+            let same = [(0, 1), (2, 1), (1, 0), (1, 2)]
+                .iter()
+                .all(|(dx, dy)| reference[(y + dy - 1) * n + x + dx - 1] == c);
+            let spp = adaptive.sum[y * n + x][3] as f64;
+            if same { flat.push(spp) } else { edge.push(spp) }
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "adaptive: RMSE {adaptive_rmse:.5}, {} camera rays, mean spp flat {:.1} edge {:.1}",
+        adaptive.rays.camera,
+        mean(&flat),
+        mean(&edge)
+    );
+    assert!(mean(&edge) > 3.0 * mean(&flat));
+
+    // The cheapest uniform (random, same pattern as adaptive) render reaching its error.
+    let mut uniform = None;
+    for spp in [8, 16, 32, 64, 128, 256] {
+        let u = render_edges(SamplerKind::Random, spp, 4, 1.0).unwrap();
+        let e = prism::metrics::rmse(&u.mean(), reference);
+        eprintln!(
+            "uniform random {spp} spp: RMSE {e:.5}, {} camera rays",
+            u.rays.camera
+        );
+        if e <= adaptive_rmse {
+            uniform = Some(u.rays.camera);
+            break;
+        }
+    }
+    let uniform =
+        uniform.expect("uniform sampling never reached the adaptive error within 256 spp");
+    let ratio = uniform as f64 / adaptive.rays.camera as f64;
+    eprintln!("uniform / adaptive rays at equal RMSE: {ratio:.2}");
+    assert!(ratio > 1.5, "adaptive saves too little: {ratio}");
+}
+
+/// Light disk of radius 2 at height 10 above x = 0; a thin occluder covers x < 0 at
+/// height 2; a camera under the occluder sees a row of ground points y = 0, z = 0.
+const PENUMBRA: &str = r#"
+    [camera]
+    position = [0, 1, 0]
+    look_at = [0, 0, 0]
+    up = [0, 0, -1]
+    fov_deg = 2.8
+    width = 41
+    height = 1
+    [render]
+    sampler = "center"
+    [materials.ground]
+    diffuse = [1, 1, 1]
+    [[objects]]
+    type = "plane"
+    material = "ground"
+    [[objects]]
+    type = "box"
+    translate = [-20, 2, 0]
+    scale = [20, 0.0005, 20]
+    [[lights]]
+    type = "sphere"
+    position = [0, 10, 0]
+    radius = 2
+    rays = 100
+"#;
+
+/// Fraction of the light's facing disk visible from ground point (x, 0, 0).
+fn analytic_visible_fraction(x: f64) -> f64 {
+    let (l, r, h) = (glam::DVec2::new(0.0, 10.0), 2.0, 2.0);
+    let p = glam::DVec2::new(x, 0.0);
+    let n = (l - p).normalize();
+    let t = glam::DVec2::new(n.y, -n.x);
+    // Where a ray from p through a disk point at coordinate a (along t) crosses y = h.
+    let crossing = |a: f64| {
+        let q = l + a * t;
+        p.x + (q.x - p.x) * (h - p.y) / (q.y - p.y)
+    };
+    // The edge's image on the disk: solve crossing(a) = 0 (monotonic in a) by bisection.
+    let (mut lo, mut hi) = (-10.0 * r, 10.0 * r);
+    let increasing = crossing(hi) > crossing(lo);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if (crossing(mid) > 0.0) == increasing {
+            hi = mid
+        } else {
+            lo = mid
+        }
+    }
+    let c = 0.5 * (lo + hi) / r;
+    // Visible: disk points whose crossing is at x > 0, the side of increasing a if `increasing`.
+    let beyond = |d: f64| {
+        let d = d.clamp(-1.0, 1.0);
+        (d.acos() - d * (1.0 - d * d).sqrt()) / std::f64::consts::PI
+    };
+    if increasing {
+        beyond(c)
+    } else {
+        1.0 - beyond(c)
+    }
+}
+
+#[test]
+fn soft_shadow_matches_analytic_visible_fraction() {
+    let Some(gpu) = gpu() else { return };
+    let prepared = Prepared::new(parse(PENUMBRA));
+    let mut options = RenderOptions::from_scene(&prepared.scene);
+    options.spp = 64;
+    let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+    let mean = acc.mean();
+    let tan_half = (2.8f64 / 2.0).to_radians().tan();
+    let mut in_penumbra = 0;
+    let mut worst: f64 = 0.0;
+    for i in 0..41 {
+        let x = (2.0 * (i as f64 + 0.5) / 41.0 - 1.0) * tan_half * 41.0;
+        let to_light = glam::DVec3::new(-x, 10.0, 0.0);
+        let unshadowed = to_light.y / to_light.length();
+        let measured = mean[i][0] as f64 / unshadowed;
+        let expected = analytic_visible_fraction(x);
+        // 6400 shadow rays per pixel: the binomial bound sqrt(f(1-f)/6400) is at most
+        // 0.00625 (stratification only lowers it); 0.01 is 1.6 times that.
+        worst = worst.max((measured - expected).abs());
+        assert!(
+            (measured - expected).abs() < 0.01,
+            "x = {x:.3}: visible {measured:.4}, analytic {expected:.4}"
+        );
+        in_penumbra += (expected > 0.05 && expected < 0.95) as usize;
+    }
+    eprintln!(
+        "penumbra: {in_penumbra} of 41 points inside, largest |visible − analytic| {worst:.4}"
+    );
+    assert!(
+        in_penumbra >= 10,
+        "only {in_penumbra} points in the penumbra"
+    );
+}
+
+#[test]
+fn sphere_light_of_radius_zero_is_the_point_light() {
+    let Some(gpu) = gpu() else { return };
+    let sphere = PENUMBRA.replace("radius = 2\n", "radius = 0\n");
+    let point = PENUMBRA.replace(
+        "type = \"sphere\"\n    position = [0, 10, 0]\n    radius = 2\n    rays = 100",
+        "type = \"point\"\n    position = [0, 10, 0]",
+    );
+    assert_ne!(point, PENUMBRA);
+    let render = |text: &str| {
+        let prepared = Prepared::new(parse(text));
+        prepared
+            .render(
+                gpu,
+                &RenderOptions::from_scene(&prepared.scene),
+                &mut |_, _| {},
+            )
+            .unwrap()
+    };
+    let (a, b) = (render(&sphere), render(&point));
+    assert_eq!(a.sum, b.sum);
+    assert_eq!(a.rays, b.rays);
+}
+
+fn spot_scene(light: &str) -> String {
+    format!(
+        r#"
+        [camera]
+        position = [0, 4, 0]
+        look_at = [0, 0, 0]
+        up = [0, 0, -1]
+        fov_deg = 80
+        width = 31
+        height = 31
+        [render]
+        sampler = "center"
+        spp = 1
+        [materials.grey]
+        diffuse = [0.5, 0.5, 0.5]
+        [[objects]]
+        type = "plane"
+        material = "grey"
+        [[lights]]
+        type = "spot"
+        position = [0, 4, 0]
+        direction = [0, -1, 0]
+        intensity = 2
+        {light}
+    "#
+    )
+}
+
+/// cos of the angle from the vertical of the ground point under pixel (x, y).
+fn pixel_cos(x: usize, y: usize) -> f64 {
+    let tan_half = 40f64.to_radians().tan();
+    let sx = (2.0 * (x as f64 + 0.5) / 31.0 - 1.0) * tan_half;
+    let sy = (1.0 - 2.0 * (y as f64 + 0.5) / 31.0) * tan_half;
+    1.0 / (1.0 + sx * sx + sy * sy).sqrt()
+}
+
+fn render_spot(light: &str) -> Option<Vec<[f32; 3]>> {
+    let gpu = gpu()?;
+    let prepared = Prepared::new(parse(&spot_scene(light)));
+    Some(
+        prepared
+            .render(
+                gpu,
+                &RenderOptions::from_scene(&prepared.scene),
+                &mut |_, _| {},
+            )
+            .unwrap()
+            .mean(),
+    )
+}
+
+#[test]
+fn spotlight_falloff_is_cos_to_the_power_m() {
+    let Some(img) = render_spot("exponent = 8") else {
+        return;
+    };
+    let mut worst: f64 = 0.0;
+    for y in 0..31 {
+        for x in 0..31 {
+            let c = pixel_cos(x, y);
+            // Lambert (cos) times the spot term (L·S)^8, for a light at the camera.
+            let expected = 0.5 * 2.0 * c * c.powi(8);
+            worst = worst.max((img[y * 31 + x][0] as f64 - expected).abs() / expected);
+        }
+    }
+    assert!(worst < 1e-4, "relative error {worst}");
+}
+
+#[test]
+fn hard_cone_is_one_inside_and_zero_outside() {
+    let Some(img) = render_spot("cone_deg = 15") else {
+        return;
+    };
+    let (mut inside, mut outside) = (0, 0);
+    for y in 0..31 {
+        for x in 0..31 {
+            let angle = pixel_cos(x, y).acos().to_degrees();
+            let v = img[y * 31 + x][0] as f64;
+            if angle < 14.5 {
+                let expected = 0.5 * 2.0 * pixel_cos(x, y);
+                assert!(
+                    (v - expected).abs() / expected < 1e-4,
+                    "inside at {angle}°: {v} vs {expected}"
+                );
+                inside += 1;
+            } else if angle > 15.5 {
+                assert_eq!(v, 0.0, "outside at {angle}°");
+                outside += 1;
+            }
+        }
+    }
+    assert!(
+        inside > 20 && outside > 100,
+        "{inside} inside, {outside} outside"
+    );
+}
