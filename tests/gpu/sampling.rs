@@ -369,11 +369,11 @@ fn soft_shadow_matches_analytic_visible_fraction() {
     let tan_half = (2.8f64 / 2.0).to_radians().tan();
     let mut in_penumbra = 0;
     let mut worst: f64 = 0.0;
-    for i in 0..41 {
+    for (i, pixel) in mean.iter().enumerate() {
         let x = (2.0 * (i as f64 + 0.5) / 41.0 - 1.0) * tan_half * 41.0;
         let to_light = glam::DVec3::new(-x, 10.0, 0.0);
         let unshadowed = to_light.y / to_light.length();
-        let measured = mean[i][0] as f64 / unshadowed;
+        let measured = pixel[0] as f64 / unshadowed;
         let expected = analytic_visible_fraction(x);
         // 6400 shadow rays per pixel: the binomial bound sqrt(f(1-f)/6400) is at most
         // 0.00625 (stratification only lowers it); 0.01 is 1.6 times that.
