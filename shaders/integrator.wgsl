@@ -15,19 +15,25 @@ struct Dispatch {
 // Per pixel: (sum of r, g, b, sample count) and (sum of r^2, g^2, b^2, unused).
 @group(0) @binding(2) var<storage, read_write> accum_sum: array<vec4f>;
 @group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;
-// (low, high) u32 pairs: camera rays, shadow rays, secondary rays, NaN/Inf samples.
-@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>, 8>;
+// (low, high) u32 pairs: camera, shadow and secondary rays, NaN/Inf samples, pruned and
+// dropped branches; then the largest branch weight and leaf-weight sum as f32 bits.
+@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>, 14>;
 
 const COUNT_CAMERA: u32 = 0u;
 const COUNT_SHADOW: u32 = 1u;
 const COUNT_SECONDARY: u32 = 2u;
 const COUNT_NAN: u32 = 3u;
+const COUNT_PRUNED: u32 = 4u;
+const COUNT_DROPPED: u32 = 5u;
+const COUNTS: u32 = 6u;
 
-var<workgroup> workgroup_counts: array<atomic<u32>, 4>;
+var<workgroup> workgroup_counts: array<atomic<u32>, 8>;
 
-// Ray counts of one thread, flushed once per dispatch.
+// Counts of one thread, flushed once per dispatch. Maxima are non-negative f32 bits.
 struct RayCounts {
-    n: array<u32, 4>,
+    n: array<u32, 6>,
+    max_branch_weight: u32,
+    max_weight_sum: u32,
 }
 
 fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
@@ -58,15 +64,203 @@ fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<funct
         }
 //#endif
         let visible = light_visibility(light, origin, l, distance, rng, counts);
-        if visible <= 0.0 {
+        if max3(visible) <= 0.0 {
             continue;
         }
-        c += light.radiance * (light_attenuation(light, distance) * spot * visible) * phong_reflectance(m, ns, l, v);
+        c += light.radiance * visible * (light_attenuation(light, distance) * spot) * phong_reflectance(m, ns, l, v);
     }
 //#endif
     return c;
 }
 
+fn max3(v: vec3f) -> f32 {
+    return max(max(v.x, v.y), v.z);
+}
+
+//#if reflection || transparency
+// The media a ray is inside, innermost last (material ids), for n1/n2 and absorption.
+struct Media {
+    ids: vec4u,
+    count: u32,
+}
+
+fn media_top(media: Media) -> u32 {
+    if media.count == 0u {
+        return NONE;
+    }
+    return media.ids[media.count - 1u];
+}
+
+fn media_ior(media: Media) -> f32 {
+    let top = media_top(media);
+    return select(materials[top].ior, 1.0, top == NONE);
+}
+
+// Enters material `id` (push) or, if the ray is inside it already, leaves it (remove).
+fn media_toggle(media: Media, id: u32) -> Media {
+    var out = media;
+    for (var i = 0u; i < media.count; i++) {
+        if media.ids[i] == id {
+            for (var k = i; k + 1u < media.count; k++) {
+                out.ids[k] = media.ids[k + 1u];
+            }
+            out.count = media.count - 1u;
+            return out;
+        }
+    }
+    if media.count < MEDIA_DEPTH {
+        out.ids[media.count] = id;
+        out.count = media.count + 1u;
+    }
+    return out;
+}
+
+// A secondary ray waiting on the stack, with the weight its radiance counts with.
+struct PendingRay {
+    ray: Ray,
+    weight: vec3f,
+    depth: u32,
+    media: Media,
+}
+
+// Pushes `r` unless it is lighter than `min_weight` (pruned). On a full stack the lightest
+// of the pending rays and `r` is dropped, so the image only loses the least it can.
+fn push_branch(stack: ptr<function, array<PendingRay, RAY_STACK_SIZE>>, sp: ptr<function, u32>, r: PendingRay, counts: ptr<function, RayCounts>) -> bool {
+    let w = max3(r.weight);
+    if w <= 0.0 {
+        return false;
+    }
+    if w < scene_info.min_weight {
+        (*counts).n[COUNT_PRUNED] += 1u;
+        return false;
+    }
+    (*counts).max_branch_weight = max((*counts).max_branch_weight, bitcast<u32>(w));
+    if *sp < scene_info.ray_stack_limit {
+        (*stack)[*sp] = r;
+        *sp += 1u;
+        return true;
+    }
+    (*counts).n[COUNT_DROPPED] += 1u;
+    var lightest = 0u;
+    for (var i = 1u; i < *sp; i++) {
+        if max3((*stack)[i].weight) < max3((*stack)[lightest].weight) {
+            lightest = i;
+        }
+    }
+    if max3((*stack)[lightest].weight) < w {
+        (*stack)[lightest] = r;
+        return true;
+    }
+    return false;
+}
+
+// Whitted ray tree, iteratively: a node adds alpha * local light and pushes its reflected
+// and transmitted rays; a node at max_depth adds its full local light instead (so depth 0
+// is exactly the direct-lighting render).
+fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
+    var stack: array<PendingRay, RAY_STACK_SIZE>;
+    var start: Media;
+    if scene_info.camera_medium != NONE {
+        start.ids.x = scene_info.camera_medium;
+        start.count = 1u;
+    }
+    stack[0] = PendingRay(camera, vec3f(1.0), 0u, start);
+    var sp = 1u;
+    var color = vec3f(0.0);
+    // Sum of the weights with which light reaches the camera: pruned and dropped branches
+    // are simply missing from it, so it stays <= 1 whenever splitting conserves weight.
+    var weight_sum = 0.0;
+    loop {
+        if sp == 0u {
+            break;
+        }
+        sp -= 1u;
+        let r = stack[sp];
+        (*counts).n[select(COUNT_SECONDARY, COUNT_CAMERA, r.depth == 0u)] += 1u;
+        let hit = traverse(r.ray, 0.0, F32_MAX, false);
+        var w = r.weight;
+//#if absorption
+        let medium = media_top(r.media);
+        if medium != NONE {
+            // Beer-Lambert along the segment just travelled inside the medium.
+            let sigma = materials[medium].absorption;
+            w *= exp(-min(sigma * hit.t, vec3f(80.0)));
+        }
+//#endif
+        if hit.prim == NONE {
+            color += w * scene_info.background;
+            weight_sum += max3(w);
+            continue;
+        }
+        let s = surface_at(r.ray, hit);
+        let m = materials[s.material];
+        let local = direct_light(s, r.ray, rng, counts);
+        if r.depth >= scene_info.max_depth {
+            color += w * local;
+            weight_sum += max3(w);
+            continue;
+        }
+        color += w * m.alpha * local;
+        weight_sum += max3(w) * m.alpha;
+
+        let d = r.ray.direction;
+        // Normals facing the side the ray came from.
+        let front = dot(s.ng, d) < 0.0;
+        let ng = select(-s.ng, s.ng, front);
+        var ns = select(-s.ns, s.ns, front);
+        if dot(ns, d) >= 0.0 {
+            ns = ng;
+        }
+        var w_reflect = w * m.reflectivity;
+        var w_transmit = vec3f(0.0);
+        var t_dir = d;
+        var t_media = r.media;
+//#if transparency
+        if m.alpha < 1.0 {
+            let w_t = w * (1.0 - m.alpha);
+            t_media = media_toggle(r.media, s.material);
+            var eta = 1.0;
+            var n1 = 1.0;
+            var n2 = 1.0;
+//#if refraction
+            n1 = media_ior(r.media);
+            n2 = media_ior(t_media);
+            eta = n1 / n2;
+//#endif
+            if eta == 1.0 {
+                w_transmit = w_t * m.transmission;
+            } else {
+//#if refraction
+                let refracted = refract_direction(d, ns, eta);
+                var f = 1.0;
+                if refracted.w >= 0.0 {
+                    t_dir = refracted.xyz;
+                    f = 0.0;
+//#if fresnel
+                    f = fresnel_reflectance(m.fresnel, n1, n2, clamp(-dot(d, ns), 0.0, 1.0), refracted.w);
+//#endif
+                }
+                // Total internal reflection gives all of the transmitted weight to the mirror ray.
+                w_reflect += w_t * f;
+                w_transmit = w_t * (1.0 - f) * m.transmission;
+//#endif
+            }
+        }
+//#endif
+        // Transmission goes on top, so it is traced first (it usually carries more weight).
+        var r_dir = reflect(d, ns);
+        if dot(r_dir, ng) <= 0.0 {
+            r_dir = reflect(d, ng);
+        }
+        let reflected = PendingRay(Ray(offset_ray_origin(s.p, ng), r_dir), w_reflect, r.depth + 1u, r.media);
+        let transmitted = PendingRay(Ray(offset_ray_origin(s.p, -ng), t_dir), w_transmit, r.depth + 1u, t_media);
+        push_branch(&stack, &sp, reflected, counts);
+        push_branch(&stack, &sp, transmitted, counts);
+    }
+    (*counts).max_weight_sum = max((*counts).max_weight_sum, bitcast<u32>(weight_sum));
+    return color;
+}
+//#else
 fn radiance(ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
     (*counts).n[COUNT_CAMERA] += 1u;
     let hit = traverse(ray, 0.0, F32_MAX, false);
@@ -75,6 +269,7 @@ fn radiance(ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>)
     }
     return direct_light(surface_at(ray, hit), ray, rng, counts);
 }
+//#endif
 
 //#if sampler_adaptive
 // The adaptive sampler's stopping rule: the standard error of the pixel mean, in its
@@ -132,13 +327,17 @@ fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_i
     if all(gid.xy < dispatch.tile_size) && pixel.x < scene_info.width && pixel.y < scene_info.height {
         render_pixel(pixel, &counts);
     }
-    for (var k = 0u; k < 4u; k++) {
+    for (var k = 0u; k < COUNTS; k++) {
         if counts.n[k] != 0u {
             atomicAdd(&workgroup_counts[k], counts.n[k]);
         }
     }
+    atomicMax(&workgroup_counts[6], counts.max_branch_weight);
+    atomicMax(&workgroup_counts[7], counts.max_weight_sum);
     workgroupBarrier();
-    if local < 4u {
+    if local < COUNTS {
         add_counter(local, atomicLoad(&workgroup_counts[local]));
+    } else if local < COUNTS + 2u {
+        atomicMax(&counters[2u * COUNTS + local - COUNTS], atomicLoad(&workgroup_counts[local]));
     }
 }

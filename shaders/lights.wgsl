@@ -44,8 +44,40 @@ fn spot_factor(light: Light, from_light: vec3f) -> f32 {
 }
 //#endif
 
-// Fraction of the light seen from `origin` (1 or 0 for a hard shadow).
-fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> f32 {
+// Transmittance of a shadow ray: 0 or 1, or with transmissive shadows the product of the
+// transmission filters of the surfaces it passes (refraction does not bend shadow rays).
+fn shadow_transmittance(origin: vec3f, dir: vec3f, distance: f32) -> vec3f {
+//#if transmissive_shadows
+    var t = vec3f(1.0);
+    var o = origin;
+    var remaining = distance;
+    for (var i = 0u; i < 16u; i++) {
+        let ray = Ray(o, dir);
+        let hit = traverse(ray, 0.0, remaining, false);
+        if hit.prim == NONE {
+            return t;
+        }
+        let s = surface_at(ray, hit);
+        let m = materials[s.material];
+        if (m.flags & MATERIAL_TRANSMISSIVE_SHADOWS) == 0u {
+            return vec3f(0.0);
+        }
+        t *= (1.0 - m.alpha) * m.transmission;
+        if max(max(t.x, t.y), t.z) <= 0.0 {
+            return t;
+        }
+        let behind = select(s.ng, -s.ng, dot(s.ng, dir) < 0.0);
+        o = offset_ray_origin(s.p, behind);
+        remaining = length(origin + dir * distance - o);
+    }
+    return vec3f(0.0);
+//#else
+    return select(vec3f(0.0), vec3f(1.0), traverse(Ray(origin, dir), 0.0, distance, true).prim == NONE);
+//#endif
+}
+
+// Fraction of the light seen from `origin`, per channel (1 or 0 for an opaque hard shadow).
+fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
 //#if soft_shadows
     if light.radius > 0.0 {
         // Orthonormal basis of the disk facing the shading point (Duff et al., JCGT 6(1) 2017).
@@ -56,7 +88,7 @@ fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: p
         let t2 = vec3f(b, s + l.y * l.y * a, -l.y);
         let nx = light.strata_x;
         let ny = light.shadow_rays / nx;
-        var unblocked = 0u;
+        var seen = vec3f(0.0);
         var u = vec4f(0.0);
         for (var i = 0u; i < light.shadow_rays; i++) {
             if (i & 1u) == 0u {
@@ -69,13 +101,11 @@ fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: p
             let to_target = target_point - origin;
             let reach = length(to_target);
             (*counts).n[COUNT_SHADOW] += 1u;
-            if traverse(Ray(origin, to_target / reach), 0.0, reach, true).prim == NONE {
-                unblocked += 1u;
-            }
+            seen += shadow_transmittance(origin, to_target / reach, reach);
         }
-        return f32(unblocked) / f32(light.shadow_rays);
+        return seen / f32(light.shadow_rays);
     }
 //#endif
     (*counts).n[COUNT_SHADOW] += 1u;
-    return select(0.0, 1.0, traverse(Ray(origin, l), 0.0, distance, true).prim == NONE);
+    return shadow_transmittance(origin, l, distance);
 }

@@ -29,6 +29,10 @@ struct SceneInfo {
     adaptive_threshold: f32,
     aperture: f32,
     focus_distance: f32,
+    max_depth: u32,
+    min_weight: f32,
+    camera_medium: u32,
+    ray_stack_limit: u32,
 }
 
 @group(0) @binding(0) var<uniform> scene_info: SceneInfo;

@@ -63,6 +63,9 @@ enum Command {
         /// Reconstruction filter: box, tent or gaussian.
         #[arg(long)]
         filter: Option<prism::scene::FilterKind>,
+        /// Reflection/refraction bounces (0: no secondary rays).
+        #[arg(long)]
+        max_depth: Option<u32>,
         /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
         #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
         aov: Vec<String>,
@@ -161,6 +164,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             full_shader,
             sampler,
             filter,
+            max_depth,
             aov,
         } => {
             let args = RenderArgs {
@@ -175,6 +179,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 full_shader,
                 sampler,
                 filter,
+                max_depth,
                 aov: &aov,
             };
             render(&args, &gpu_options)
@@ -268,6 +273,7 @@ struct RenderArgs<'a> {
     full_shader: bool,
     sampler: Option<prism::scene::SamplerKind>,
     filter: Option<prism::scene::FilterKind>,
+    max_depth: Option<u32>,
     aov: &'a [String],
 }
 
@@ -315,6 +321,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.full_shader = args.full_shader;
     options.sampler = args.sampler.unwrap_or(options.sampler);
     options.filter = args.filter.unwrap_or(options.filter);
+    options.max_depth = args.max_depth.unwrap_or(options.max_depth);
     options.validate()?;
     let spp_image = match args.aov {
         [] => None,
@@ -414,6 +421,10 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             "rays_by_kind": image.rays,
             "mrays_per_s": mrays,
             "nan_samples": image.rays.nan_samples,
+            "max_depth": options.max_depth,
+            "pruned_branches": image.rays.pruned_branches,
+            "dropped_branches": image.rays.dropped_branches,
+            "rays_per_pixel": rays as f64 / (image.width as f64 * image.height as f64),
             "adapter": gpu.adapter_name(),
             "bvh_nodes": prepared.gpu.bvh_stats.nodes,
             "bvh_depth": prepared.gpu.bvh_stats.depth,

@@ -65,6 +65,10 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/materials/phong.wgsl"),
     ),
     (
+        "materials/dielectric.wgsl",
+        include_str!("../shaders/materials/dielectric.wgsl"),
+    ),
+    (
         "integrator.wgsl",
         include_str!("../shaders/integrator.wgsl"),
     ),
@@ -99,7 +103,11 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
             if has(Feature::PointLights) {
                 list.push("lights.wgsl");
             }
-            list.extend(["materials/phong.wgsl", "integrator.wgsl"]);
+            list.push("materials/phong.wgsl");
+            if has(Feature::Refraction) || has(Feature::Fresnel) {
+                list.push("materials/dielectric.wgsl");
+            }
+            list.push("integrator.wgsl");
         }
         Kernel::Trace => list.push("trace_api.wgsl"),
     }
@@ -127,17 +135,33 @@ fn header(features: Features, kernel: Kernel) -> String {
 
 /// Sampler, filter and light-flag codes, from their Rust tables.
 fn shared_codes() -> String {
-    use crate::gpu::layout::{FILTER_CODES, LIGHT_HARD_CONE, LIGHT_SPOT, SAMPLER_CODES};
+    use crate::gpu::layout::{
+        FILTER_CODES, FRESNEL_CODES, LIGHT_HARD_CONE, LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS,
+        MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES,
+    };
     let mut out = String::new();
-    for (name, value) in SAMPLER_CODES {
-        out.push_str(&format!("const SAMPLER_{name}: u32 = {value}u;\n"));
+    let tables = [
+        ("SAMPLER", &SAMPLER_CODES[..]),
+        ("FILTER", &FILTER_CODES[..]),
+        ("FRESNEL", &FRESNEL_CODES[..]),
+    ];
+    for (prefix, table) in tables {
+        for (name, value) in table {
+            out.push_str(&format!("const {prefix}_{name}: u32 = {value}u;\n"));
+        }
     }
-    for (name, value) in FILTER_CODES {
-        out.push_str(&format!("const FILTER_{name}: u32 = {value}u;\n"));
+    for (name, value) in [
+        ("LIGHT_SPOT", LIGHT_SPOT),
+        ("LIGHT_HARD_CONE", LIGHT_HARD_CONE),
+        (
+            "MATERIAL_TRANSMISSIVE_SHADOWS",
+            MATERIAL_TRANSMISSIVE_SHADOWS,
+        ),
+        ("RAY_STACK_SIZE", RAY_STACK_SIZE),
+        ("MEDIA_DEPTH", MEDIA_DEPTH),
+    ] {
+        out.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }
-    out.push_str(&format!(
-        "const LIGHT_SPOT: u32 = {LIGHT_SPOT}u;\nconst LIGHT_HARD_CONE: u32 = {LIGHT_HARD_CONE}u;\n"
-    ));
     out
 }
 

@@ -53,6 +53,10 @@ fn expected() -> Vec<Expected> {
                 ambient,
                 alpha,
                 reflectivity,
+                fresnel,
+                transmission,
+                flags,
+                absorption,
                 _pad
             ]
         ),
@@ -106,6 +110,10 @@ fn expected() -> Vec<Expected> {
                 adaptive_threshold,
                 aperture,
                 focus_distance,
+                max_depth,
+                min_weight,
+                camera_medium,
+                ray_stack_limit,
             ]
         ),
         fields!(

@@ -9,17 +9,21 @@ use prism::shader::{Kernel, assemble, validate};
 fn covering_set() -> Vec<Features> {
     let mut sets = vec![Features::default(), Features::all()];
     for f in Feature::ALL {
-        let alone = Features::default().with(f).with(Feature::Triangles);
-        let alone = if f == Feature::VertexNormals {
-            alone
-        } else {
-            Features::default().with(f)
-        };
+        // The feature with what it builds on, and everything but the feature.
+        let mut alone = Features::default().with(f);
+        let mut need = f.requires();
+        while let Some(r) = need {
+            alone.insert(r);
+            need = r.requires();
+        }
         sets.push(alone);
-        let without: Features = Feature::ALL.into_iter().filter(|g| *g != f).collect();
+        let without: Features = Feature::ALL
+            .into_iter()
+            .filter(|g| *g != f && g.requires() != Some(f))
+            .collect();
         sets.push(without);
     }
-    sets.retain(|s| s.is_consistent());
+    assert!(sets.iter().all(|s| s.is_consistent()));
     sets
 }
 

@@ -1,5 +1,6 @@
-// Phong materials (GpuMaterial): ambient + diffuse + specular. reflectivity, alpha and ior
-// are read by the secondary-ray stages.
+// Phong materials (GpuMaterial): ambient + diffuse + specular for the local term;
+// reflectivity, alpha, ior, transmission, absorption and fresnel drive the secondary rays
+// (integrator.wgsl, materials/dielectric.wgsl).
 
 struct Material {
     diffuse: vec3f,
@@ -9,6 +10,10 @@ struct Material {
     ambient: vec3f,
     alpha: f32,
     reflectivity: vec3f,
+    fresnel: u32,
+    transmission: vec3f,
+    flags: u32,
+    absorption: vec3f,
     _pad: f32,
 }
 

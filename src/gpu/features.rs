@@ -24,11 +24,22 @@ pub enum Feature {
     SamplerAdaptive,
     FilterTent,
     FilterGaussian,
+    /// Mirror reflection rays (a material with reflectivity > 0).
+    Reflection,
+    /// Transparency rays (a material with alpha < 1) and the medium stack.
+    Transparency,
+    /// Snell refraction (a transparent material with ior ≠ 1, or a camera medium).
+    Refraction,
+    Fresnel,
+    /// Beer–Lambert absorption inside media.
+    Absorption,
+    /// Shadow rays that pass through transmissive materials.
+    TransmissiveShadows,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 17] = [
+    pub const ALL: [Feature; 23] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -46,6 +57,12 @@ impl Feature {
         Feature::SamplerAdaptive,
         Feature::FilterTent,
         Feature::FilterGaussian,
+        Feature::Reflection,
+        Feature::Transparency,
+        Feature::Refraction,
+        Feature::Fresnel,
+        Feature::Absorption,
+        Feature::TransmissiveShadows,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -68,14 +85,23 @@ impl Feature {
             Feature::SamplerAdaptive => "sampler_adaptive",
             Feature::FilterTent => "filter_tent",
             Feature::FilterGaussian => "filter_gaussian",
+            Feature::Reflection => "reflection",
+            Feature::Transparency => "transparency",
+            Feature::Refraction => "refraction",
+            Feature::Fresnel => "fresnel",
+            Feature::Absorption => "absorption",
+            Feature::TransmissiveShadows => "transmissive_shadows",
         }
     }
 
     /// Features that only make sense together with another one.
-    fn requires(self) -> Option<Feature> {
+    pub fn requires(self) -> Option<Feature> {
         match self {
             Feature::VertexNormals => Some(Feature::Triangles),
-            Feature::SoftShadows | Feature::SpotLights => Some(Feature::PointLights),
+            Feature::SoftShadows | Feature::SpotLights | Feature::TransmissiveShadows => {
+                Some(Feature::PointLights)
+            }
+            Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
             _ => None,
         }
     }

@@ -3,7 +3,7 @@
 use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
-use crate::scene::{FilterKind, Light, SamplerKind, Scene, ShapeKind};
+use crate::scene::{FilterKind, FresnelKind, Light, SamplerKind, Scene, ShapeKind};
 use glam::{DAffine3, DVec3, Vec3};
 
 /// The scene as the GPU sees it. Buffers that a scene's features do not need are empty and
@@ -123,6 +123,36 @@ pub fn scene_features(scene: &Scene) -> Features {
     if scene.camera.aperture > 0.0 {
         f.insert(Feature::DepthOfField);
     }
+    for m in &scene.materials {
+        if m.reflectivity.max_element() > 0.0 {
+            f.insert(Feature::Reflection);
+        }
+        if m.transmits() {
+            f.insert(Feature::Transparency);
+            if m.ior != 1.0 || scene.camera.medium.is_some() {
+                f.insert(Feature::Refraction);
+            }
+            if m.fresnel != FresnelKind::None {
+                f.insert(Feature::Fresnel);
+            }
+            if m.absorption.max_element() > 0.0 {
+                f.insert(Feature::Absorption);
+            }
+            if m.transmissive_shadows && f.contains(Feature::PointLights) {
+                f.insert(Feature::TransmissiveShadows);
+            }
+        }
+    }
+    if let Some(medium) = scene.camera.medium {
+        let m = &scene.materials[medium as usize];
+        f.insert(Feature::Transparency);
+        if m.ior != 1.0 {
+            f.insert(Feature::Refraction);
+        }
+        if m.absorption.max_element() > 0.0 {
+            f.insert(Feature::Absorption);
+        }
+    }
     f
 }
 
@@ -239,6 +269,21 @@ pub fn flatten(scene: &Scene) -> GpuScene {
             ambient: m.ambient.to_array(),
             alpha: m.alpha,
             reflectivity: m.reflectivity.to_array(),
+            fresnel: code(
+                &FRESNEL_CODES,
+                match m.fresnel {
+                    FresnelKind::None => "none",
+                    FresnelKind::Exact => "exact",
+                    FresnelKind::Schlick => "schlick",
+                },
+            ),
+            transmission: m.transmission.to_array(),
+            flags: if m.transmissive_shadows {
+                MATERIAL_TRANSMISSIVE_SHADOWS
+            } else {
+                0
+            },
+            absorption: m.absorption.to_array(),
             _pad: 0.0,
         })
         .collect();
@@ -328,6 +373,10 @@ pub struct FrameSettings {
     pub filter: FilterKind,
     pub adaptive_min_spp: u32,
     pub adaptive_threshold: f32,
+    pub max_depth: u32,
+    pub min_weight: f32,
+    /// Pending rays the shader may keep at once (1..=`RAY_STACK_SIZE`).
+    pub ray_stack_limit: u32,
 }
 
 fn code(table: &[(&str, u32)], name: &str) -> u32 {
@@ -377,5 +426,9 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
         adaptive_threshold: frame.adaptive_threshold,
         aperture: scene.camera.aperture as f32,
         focus_distance: scene.camera.focus_distance as f32,
+        max_depth: frame.max_depth,
+        min_weight: frame.min_weight,
+        camera_medium: scene.camera.medium.unwrap_or(NONE),
+        ray_stack_limit: frame.ray_stack_limit.clamp(1, RAY_STACK_SIZE),
     }
 }

@@ -81,8 +81,25 @@ pub struct GpuMaterial {
     pub ambient: [f32; 3],      // 32
     pub alpha: f32,             // 44
     pub reflectivity: [f32; 3], // 48
-    pub _pad: f32,              // 60
+    /// `FRESNEL_*` code of dielectric.wgsl.
+    pub fresnel: u32, // 60
+    /// Filter of transmitted rays and transmissive shadows.
+    pub transmission: [f32; 3], // 64
+    /// `MATERIAL_*` flag bits.
+    pub flags: u32, // 76
+    /// Beer–Lambert σa per unit length.
+    pub absorption: [f32; 3], // 80
+    pub _pad: f32,              // 92
 }
+
+/// Material flag: shadow rays pass through, filtered by the transmission.
+pub const MATERIAL_TRANSMISSIVE_SHADOWS: u32 = 1;
+/// Fresnel codes (`GpuMaterial::fresnel`).
+pub const FRESNEL_CODES: [(&str, u32); 3] = [("NONE", 0), ("EXACT", 1), ("SCHLICK", 2)];
+/// Capacity of the shader's pending-ray stack (a render may ask for less).
+pub const RAY_STACK_SIZE: u32 = 12;
+/// Media a ray can be nested in at once (glass in water in ...).
+pub const MEDIA_DEPTH: u32 = 4;
 
 /// `Light` in lights.wgsl: point, sphere and spot lights in one record.
 #[repr(C)]
@@ -168,6 +185,13 @@ pub struct GpuSceneInfo {
     /// Thin-lens radius (0: pinhole) and the distance in focus along the view direction.
     pub aperture: f32, // 152
     pub focus_distance: f32,       // 156
+    /// Reflection/refraction bounces; 0: direct light only.
+    pub max_depth: u32, // 160
+    pub min_weight: f32,           // 164
+    /// Material whose medium the camera is in, or `NONE`.
+    pub camera_medium: u32, // 168
+    /// Pending rays kept at once (≤ `RAY_STACK_SIZE`); fuller stacks drop the lightest.
+    pub ray_stack_limit: u32, // 172
 }
 
 /// `Dispatch` in integrator.wgsl: which tile and which samples one dispatch renders.
@@ -219,9 +243,11 @@ pub struct GpuTraceParams {
     pub _pad: u32,      // 12
 }
 
-/// Counters the render kernel adds to, as (low, high) u32 pairs: camera rays, shadow rays,
-/// secondary rays, samples dropped for being NaN/Inf.
-pub const COUNTER_WORDS: usize = 8;
+/// Counters the render kernel adds to: (low, high) u32 pairs for camera rays, shadow rays,
+/// secondary rays, NaN/Inf samples, branches pruned by weight, branches dropped from a full
+/// stack; then the largest branch weight and the largest per-camera-ray sum of leaf weights
+/// as f32 bits (non-negative floats order like their bits).
+pub const COUNTER_WORDS: usize = 14;
 
 impl GpuHit {
     /// What a ray that hits nothing reports.

@@ -41,6 +41,9 @@ pub fn trace(
         filter: FilterKind::Box,
         adaptive_min_spp: 2,
         adaptive_threshold: 1.0,
+        max_depth: 0,
+        min_weight: 0.0,
+        ray_stack_limit: 1,
     };
     let info = scene_info(scene, gpu_scene, &frame);
     let mut hits = Vec::with_capacity(rays.len());

@@ -27,6 +27,12 @@ pub struct RenderOptions {
     pub seed: u32,
     pub sampler: SamplerKind,
     pub filter: FilterKind,
+    /// Reflection/refraction bounces; 0 traces only camera and shadow rays.
+    pub max_depth: u32,
+    /// Branches whose weight falls below this are left out (and counted).
+    pub min_weight: f32,
+    /// Pending secondary rays kept at once (at most `RAY_STACK_SIZE`, the default).
+    pub ray_stack_limit: u32,
     pub adaptive_min_spp: u32,
     pub adaptive_threshold: f32,
     /// Side of the square tiles one dispatch covers.
@@ -45,6 +51,9 @@ impl RenderOptions {
             spp: scene.render.spp,
             seed: scene.render.seed,
             sampler: scene.render.sampler,
+            max_depth: scene.render.max_depth,
+            min_weight: scene.render.min_weight,
+            ray_stack_limit: crate::gpu::layout::RAY_STACK_SIZE,
             filter: scene.render.filter,
             adaptive_min_spp: scene.render.adaptive_min_spp,
             adaptive_threshold: scene.render.adaptive_threshold,
@@ -77,6 +86,9 @@ impl RenderOptions {
             filter: self.filter,
             adaptive_min_spp: self.adaptive_min_spp,
             adaptive_threshold: self.adaptive_threshold,
+            max_depth: self.max_depth,
+            min_weight: self.min_weight,
+            ray_stack_limit: self.ray_stack_limit,
         }
     }
 
@@ -87,6 +99,12 @@ impl RenderOptions {
                 "width, height, spp and tile size must be at least 1".into(),
             ));
         }
+        if self.max_depth > crate::scene::MAX_DEPTH {
+            return Err(Error::Usage(format!(
+                "max depth must be at most {}",
+                crate::scene::MAX_DEPTH
+            )));
+        }
         if self.sampler == SamplerKind::Grid {
             crate::scene::check_grid_spp(self.spp).map_err(Error::Usage)?;
         }
@@ -94,13 +112,21 @@ impl RenderOptions {
     }
 }
 
-/// Rays traced, by kind, and samples dropped for being NaN/Inf.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+/// Rays traced, by kind, samples dropped for being NaN/Inf, and the ray-tree bookkeeping.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct RayCounts {
     pub camera: u64,
     pub shadow: u64,
     pub secondary: u64,
     pub nan_samples: u64,
+    /// Secondary rays left out because their weight fell below `min_weight`.
+    pub pruned_branches: u64,
+    /// Secondary rays dropped because the pending-ray stack was full (the lightest goes).
+    pub dropped_branches: u64,
+    /// Largest weight (channel) of any secondary ray.
+    pub max_branch_weight: f32,
+    /// Largest sum, over one camera ray, of the weights of its tree's leaves.
+    pub max_weight_sum: f32,
 }
 
 impl RayCounts {
@@ -294,6 +320,10 @@ pub fn render(
             shadow: wide(1),
             secondary: wide(2),
             nan_samples: wide(3),
+            pruned_branches: wide(4),
+            dropped_branches: wide(5),
+            max_branch_weight: f32::from_bits(counters[12]),
+            max_weight_sum: f32::from_bits(counters[13]),
         },
         seconds,
         dispatches: total as u32,

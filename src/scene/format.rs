@@ -42,6 +42,8 @@ pub struct CameraDesc {
     pub aperture: Option<Spanned<f64>>,
     /// Distance of the plane in focus (default: camera to look_at).
     pub focus_distance: Option<Spanned<f64>>,
+    /// Name of the material whose medium the camera sits in (e.g. under water).
+    pub medium: Option<Spanned<String>>,
 }
 
 /// `[render]`: how many samples, which seed, what a miss sees.
@@ -58,6 +60,10 @@ pub struct RenderDesc {
     pub adaptive_threshold: Option<Spanned<f64>>,
     /// Adaptive sampler: samples every pixel gets before its error is estimated.
     pub adaptive_min_spp: Option<Spanned<u32>>,
+    /// Maximum reflection/refraction bounces; 0 traces no secondary rays.
+    pub max_depth: Option<Spanned<u32>>,
+    /// Secondary rays whose weight (largest channel) falls below this are left out.
+    pub min_weight: Option<Spanned<f64>>,
 }
 
 /// Where in the pixel the samples go.
@@ -101,6 +107,25 @@ pub struct MaterialDesc {
     pub reflectivity: Option<Spanned<Vec3Desc>>,
     pub alpha: Option<Spanned<f64>>,
     pub ior: Option<Spanned<f64>>,
+    /// Colour filter of the transparency/refraction ray and of transmissive shadows.
+    pub transmission: Option<Spanned<Vec3Desc>>,
+    /// Beer–Lambert absorption coefficient σa per unit length inside the material.
+    pub absorption: Option<Spanned<Vec3Desc>>,
+    pub fresnel: Option<FresnelKind>,
+    /// Shadow rays pass through the material, filtered by its transmission.
+    pub transmissive_shadows: Option<bool>,
+}
+
+/// How reflection and transmission split at a dielectric boundary.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FresnelKind {
+    /// The material's reflectivity and alpha alone decide.
+    None,
+    /// Exact dielectric Fresnel equations.
+    Exact,
+    /// Schlick's approximation.
+    Schlick,
 }
 
 /// The kinds of `[[objects]]`.

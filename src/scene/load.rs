@@ -1,8 +1,8 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    CameraDesc, FilterKind, LightDesc, LightKind, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc,
-    SamplerKind, ScaleDesc, SceneFile, Vec3Desc,
+    CameraDesc, FilterKind, FresnelKind, LightDesc, LightKind, MaterialDesc, ObjectDesc,
+    ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, Vec3Desc,
 };
 use super::mesh::load_obj;
 use super::{Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot};
@@ -12,6 +12,9 @@ use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
+
+/// Deepest reflection/refraction tree the renderer accepts.
+pub const MAX_DEPTH: u32 = 16;
 
 /// Most shadow rays one light may fire per shadow test.
 pub const MAX_SHADOW_RAYS: u32 = 1024;
@@ -146,6 +149,16 @@ impl Ctx<'_> {
             materials.push(self.material(desc.get_ref(), name)?);
         }
 
+        let mut camera = camera;
+        if let Some(m) = &file.camera.medium {
+            let id = *material_ids.get(m.get_ref()).ok_or_else(|| {
+                self.error(
+                    m.span(),
+                    format!("camera.medium: unknown material {:?}", m.get_ref()),
+                )
+            })?;
+            camera.medium = Some(id);
+        }
         let mut shapes = Vec::new();
         let mut meshes = Vec::new();
         let mut dropped_triangles = 0;
@@ -287,6 +300,7 @@ impl Ctx<'_> {
             fov_y_deg,
             aperture,
             focus_distance,
+            medium: None,
             width: side(&c.width, "camera.width")?,
             height: side(&c.height, "camera.height")?,
         })
@@ -324,7 +338,25 @@ impl Ctx<'_> {
             }
             Some(m) => *m.get_ref(),
         };
+        let max_depth = match &r.max_depth {
+            None => 3,
+            Some(d) if *d.get_ref() > MAX_DEPTH => {
+                return Err(self.error(
+                    d.span(),
+                    format!("render.max_depth: expected 0..={MAX_DEPTH}"),
+                ));
+            }
+            Some(d) => *d.get_ref(),
+        };
         Ok(RenderSettings {
+            max_depth,
+            min_weight: self.number_or(
+                &r.min_weight,
+                "render.min_weight",
+                1e-3,
+                |x| (0.0..1.0).contains(&x),
+                "a number in [0, 1)",
+            )? as f32,
             spp,
             seed: r.seed.unwrap_or(0),
             background: self.colour_or(&r.background, "render.background", Vec3::ZERO)?,
@@ -365,6 +397,10 @@ impl Ctx<'_> {
                 "a number in [0, 1]",
             )? as f32,
             ior: self.number_or(&m.ior, &what("ior"), 1.0, |x| x > 0.0, "a number > 0")? as f32,
+            transmission: self.colour_or(&m.transmission, &what("transmission"), d.transmission)?,
+            absorption: self.colour_or(&m.absorption, &what("absorption"), d.absorption)?,
+            fresnel: m.fresnel.unwrap_or(FresnelKind::None),
+            transmissive_shadows: m.transmissive_shadows.unwrap_or(false),
         })
     }
 

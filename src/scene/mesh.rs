@@ -134,5 +134,6 @@ fn from_mtl(m: &tobj::Material) -> Material {
         reflectivity: Vec3::ZERO,
         alpha: finite_or(m.dissolve, 1.0, 0.0, 1.0),
         ior: finite_or(m.optical_density, 1.0, 1e-3, 10.0),
+        ..d
     }
 }

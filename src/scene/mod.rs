@@ -5,8 +5,8 @@ pub mod format;
 mod load;
 mod mesh;
 
-pub use format::{FilterKind, SamplerKind};
-pub use load::{MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str};
+pub use format::{FilterKind, FresnelKind, SamplerKind};
+pub use load::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str};
 
 use glam::{DAffine3, DVec3, Vec3};
 
@@ -24,6 +24,8 @@ pub struct Camera {
     pub aperture: f64,
     /// Distance along the view direction that is in focus.
     pub focus_distance: f64,
+    /// Material index of the medium the camera is in, if not air.
+    pub medium: Option<u32>,
 }
 
 impl Camera {
@@ -50,10 +52,15 @@ pub struct RenderSettings {
     pub adaptive_threshold: f32,
     /// Adaptive sampler: samples before the first error estimate (≥ 2).
     pub adaptive_min_spp: u32,
+    /// Bounces of reflection/refraction; 0 is direct lighting only.
+    pub max_depth: u32,
+    /// Branches lighter than this (largest channel) are left out.
+    pub min_weight: f32,
 }
 
-/// A Phong material. `reflectivity`, `alpha` and `ior` are carried to the GPU for the
-/// secondary-ray stages.
+/// A Phong material with Whitted-style secondary rays: a node's colour is
+/// `alpha · local + reflectivity · reflected + (1 − alpha) · transmission · transmitted`, the
+/// transmitted ray refracted by Snell's law when `ior` differs from the medium's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
     pub diffuse: Vec3,
@@ -67,6 +74,18 @@ pub struct Material {
     pub alpha: f32,
     /// Refractive index, > 0.
     pub ior: f32,
+    pub transmission: Vec3,
+    /// Beer–Lambert σa per unit length.
+    pub absorption: Vec3,
+    pub fresnel: FresnelKind,
+    pub transmissive_shadows: bool,
+}
+
+impl Material {
+    /// Whether rays pass into the material (its medium matters).
+    pub fn transmits(&self) -> bool {
+        self.alpha < 1.0
+    }
 }
 
 impl Default for Material {
@@ -80,6 +99,10 @@ impl Default for Material {
             reflectivity: Vec3::ZERO,
             alpha: 1.0,
             ior: 1.0,
+            transmission: Vec3::ONE,
+            absorption: Vec3::ZERO,
+            fresnel: FresnelKind::None,
+            transmissive_shadows: false,
         }
     }
 }

@@ -148,9 +148,20 @@ fn specialised_and_full_shader_render_the_same_image() {
             path.display()
         );
         assert!(worst <= 1e-5, "{}: {worst}", path.display());
+        // The weight maxima are only tracked by shaders with secondary rays.
+        let traced = |r: prism::render::RayCounts| {
+            (
+                r.camera,
+                r.shadow,
+                r.secondary,
+                r.nan_samples,
+                r.pruned_branches,
+                r.dropped_branches,
+            )
+        };
         assert_eq!(
-            special.rays,
-            full.rays,
+            traced(special.rays),
+            traced(full.rays),
             "{}: different rays traced",
             path.display()
         );

@@ -34,6 +34,9 @@ fn pattern(
         filter,
         adaptive_min_spp: 8,
         adaptive_threshold: 0.01,
+        max_depth: 0,
+        min_weight: 0.0,
+        ray_stack_limit: 1,
     };
     let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
     let (table, eps) = prism::sampling::poisson_disk(spp, 3);
