@@ -180,7 +180,13 @@ pub fn assemble(features: Features, kernel: Kernel) -> String {
 /// Tests use it to hold single shader functions to their CPU formulas.
 pub fn assemble_probe(features: Features, body: &str) -> String {
     let mut out = header(features, Kernel::Render);
-    for name in ["common.wgsl", "rng.wgsl", "scene.wgsl", "samplers.wgsl"] {
+    for name in [
+        "common.wgsl",
+        "rng.wgsl",
+        "scene.wgsl",
+        "samplers.wgsl",
+        "materials/dielectric.wgsl",
+    ] {
         out.push_str(&format!("\n// ---- {name} ----\n"));
         out.push_str(&preprocess(source(name), name, features));
     }
@@ -190,6 +196,7 @@ pub fn assemble_probe(features: Features, body: &str) -> String {
         "\n@group(0) @binding(9) var<storage, read_write> probe_out: array<vec4f>;\n\
          @compute @workgroup_size(64, 1, 1)\n\
          fn probe_main(@builtin(global_invocation_id) gid: vec3u) {\n\
+         \x20   _ = scene_info.width;\n\
          \x20   if gid.x < arrayLength(&probe_out) {\n\
          \x20       probe_out[gid.x] = probe(gid.x);\n\
          \x20   }\n\

@@ -8,6 +8,7 @@ mod cli;
 mod golden;
 mod render;
 mod sampling;
+mod secondary;
 mod trace;
 
 use prism::render::{Gpu, GpuOptions};
