@@ -17,6 +17,7 @@
 
 pub mod bench;
 pub mod bvh;
+pub mod converge;
 pub mod error;
 pub mod gpu;
 pub mod metrics;

@@ -63,6 +63,12 @@ enum Command {
         /// Reconstruction filter: box, tent or gaussian.
         #[arg(long)]
         filter: Option<prism::scene::FilterKind>,
+        /// Keep adding passes until the estimated RMSE is at most this (--spp is the cap).
+        #[arg(long)]
+        target_error: Option<f32>,
+        /// Keep adding passes until this many seconds have passed (--spp is the cap).
+        #[arg(long)]
+        time_limit: Option<f64>,
         /// Reflection/refraction bounces (0: no secondary rays).
         #[arg(long)]
         max_depth: Option<u32>,
@@ -79,6 +85,47 @@ enum Command {
     },
     /// List the GPU adapters, their limits and features.
     Info,
+    /// Error against time: render at 1, 2, 4, ... spp per sampler against a reference and
+    /// write DIR/convergence.csv and DIR/convergence.png.
+    Converge {
+        scene: PathBuf,
+        /// Linear EXR reference; rendered (and saved to DIR/reference.exr) when absent.
+        #[arg(long)]
+        reference: Option<PathBuf>,
+        /// Samples per pixel of a rendered reference (jittered).
+        #[arg(long, default_value_t = 4096)]
+        reference_spp: u32,
+        /// Comma-separated samplers.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "random,jittered,poisson,adaptive"
+        )]
+        samplers: Vec<prism::scene::SamplerKind>,
+        /// Largest sample count (powers of two from 1).
+        #[arg(long, default_value_t = 256)]
+        max_spp: u32,
+        #[arg(long)]
+        width: Option<u32>,
+        #[arg(long)]
+        height: Option<u32>,
+        #[arg(long, default_value = "convergence")]
+        out: PathBuf,
+    },
+    /// Compare two images (PNG or EXR); exit status 1 when the difference passes the threshold.
+    Diff {
+        a: PathBuf,
+        b: PathBuf,
+        /// rmse (lower is closer) or psnr in dB (higher is closer).
+        #[arg(long, default_value = "rmse")]
+        metric: prism::metrics::Metric,
+        /// Fail (exit 1) when rmse is above, or psnr below, this value.
+        #[arg(long)]
+        threshold: Option<f64>,
+        /// Write a per-pixel error image.
+        #[arg(long)]
+        heatmap: Option<PathBuf>,
+    },
     /// Benchmarks: specialised vs full shader (compile and render time).
     Bench {
         /// Scenes to measure.
@@ -102,6 +149,10 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if let Some(failed) = e.downcast_ref::<DiffFailed>() {
+                eprintln!("{failed}");
+                return ExitCode::from(1);
+            }
             match e.downcast_ref::<Error>() {
                 // Library errors carry their whole story (path, position, cause) already.
                 Some(lib) => {
@@ -131,6 +182,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     };
     match cli.command {
         Command::Info => info(&gpu_options),
+        Command::Converge {
+            scene,
+            reference,
+            reference_spp,
+            samplers,
+            max_spp,
+            width,
+            height,
+            out,
+        } => converge(&ConvergeArgs {
+            scene: &scene,
+            reference: reference.as_deref(),
+            reference_spp,
+            samplers: &samplers,
+            max_spp,
+            width,
+            height,
+            out: &out,
+            gpu_options: &gpu_options,
+        }),
+        Command::Diff {
+            a,
+            b,
+            metric,
+            threshold,
+            heatmap,
+        } => diff(&a, &b, metric, threshold, heatmap.as_deref()),
         Command::Bench {
             scenes,
             size,
@@ -166,6 +244,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             filter,
             max_depth,
             aov,
+            target_error,
+            time_limit,
         } => {
             let args = RenderArgs {
                 scene_path: &scene,
@@ -181,6 +261,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 filter,
                 max_depth,
                 aov: &aov,
+                target_error,
+                time_limit,
             };
             render(&args, &gpu_options)
         }
@@ -217,6 +299,161 @@ fn info(options: &GpuOptions) -> anyhow::Result<()> {
         );
         println!("  max_texture_dimension_2d {}", l.max_texture_dimension_2d);
         println!("  features {:?}", a.features);
+    }
+    Ok(())
+}
+
+struct ConvergeArgs<'a> {
+    scene: &'a Path,
+    reference: Option<&'a Path>,
+    reference_spp: u32,
+    samplers: &'a [prism::scene::SamplerKind],
+    max_spp: u32,
+    width: Option<u32>,
+    height: Option<u32>,
+    out: &'a Path,
+    gpu_options: &'a GpuOptions,
+}
+
+fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
+    let prepared = Prepared::new(prism::scene::load(args.scene)?);
+    let gpu = Gpu::new(args.gpu_options)?;
+    let mut base = RenderOptions::from_scene(&prepared.scene);
+    base.width = args.width.unwrap_or(base.width);
+    base.height = args.height.unwrap_or(base.height);
+    std::fs::create_dir_all(args.out).map_err(|e| Error::Io {
+        path: args.out.to_path_buf(),
+        source: e,
+    })?;
+    let reference = match args.reference {
+        Some(path) => {
+            let (w, h, pixels) = prism::output::read_image(path)?;
+            if (w, h) != (base.width, base.height) {
+                return Err(Error::Usage(format!(
+                    "{}: the reference is {w}x{h}, the study renders {}x{}",
+                    path.display(),
+                    base.width,
+                    base.height
+                ))
+                .into());
+            }
+            pixels
+        }
+        None => {
+            eprintln!(
+                "rendering the reference at {} spp (jittered)...",
+                args.reference_spp
+            );
+            let options = RenderOptions {
+                spp: args.reference_spp,
+                sampler: prism::scene::SamplerKind::Jittered,
+                seed: base.seed.wrapping_add(0x5eed),
+                ..base.clone()
+            };
+            let acc = prepared.render(&gpu, &options, &mut |_, _| {})?;
+            let pixels = acc.mean();
+            prism::output::write_image(
+                &args.out.join("reference.exr"),
+                base.width,
+                base.height,
+                &pixels,
+            )?;
+            pixels
+        }
+    };
+    let spps: Vec<u32> = std::iter::successors(Some(1u32), |s| s.checked_mul(2))
+        .take_while(|s| *s <= args.max_spp.max(1))
+        .collect();
+    let rows = prism::converge::converge(
+        &gpu,
+        &prepared,
+        &base,
+        &reference,
+        args.samplers,
+        &spps,
+        &mut |r| {
+            eprintln!(
+                "{:>9} {:>5} spp  {:>8.3} s  RMSE {:.5}  estimated {:.5}",
+                r.sampler, r.spp, r.seconds, r.rmse, r.estimated_rmse
+            );
+        },
+    )?;
+    prism::converge::write_csv(&args.out.join("convergence.csv"), &rows)?;
+    let title = format!(
+        "{}: error against time ({}x{})",
+        args.scene.display(),
+        base.width,
+        base.height
+    );
+    prism::converge::plot(&args.out.join("convergence.png"), &rows, &title)?;
+    println!("| sampler | spp | seconds | RMSE | estimated RMSE | efficiency 1/(MSE·s) |");
+    println!("|---|---:|---:|---:|---:|---:|");
+    for r in rows.iter().filter(|r| [1, 4, 16, 64, 256].contains(&r.spp)) {
+        println!(
+            "| {} | {} | {:.3} | {:.5} | {:.5} | {:.3e} |",
+            r.sampler, r.spp, r.seconds, r.rmse, r.estimated_rmse, r.efficiency
+        );
+    }
+    eprintln!(
+        "wrote {}/convergence.csv and convergence.png",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// A comparison that passed its threshold: exit status 1, with the figure printed.
+#[derive(Debug)]
+struct DiffFailed(String);
+
+impl std::fmt::Display for DiffFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for DiffFailed {}
+
+fn diff(
+    a: &Path,
+    b: &Path,
+    metric: prism::metrics::Metric,
+    threshold: Option<f64>,
+    heatmap: Option<&Path>,
+) -> anyhow::Result<()> {
+    use prism::metrics::{Metric, psnr, rmse};
+    let input = prism::metrics::load_pair(a, b)?;
+    let e = rmse(&input.a, &input.b);
+    let (name, value, over) = match metric {
+        Metric::Rmse => ("RMSE", e, threshold.is_some_and(|t| e > t)),
+        Metric::Psnr => {
+            let p = psnr(&input.a, &input.b, 1.0);
+            ("PSNR", p, threshold.is_some_and(|t| p < t))
+        }
+    };
+    let unit = if metric == Metric::Psnr { " dB" } else { "" };
+    println!(
+        "{name} {value:.6}{unit} ({}x{}, {} values)",
+        input.width, input.height, input.space
+    );
+    if let Some(path) = heatmap {
+        let scale = match (metric, threshold) {
+            (Metric::Rmse, Some(t)) => t as f32 * 4.0,
+            _ => input
+                .a
+                .iter()
+                .zip(&input.b)
+                .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs()))
+                .fold(0.0, f32::max),
+        };
+        let map = prism::metrics::heatmap(&input.a, &input.b, scale);
+        prism::output::write_image(path, input.width, input.height, &map)?;
+    }
+    if over {
+        return Err(DiffFailed(format!(
+            "{name} {value:.6}{unit} is past the threshold {}",
+            threshold.unwrap_or_default()
+        ))
+        .into());
     }
     Ok(())
 }
@@ -261,6 +498,9 @@ fn bench(
     Ok(())
 }
 
+/// The sample cap of a render that stops on --target-error or --time-limit.
+const EARLY_STOP_SPP_CAP: u32 = 1 << 16;
+
 struct RenderArgs<'a> {
     scene_path: &'a Path,
     output: &'a Path,
@@ -275,6 +515,8 @@ struct RenderArgs<'a> {
     filter: Option<prism::scene::FilterKind>,
     max_depth: Option<u32>,
     aov: &'a [String],
+    target_error: Option<f32>,
+    time_limit: Option<f64>,
 }
 
 fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
@@ -322,6 +564,23 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.sampler = args.sampler.unwrap_or(options.sampler);
     options.filter = args.filter.unwrap_or(options.filter);
     options.max_depth = args.max_depth.unwrap_or(options.max_depth);
+    options.target_error = args.target_error;
+    options.time_limit = args.time_limit;
+    if args
+        .target_error
+        .is_some_and(|e| !(e > 0.0 && e.is_finite()))
+    {
+        return Err(Error::Usage("--target-error must be a positive number".into()).into());
+    }
+    if args.time_limit.is_some_and(|t| !(t > 0.0 && t.is_finite())) {
+        return Err(
+            Error::Usage("--time-limit must be a positive number of seconds".into()).into(),
+        );
+    }
+    if (args.target_error.is_some() || args.time_limit.is_some()) && args.spp.is_none() {
+        // With a stop rule the sample count is only a cap.
+        options.spp = EARLY_STOP_SPP_CAP;
+    }
     options.validate()?;
     let spp_image = match args.aov {
         [] => None,
@@ -397,6 +656,12 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         setup_seconds,
         gpu.adapter_name()
     );
+    eprintln!(
+        "estimated RMSE {:.5}, mean {:.1} spp; stopped: {}",
+        image.estimated_rmse,
+        image.mean_spp(),
+        image.stopped_by.describe()
+    );
     if image.rays.nan_samples > 0 {
         eprintln!(
             "warning: {} samples were NaN/Inf and left out of the image",
@@ -412,7 +677,9 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             "spp": options.spp,
             "sampler": options.sampler.name(),
             "filter": options.filter.name(),
-            "mean_spp": image.sum.iter().map(|s| s[3] as f64).sum::<f64>() / image.sum.len() as f64,
+            "mean_spp": image.mean_spp(),
+            "estimated_rmse": image.estimated_rmse,
+            "stopped_by": image.stopped_by,
             "seed": options.seed,
             "seconds": image.seconds,
             "setup_seconds": setup_seconds,

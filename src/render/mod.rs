@@ -8,4 +8,4 @@ pub mod tracer;
 
 pub use device::{Gpu, GpuOptions, list_adapters};
 pub use trace::trace;
-pub use tracer::{Accumulation, RayCounts, RenderOptions, render};
+pub use tracer::{Accumulation, RayCounts, RenderOptions, StopReason, estimated_rmse, render};

@@ -14,6 +14,13 @@ use crate::shader::Kernel;
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
+/// Largest Poisson-disk table; longer renders cycle through it.
+pub const POISSON_TABLE_MAX: u32 = 1024;
+
+/// Target duration of one pass: short enough for stop rules and progress to react and for
+/// no dispatch to run long on a real GPU, long enough that waiting between passes is cheap.
+pub const PASS_SECONDS: f64 = 0.1;
+
 /// Camera samples one dispatch may take (tile pixels × samples), so no single submission
 /// runs long enough to trip a GPU watchdog and the progress bar keeps moving.
 pub const SAMPLES_PER_DISPATCH: u64 = 1 << 18;
@@ -33,6 +40,10 @@ pub struct RenderOptions {
     pub min_weight: f32,
     /// Pending secondary rays kept at once (at most `RAY_STACK_SIZE`, the default).
     pub ray_stack_limit: u32,
+    /// Stop after the first pass whose estimated RMSE is at most this (spp is the cap).
+    pub target_error: Option<f32>,
+    /// Stop after the first pass that ends past this many seconds (spp is the cap).
+    pub time_limit: Option<f64>,
     pub adaptive_min_spp: u32,
     pub adaptive_threshold: f32,
     /// Side of the square tiles one dispatch covers.
@@ -54,6 +65,8 @@ impl RenderOptions {
             max_depth: scene.render.max_depth,
             min_weight: scene.render.min_weight,
             ray_stack_limit: crate::gpu::layout::RAY_STACK_SIZE,
+            target_error: None,
+            time_limit: None,
             filter: scene.render.filter,
             adaptive_min_spp: scene.render.adaptive_min_spp,
             adaptive_threshold: scene.render.adaptive_threshold,
@@ -148,9 +161,42 @@ pub struct Accumulation {
     /// Seconds from the first dispatch to the readback.
     pub seconds: f64,
     pub dispatches: u32,
+    /// Self-estimated RMSE of the image against the converged one (see [`estimated_rmse`]).
+    pub estimated_rmse: f64,
+    pub stopped_by: StopReason,
+    /// Passes rendered (a pass adds the same samples to every tile).
+    pub passes: u32,
+    pub longest_pass_seconds: f64,
+}
+
+/// What ended a render.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Every requested sample was taken.
+    SamplesDone,
+    /// The estimated RMSE fell to the target.
+    TargetError,
+    /// The time limit ran out.
+    TimeLimit,
+}
+
+impl StopReason {
+    pub fn describe(self) -> &'static str {
+        match self {
+            StopReason::SamplesDone => "all samples taken",
+            StopReason::TargetError => "target error reached",
+            StopReason::TimeLimit => "time limit reached",
+        }
+    }
 }
 
 impl Accumulation {
+    /// Samples per pixel, averaged over the image (adaptive and early-stopped renders).
+    pub fn mean_spp(&self) -> f64 {
+        self.sum.iter().map(|s| s[3] as f64).sum::<f64>() / self.sum.len().max(1) as f64
+    }
+
     /// Per-pixel mean radiance (linear RGB); black where no sample survived.
     pub fn mean(&self) -> Vec<[f32; 3]> {
         self.sum
@@ -213,7 +259,10 @@ pub fn render(
             )?;
             // Poisson-disk table: only a shader with that sampler declares the binding.
             let poisson_buf = if shader_features.contains(Feature::SamplerPoisson) {
-                let (table, _) = crate::sampling::poisson_disk(options.spp, options.seed as u64);
+                let (table, _) = crate::sampling::poisson_disk(
+                    options.spp.min(POISSON_TABLE_MAX),
+                    options.seed as u64,
+                );
                 Some(storage(
                     gpu,
                     "poisson table",
@@ -245,25 +294,29 @@ pub fn render(
         scene_buffers.bind_group(gpu, &pipeline, Kernel::Render)
     })?;
 
-    // Samples per dispatch depend only on the tile size, never on where a tile lies, and
-    // samples are added in index order, so the image is the same for any split.
+    // Samples are added to each pixel in index order whatever the split into passes, so
+    // the pass length can follow the measured speed without changing the image.
     let tile = options.tile_size.min(w.max(h));
     let tile_pixels = tile as u64 * tile as u64;
-    let batch = (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, options.spp as u64) as u32;
+    let max_batch = (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, options.spp as u64) as u32;
     let tiles: Vec<(u32, u32)> = (0..h.div_ceil(tile))
         .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
         .collect();
-    let batches = options.spp.div_ceil(batch);
-    let total = batches as u64 * tiles.len() as u64;
+    let total = options.spp as u64 * tiles.len() as u64;
 
     let start = Instant::now();
-    let mut done = 0u64;
-    let mut previous: Option<wgpu::SubmissionIndex> = None;
+    let mut done = 0u32;
+    let mut stopped_by = StopReason::SamplesDone;
+    let mut passes = 0;
+    let mut batch = 1u32;
+    let mut longest_pass = 0.0f64;
+    let mut sample_begin = 0u32;
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    for b in 0..batches {
-        let sample_begin = b * batch;
+    while sample_begin < options.spp {
         let sample_count = batch.min(options.spp - sample_begin);
-        for &(x, y) in &tiles {
+        let pass_start = Instant::now();
+        let mut previous: Option<wgpu::SubmissionIndex> = None;
+        for (k, &(x, y)) in tiles.iter().enumerate() {
             let params = GpuDispatch {
                 tile_origin: [x, y],
                 tile_size: [tile.min(w - x), tile.min(h - y)],
@@ -286,26 +339,59 @@ pub fn render(
                 );
             }
             let index = gpu.queue.submit([encoder.finish()]);
+            done += 1;
             // Keep one dispatch queued behind the running one: the GPU never idles and the
             // host knows how far it has got.
             if let Some(prev) = previous.replace(index) {
-                gpu.device
-                    .poll(wgpu::PollType::Wait {
-                        submission_index: Some(prev),
-                        timeout: None,
-                    })
-                    .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
-                gpu.check_lost()?;
-                done += 1;
-                progress(done, total);
+                wait(gpu, Some(prev))?;
+                progress(
+                    sample_begin as u64 * tiles.len() as u64 + k as u64 * sample_count as u64,
+                    total,
+                );
+            }
+        }
+        wait(gpu, None)?;
+        passes += 1;
+        sample_begin += sample_count;
+        progress(sample_begin as u64 * tiles.len() as u64, total);
+        // Aim the next pass at PASS_SECONDS, growing at most 4x at a time.
+        let pass_seconds = pass_start.elapsed().as_secs_f64();
+        longest_pass = longest_pass.max(pass_seconds);
+        let per_sample = pass_seconds / sample_count as f64;
+        let wanted = (PASS_SECONDS / per_sample.max(1e-9)).floor() as u64;
+        batch = wanted.clamp(1, (4 * sample_count as u64).min(max_batch as u64)) as u32;
+        if sample_begin >= options.spp {
+            break;
+        }
+        if let Some(limit) = options.time_limit {
+            // Stop when the time is up; otherwise size the next pass to end at the limit.
+            let remaining = limit - start.elapsed().as_secs_f64();
+            if remaining <= 0.5 * per_sample {
+                stopped_by = StopReason::TimeLimit;
+                break;
+            }
+            batch = batch.min(((remaining / per_sample).round() as u32).max(1));
+        }
+        if let Some(target) = options.target_error {
+            let sum = bytemuck::pod_collect_to_vec(&read_back(gpu, &sum_buf)?);
+            let sq = bytemuck::pod_collect_to_vec(&read_back(gpu, &sq_buf)?);
+            let estimate = estimated_rmse(&sum, &sq);
+            if estimate <= target as f64 {
+                stopped_by = StopReason::TargetError;
+                break;
+            }
+            // Error falls as 1/√n: do not overshoot the sample count that should reach it.
+            if estimate.is_finite() {
+                let needed = (sample_begin as f64 * (estimate / target as f64).powi(2)).ceil();
+                batch = batch.min(((needed - sample_begin as f64).max(1.0)) as u32);
             }
         }
     }
     if let Some(e) = pollster::block_on(validation.pop()) {
         return Err(Error::Gpu(format!("rendering: {e}")));
     }
-    let sum = read_back(gpu, &sum_buf)?;
-    let sum_sq = read_back(gpu, &sq_buf)?;
+    let sum: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sum_buf)?);
+    let sum_sq: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sq_buf)?);
     let counters: Vec<u32> = bytemuck::pod_collect_to_vec(&read_back(gpu, &counter_buf)?);
     progress(total, total);
     let seconds = start.elapsed().as_secs_f64();
@@ -313,8 +399,9 @@ pub fn render(
     Ok(Accumulation {
         width: w,
         height: h,
-        sum: bytemuck::pod_collect_to_vec(&sum),
-        sum_sq: bytemuck::pod_collect_to_vec(&sum_sq),
+        estimated_rmse: estimated_rmse(&sum, &sum_sq),
+        sum,
+        sum_sq,
         rays: RayCounts {
             camera: wide(0),
             shadow: wide(1),
@@ -326,6 +413,44 @@ pub fn render(
             max_weight_sum: f32::from_bits(counters[13]),
         },
         seconds,
-        dispatches: total as u32,
+        dispatches: done,
+        stopped_by,
+        passes,
+        longest_pass_seconds: longest_pass,
     })
+}
+
+/// Blocks until `submission` (or everything submitted) has finished.
+fn wait(gpu: &Gpu, submission: Option<wgpu::SubmissionIndex>) -> Result<()> {
+    gpu.device
+        .poll(wgpu::PollType::Wait {
+            submission_index: submission,
+            timeout: None,
+        })
+        .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+    gpu.check_lost()
+}
+
+/// The image's RMSE as the samples themselves estimate it: per pixel and channel the
+/// variance of the mean, s²/n with s² the unbiased sample variance, averaged over the
+/// image. Pixels with fewer than two samples carry no estimate and are left out.
+pub fn estimated_rmse(sum: &[[f32; 4]], sum_sq: &[[f32; 4]]) -> f64 {
+    let (mut total, mut count) = (0.0f64, 0usize);
+    for (s, q) in sum.iter().zip(sum_sq) {
+        let n = s[3] as f64;
+        if n < 2.0 {
+            continue;
+        }
+        for c in 0..3 {
+            let mean = s[c] as f64 / n;
+            let variance = ((q[c] as f64 - n * mean * mean) / (n - 1.0)).max(0.0);
+            total += variance / n;
+            count += 1;
+        }
+    }
+    if count == 0 {
+        f64::NAN
+    } else {
+        (total / count as f64).sqrt()
+    }
 }

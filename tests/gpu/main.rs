@@ -5,6 +5,7 @@
 mod common;
 
 mod cli;
+mod convergence;
 mod golden;
 mod render;
 mod sampling;

@@ -1,0 +1,228 @@
+//! Error against run time: renders a scene at increasing sample counts per sampler,
+//! measures each image against a reference, and writes the table and a log-log plot.
+
+use crate::error::{Error, Result};
+use crate::render::{Gpu, RenderOptions};
+use crate::scene::SamplerKind;
+use crate::{Prepared, metrics};
+use std::path::Path;
+
+/// One render of the convergence study.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ConvergeRow {
+    pub sampler: &'static str,
+    pub spp: u32,
+    pub seconds: f64,
+    pub rays: u64,
+    pub rmse: f64,
+    /// mean((x − y)² / (y² + 0.01)): relative MSE with ε = 0.01.
+    pub rel_mse: f64,
+    /// Peak 1.
+    pub psnr: f64,
+    pub estimated_rmse: f64,
+    /// 1 / (MSE · seconds): higher is better.
+    pub efficiency: f64,
+}
+
+/// Relative MSE with the customary ε = 0.01 in the denominator.
+pub fn rel_mse(a: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(reference)
+        .flat_map(|(p, q)| {
+            (0..3)
+                .map(move |c| (p[c] as f64 - q[c] as f64).powi(2) / ((q[c] as f64).powi(2) + 0.01))
+        })
+        .sum();
+    sum / (3 * a.len().max(1)) as f64
+}
+
+/// Renders `prepared` with each sampler at each sample count and measures it.
+pub fn converge(
+    gpu: &Gpu,
+    prepared: &Prepared,
+    base: &RenderOptions,
+    reference: &[[f32; 3]],
+    samplers: &[SamplerKind],
+    spps: &[u32],
+    progress: &mut dyn FnMut(&ConvergeRow),
+) -> Result<Vec<ConvergeRow>> {
+    let mut rows = Vec::new();
+    for &sampler in samplers {
+        for &spp in spps {
+            if sampler == SamplerKind::Grid && crate::scene::check_grid_spp(spp).is_err() {
+                continue;
+            }
+            let options = RenderOptions {
+                sampler,
+                spp,
+                ..base.clone()
+            };
+            // Compile outside the timing: the study measures rendering.
+            prepared.render(
+                gpu,
+                &RenderOptions {
+                    width: 1,
+                    height: 1,
+                    spp: 1,
+                    ..options.clone()
+                },
+                &mut |_, _| {},
+            )?;
+            let acc = prepared.render(gpu, &options, &mut |_, _| {})?;
+            let image = acc.mean();
+            if image.len() != reference.len() {
+                return Err(Error::Usage(
+                    "the reference image has a different size".into(),
+                ));
+            }
+            let rmse = metrics::rmse(&image, reference);
+            let row = ConvergeRow {
+                sampler: sampler.name(),
+                spp,
+                seconds: acc.seconds,
+                rays: acc.rays.total(),
+                rmse,
+                rel_mse: rel_mse(&image, reference),
+                psnr: metrics::psnr(&image, reference, 1.0),
+                estimated_rmse: acc.estimated_rmse,
+                efficiency: 1.0 / (rmse * rmse * acc.seconds),
+            };
+            progress(&row);
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+/// `convergence.csv`: one line per render.
+pub fn write_csv(path: &Path, rows: &[ConvergeRow]) -> Result<()> {
+    let mut text =
+        String::from("sampler,spp,seconds,rays,rmse,rel_mse,psnr,estimated_rmse,efficiency\n");
+    for r in rows {
+        text.push_str(&format!(
+            "{},{},{:.6},{},{:.8},{:.8},{:.4},{:.8},{:.6e}\n",
+            r.sampler,
+            r.spp,
+            r.seconds,
+            r.rays,
+            r.rmse,
+            r.rel_mse,
+            r.psnr,
+            r.estimated_rmse,
+            r.efficiency
+        ));
+    }
+    crate::output::write_atomically(path, |tmp| {
+        std::fs::write(tmp, &text).map_err(|e| Error::io(tmp, e))
+    })
+}
+
+/// Least-squares slope of log(rmse) against log(x) (x: seconds or spp).
+pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let cov: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let var: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
+    cov / var
+}
+
+/// `convergence.png`: RMSE against seconds, log-log, one line per sampler, with a 1/√t
+/// slope for reference.
+pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
+    use plotters::prelude::*;
+    let plot_error = |e: &dyn std::fmt::Display| Error::Output {
+        path: path.to_path_buf(),
+        message: format!("drawing the plot: {e}"),
+    };
+    // ab_glyph needs the font registered once; a second registration is harmless.
+    let _ =
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    let finite: Vec<&ConvergeRow> = rows
+        .iter()
+        .filter(|r| r.rmse > 0.0 && r.seconds > 0.0)
+        .collect();
+    if finite.is_empty() {
+        return Err(Error::Usage(
+            "nothing to plot: no render with a positive error and time".into(),
+        ));
+    }
+    let (t0, t1) = finite.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
+        (a.min(r.seconds), b.max(r.seconds))
+    });
+    let (e0, e1) = finite.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
+        (a.min(r.rmse), b.max(r.rmse))
+    });
+    let width = 900;
+    let height = 600;
+    let mut buffer = vec![0u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_error(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 24))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(
+                (t0 * 0.8..t1 * 1.25).log_scale(),
+                (e0 * 0.8..e1 * 1.25).log_scale(),
+            )
+            .map_err(|e| plot_error(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("render seconds")
+            .y_desc("RMSE vs reference")
+            .label_style(("sans-serif", 16))
+            .draw()
+            .map_err(|e| plot_error(&e))?;
+        let palette = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+        let mut names: Vec<&str> = finite.iter().map(|r| r.sampler).collect();
+        names.dedup();
+        for (k, name) in names.iter().enumerate() {
+            let colour = palette[k % palette.len()];
+            let points: Vec<(f64, f64)> = finite
+                .iter()
+                .filter(|r| r.sampler == *name)
+                .map(|r| (r.seconds, r.rmse))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))
+                .map_err(|e| plot_error(&e))?
+                .label(name.to_string())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(points.iter().map(|p| Circle::new(*p, 3, colour.filled())))
+                .map_err(|e| plot_error(&e))?;
+        }
+        // 1/√t through the first sampler's first point.
+        let anchor = finite[0];
+        let slope: Vec<(f64, f64)> = [t0 * 0.8, t1 * 1.25]
+            .iter()
+            .map(|&t| (t, anchor.rmse * (anchor.seconds / t).sqrt()))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(slope, BLACK.mix(0.4).stroke_width(1)))
+            .map_err(|e| plot_error(&e))?
+            .label("1/√t")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.9))
+            .label_font(("sans-serif", 16))
+            .draw()
+            .map_err(|e| plot_error(&e))?;
+        root.present().map_err(|e| plot_error(&e))?;
+    }
+    let img = image::RgbImage::from_raw(width, height, buffer)
+        .ok_or_else(|| plot_error(&"buffer size"))?;
+    crate::output::write_atomically(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| plot_error(&e))
+    })
+}
