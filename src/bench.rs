@@ -53,11 +53,8 @@ pub fn specialisation(
                     ..gpu_options.clone()
                 })?;
                 let tiny = RenderOptions {
-                    width: 1,
-                    height: 1,
-                    spp: 1,
                     full_shader: full,
-                    ..options.clone()
+                    ..options.warm_up()
                 };
                 let start = Instant::now();
                 prepared.render(&gpu, &tiny, &mut |_, _| {})?;

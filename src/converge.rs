@@ -59,16 +59,7 @@ pub fn converge(
                 ..base.clone()
             };
             // Compile outside the timing: the study measures rendering.
-            prepared.render(
-                gpu,
-                &RenderOptions {
-                    width: 1,
-                    height: 1,
-                    spp: 1,
-                    ..options.clone()
-                },
-                &mut |_, _| {},
-            )?;
+            prepared.render(gpu, &options.warm_up(), &mut |_, _| {})?;
             let acc = prepared.render(gpu, &options, &mut |_, _| {})?;
             let image = acc.mean();
             if image.len() != reference.len() {

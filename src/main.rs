@@ -72,6 +72,15 @@ enum Command {
         /// Reflection/refraction bounces (0: no secondary rays).
         #[arg(long)]
         max_depth: Option<u32>,
+        /// Save the accumulation here periodically, at the end and on Ctrl-C.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Seconds between checkpoint saves.
+        #[arg(long, default_value_t = 60.0)]
+        checkpoint_every: f64,
+        /// Continue the render saved in this checkpoint (same scene and settings).
+        #[arg(long)]
+        resume: Option<PathBuf>,
         /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
         #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
         aov: Vec<String>,
@@ -149,6 +158,9 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if e.downcast_ref::<Interrupted>().is_some() {
+                return ExitCode::from(130);
+            }
             if let Some(failed) = e.downcast_ref::<DiffFailed>() {
                 eprintln!("{failed}");
                 return ExitCode::from(1);
@@ -246,6 +258,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             aov,
             target_error,
             time_limit,
+            checkpoint,
+            checkpoint_every,
+            resume,
         } => {
             let args = RenderArgs {
                 scene_path: &scene,
@@ -263,6 +278,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 aov: &aov,
                 target_error,
                 time_limit,
+                checkpoint: checkpoint.as_deref(),
+                checkpoint_every,
+                resume: resume.as_deref(),
             };
             render(&args, &gpu_options)
         }
@@ -517,6 +535,9 @@ struct RenderArgs<'a> {
     aov: &'a [String],
     target_error: Option<f32>,
     time_limit: Option<f64>,
+    checkpoint: Option<&'a Path>,
+    checkpoint_every: f64,
+    resume: Option<&'a Path>,
 }
 
 fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
@@ -564,6 +585,19 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.sampler = args.sampler.unwrap_or(options.sampler);
     options.filter = args.filter.unwrap_or(options.filter);
     options.max_depth = args.max_depth.unwrap_or(options.max_depth);
+    options.checkpoint = args.checkpoint.map(Path::to_path_buf);
+    options.checkpoint_seconds = args.checkpoint_every.max(0.0);
+    if let Some(path) = args.resume {
+        options.resume = Some(std::sync::Arc::new(
+            prism::render::checkpoint::Checkpoint::load(path)?,
+        ));
+    }
+    // Ctrl-C finishes the current pass, then saves the checkpoint and the image.
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = interrupt.clone();
+    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    options.interrupt = Some(interrupt);
     options.target_error = args.target_error;
     options.time_limit = args.time_limit;
     if args
@@ -606,16 +640,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     }
     // A one-pixel render compiles the pipeline and runs it once: some drivers (lavapipe)
     // compile lazily at the first dispatch, and that belongs to setup, not render time.
-    prepared.render(
-        &gpu,
-        &RenderOptions {
-            width: 1,
-            height: 1,
-            spp: 1,
-            ..options.clone()
-        },
-        &mut |_, _| {},
-    )?;
+    prepared.render(&gpu, &options.warm_up(), &mut |_, _| {})?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
 
     let bar = indicatif::ProgressBar::new(1);
@@ -662,6 +687,17 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         image.mean_spp(),
         image.stopped_by.describe()
     );
+    if image.stopped_by == prism::render::StopReason::Interrupted {
+        eprintln!(
+            "interrupted after {} samples per pixel; image written{}",
+            image.samples_done,
+            if options.checkpoint.is_some() {
+                ", checkpoint saved (continue with --resume)"
+            } else {
+                ""
+            }
+        );
+    }
     if image.rays.nan_samples > 0 {
         eprintln!(
             "warning: {} samples were NaN/Inf and left out of the image",
@@ -712,5 +748,20 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             })
         })?;
     }
+    if image.stopped_by == prism::render::StopReason::Interrupted {
+        return Err(Interrupted.into());
+    }
     Ok(())
 }
+
+/// The render was stopped by Ctrl-C after saving its work: exit status 130, as shells do.
+#[derive(Debug)]
+struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted")
+    }
+}
+
+impl std::error::Error for Interrupted {}

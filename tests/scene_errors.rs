@@ -117,6 +117,19 @@ const CASES: &[Case] = &[
         expect: &["flat.obj: all 1 faces are degenerate"],
     },
     Case {
+        // Found by tests/fuzz.rs: tobj panicked on a colour line with one number.
+        name: "MTL colour with too few numbers",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"m.obj\"\n",
+        files: &[
+            (
+                "m.obj",
+                "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+            ),
+            ("m.mtl", "newmtl a\nKd 0.5\n"),
+        ],
+        expect: &["m.mtl: line 2: `Kd` needs three numbers (r g b)"],
+    },
+    Case {
         name: "OBJ index out of range",
         scene: "[[objects]]\ntype = \"mesh\"\nfile = \"bad.obj\"\n",
         files: &[("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")],

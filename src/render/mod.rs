@@ -1,6 +1,7 @@
 //! Everything that talks to wgpu: the device, scene upload, the render loop, the trace API.
 
 mod buffers;
+pub mod checkpoint;
 pub mod device;
 pub mod probe;
 pub mod trace;

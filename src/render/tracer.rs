@@ -2,6 +2,7 @@
 //! per-pixel running sums; the host reads the sums back at the end.
 
 use super::buffers::{SceneBuffers, entry, read_back, storage};
+use super::checkpoint::{Checkpoint, stable_hash};
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
@@ -11,6 +12,9 @@ use crate::gpu::{Feature, Features};
 use crate::scene::Scene;
 use crate::scene::{FilterKind, SamplerKind};
 use crate::shader::Kernel;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -40,6 +44,13 @@ pub struct RenderOptions {
     pub min_weight: f32,
     /// Pending secondary rays kept at once (at most `RAY_STACK_SIZE`, the default).
     pub ray_stack_limit: u32,
+    /// Continue this saved accumulation (it must come from the same scene and settings).
+    pub resume: Option<Arc<Checkpoint>>,
+    /// Save the accumulation to this file every `checkpoint_seconds` and when stopping.
+    pub checkpoint: Option<PathBuf>,
+    pub checkpoint_seconds: f64,
+    /// Set from outside (Ctrl-C) to stop after the current pass.
+    pub interrupt: Option<Arc<AtomicBool>>,
     /// Stop after the first pass whose estimated RMSE is at most this (spp is the cap).
     pub target_error: Option<f32>,
     /// Stop after the first pass that ends past this many seconds (spp is the cap).
@@ -67,6 +78,10 @@ impl RenderOptions {
             ray_stack_limit: crate::gpu::layout::RAY_STACK_SIZE,
             target_error: None,
             time_limit: None,
+            resume: None,
+            checkpoint: None,
+            checkpoint_seconds: 60.0,
+            interrupt: None,
             filter: scene.render.filter,
             adaptive_min_spp: scene.render.adaptive_min_spp,
             adaptive_threshold: scene.render.adaptive_threshold,
@@ -85,6 +100,42 @@ impl RenderOptions {
             scene
                 .features
                 .union(sampling_features(self.sampler, self.filter))
+        }
+    }
+
+    /// Identifies the samples a render takes: the scene and every setting that changes
+    /// them (the sample count only extends them). Checkpoints and partials carry it.
+    pub fn key(&self, scene: &Scene) -> u64 {
+        let settings = format!(
+            "{scene:?}|{}x{}|seed {}|{:?} {:?}|depth {} weight {}|adaptive {} {}|stack {}",
+            self.width,
+            self.height,
+            self.seed,
+            self.sampler,
+            self.filter,
+            self.max_depth,
+            self.min_weight,
+            self.adaptive_min_spp,
+            self.adaptive_threshold,
+            self.ray_stack_limit
+        );
+        stable_hash(&settings)
+    }
+
+    /// A one-pixel, one-sample copy that compiles and runs the same pipeline without
+    /// touching checkpoints or stop rules: some drivers (lavapipe) compile at the first
+    /// dispatch, and callers that time rendering do this first.
+    pub fn warm_up(&self) -> RenderOptions {
+        RenderOptions {
+            width: 1,
+            height: 1,
+            spp: 1,
+            resume: None,
+            checkpoint: None,
+            interrupt: None,
+            target_error: None,
+            time_limit: None,
+            ..self.clone()
         }
     }
 
@@ -166,6 +217,8 @@ pub struct Accumulation {
     pub stopped_by: StopReason,
     /// Passes rendered (a pass adds the same samples to every tile).
     pub passes: u32,
+    /// Sample indices `0..samples_done` have been taken (or skipped by the adaptive rule).
+    pub samples_done: u32,
     pub longest_pass_seconds: f64,
 }
 
@@ -179,6 +232,8 @@ pub enum StopReason {
     TargetError,
     /// The time limit ran out.
     TimeLimit,
+    /// Interrupted from outside (Ctrl-C).
+    Interrupted,
 }
 
 impl StopReason {
@@ -187,11 +242,26 @@ impl StopReason {
             StopReason::SamplesDone => "all samples taken",
             StopReason::TargetError => "target error reached",
             StopReason::TimeLimit => "time limit reached",
+            StopReason::Interrupted => "interrupted",
         }
     }
 }
 
 impl Accumulation {
+    /// The accumulation as a checkpoint of the render identified by `key`.
+    pub fn checkpoint(&self, key: u64) -> Checkpoint {
+        Checkpoint {
+            key,
+            width: self.width,
+            height: self.height,
+            samples_done: self.samples_done,
+            seconds: self.seconds,
+            rays: self.rays,
+            sum: self.sum.clone(),
+            sum_sq: self.sum_sq.clone(),
+        }
+    }
+
     /// Samples per pixel, averaged over the image (adaptive and early-stopped renders).
     pub fn mean_spp(&self) -> f64 {
         self.sum.iter().map(|s| s[3] as f64).sum::<f64>() / self.sum.len().max(1) as f64
@@ -244,17 +314,26 @@ pub fn render(
                 mapped_at_creation: false,
             });
             let zeros = vec![[0.0f32; 4]; pixels as usize];
-            let sum_buf = storage(gpu, "accumulated sum", &zeros, wgpu::BufferUsages::COPY_SRC)?;
+            let (initial_sum, initial_sq) = match &options.resume {
+                Some(c) => (&c.sum[..], &c.sum_sq[..]),
+                None => (&zeros[..], &zeros[..]),
+            };
+            let sum_buf = storage(
+                gpu,
+                "accumulated sum",
+                initial_sum,
+                wgpu::BufferUsages::COPY_SRC,
+            )?;
             let sq_buf = storage(
                 gpu,
                 "accumulated squares",
-                &zeros,
+                initial_sq,
                 wgpu::BufferUsages::COPY_SRC,
             )?;
             let counter_buf = storage(
                 gpu,
                 "ray counters",
-                &[0u32; COUNTER_WORDS],
+                &initial_counters(options.resume.as_deref()),
                 wgpu::BufferUsages::COPY_SRC,
             )?;
             // Poisson-disk table: only a shader with that sampler declares the binding.
@@ -304,13 +383,60 @@ pub fn render(
         .collect();
     let total = options.spp as u64 * tiles.len() as u64;
 
+    let key = options.key(scene);
+    let (mut sample_begin, earlier_seconds) = match &options.resume {
+        None => (0, 0.0),
+        Some(c) => {
+            if c.key != key || (c.width, c.height) != (w, h) {
+                return Err(Error::Usage(
+                    "the checkpoint comes from another scene or other settings (size, seed, sampler, depth); render it with the ones it was made with".into(),
+                ));
+            }
+            (c.samples_done, c.seconds)
+        }
+    };
     let start = Instant::now();
+    let mut last_save = Instant::now();
+    // The accumulation as it stands on the GPU.
+    let snapshot = |samples_done: u32,
+                    stopped_by: StopReason,
+                    passes: u32,
+                    longest_pass: f64,
+                    dispatches: u32|
+     -> Result<Accumulation> {
+        let sum: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sum_buf)?);
+        let sum_sq: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sq_buf)?);
+        let counters: Vec<u32> = bytemuck::pod_collect_to_vec(&read_back(gpu, &counter_buf)?);
+        let wide = |k: usize| counters[2 * k] as u64 | (counters[2 * k + 1] as u64) << 32;
+        Ok(Accumulation {
+            width: w,
+            height: h,
+            estimated_rmse: estimated_rmse(&sum, &sum_sq),
+            sum,
+            sum_sq,
+            rays: RayCounts {
+                camera: wide(0),
+                shadow: wide(1),
+                secondary: wide(2),
+                nan_samples: wide(3),
+                pruned_branches: wide(4),
+                dropped_branches: wide(5),
+                max_branch_weight: f32::from_bits(counters[12]),
+                max_weight_sum: f32::from_bits(counters[13]),
+            },
+            seconds: earlier_seconds + start.elapsed().as_secs_f64(),
+            dispatches,
+            stopped_by,
+            passes,
+            longest_pass_seconds: longest_pass,
+            samples_done,
+        })
+    };
     let mut done = 0u32;
     let mut stopped_by = StopReason::SamplesDone;
     let mut passes = 0;
     let mut batch = 1u32;
     let mut longest_pass = 0.0f64;
-    let mut sample_begin = 0u32;
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
     while sample_begin < options.spp {
         let sample_count = batch.min(options.spp - sample_begin);
@@ -363,6 +489,22 @@ pub fn render(
         if sample_begin >= options.spp {
             break;
         }
+        if options
+            .interrupt
+            .as_ref()
+            .is_some_and(|i| i.load(Ordering::Relaxed))
+        {
+            stopped_by = StopReason::Interrupted;
+            break;
+        }
+        if let Some(path) = &options.checkpoint
+            && last_save.elapsed().as_secs_f64() >= options.checkpoint_seconds
+        {
+            snapshot(sample_begin, stopped_by, passes, longest_pass, done)?
+                .checkpoint(key)
+                .save(path)?;
+            last_save = Instant::now();
+        }
         if let Some(limit) = options.time_limit {
             // Stop when the time is up; otherwise size the next pass to end at the limit.
             let remaining = limit - start.elapsed().as_secs_f64();
@@ -390,34 +532,37 @@ pub fn render(
     if let Some(e) = pollster::block_on(validation.pop()) {
         return Err(Error::Gpu(format!("rendering: {e}")));
     }
-    let sum: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sum_buf)?);
-    let sum_sq: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sq_buf)?);
-    let counters: Vec<u32> = bytemuck::pod_collect_to_vec(&read_back(gpu, &counter_buf)?);
     progress(total, total);
-    let seconds = start.elapsed().as_secs_f64();
-    let wide = |k: usize| counters[2 * k] as u64 | (counters[2 * k + 1] as u64) << 32;
-    Ok(Accumulation {
-        width: w,
-        height: h,
-        estimated_rmse: estimated_rmse(&sum, &sum_sq),
-        sum,
-        sum_sq,
-        rays: RayCounts {
-            camera: wide(0),
-            shadow: wide(1),
-            secondary: wide(2),
-            nan_samples: wide(3),
-            pruned_branches: wide(4),
-            dropped_branches: wide(5),
-            max_branch_weight: f32::from_bits(counters[12]),
-            max_weight_sum: f32::from_bits(counters[13]),
-        },
-        seconds,
-        dispatches: done,
-        stopped_by,
-        passes,
-        longest_pass_seconds: longest_pass,
-    })
+    let acc = snapshot(sample_begin, stopped_by, passes, longest_pass, done)?;
+    if let Some(path) = &options.checkpoint {
+        acc.checkpoint(key).save(path)?;
+    }
+    Ok(acc)
+}
+
+/// Counter words to start from: zero, or a checkpoint's counts.
+fn initial_counters(resume: Option<&Checkpoint>) -> [u32; COUNTER_WORDS] {
+    let mut words = [0u32; COUNTER_WORDS];
+    if let Some(c) = resume {
+        let r = &c.rays;
+        for (k, v) in [
+            r.camera,
+            r.shadow,
+            r.secondary,
+            r.nan_samples,
+            r.pruned_branches,
+            r.dropped_branches,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            words[2 * k] = v as u32;
+            words[2 * k + 1] = (v >> 32) as u32;
+        }
+        words[12] = r.max_branch_weight.to_bits();
+        words[13] = r.max_weight_sum.to_bits();
+    }
+    words
 }
 
 /// Blocks until `submission` (or everything submitted) has finished.

@@ -33,8 +33,13 @@ pub fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    let (models, mtl) = tobj::load_obj(path, &options)
-        .map_err(|e| asset_error(format!("not a valid OBJ file: {e}")))?;
+    check_mtl_colours(path)?;
+    // tobj panics on some malformed input (found by tests/fuzz.rs); a panic there must
+    // become an error about the file, never a crash.
+    let loaded = std::panic::catch_unwind(|| tobj::load_obj(path, &options)).map_err(|_| {
+        asset_error("the OBJ/MTL reader failed on malformed data in this file or its MTL".into())
+    })?;
+    let (models, mtl) = loaded.map_err(|e| asset_error(format!("not a valid OBJ file: {e}")))?;
 
     // MTL materials map onto ours; a missing MTL only matters when no material is given.
     let mut mtl_ids = Vec::new();
@@ -113,6 +118,37 @@ pub fn load_obj(
         mesh.normals = Some(normals);
     }
     Ok(LoadedMesh { mesh, dropped })
+}
+
+/// Colour lines (Ka/Kd/Ks/Ke/Tf) of the MTL files an OBJ names need three numbers: tobj
+/// panics on fewer, and a message with the line is better than its failure anyway.
+fn check_mtl_colours(obj: &Path) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(obj) else {
+        return Ok(());
+    };
+    let dir = obj.parent().unwrap_or(Path::new("."));
+    for lib in text
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("mtllib "))
+    {
+        let mtl = dir.join(lib.trim());
+        let Ok(mtl_text) = std::fs::read_to_string(&mtl) else {
+            continue;
+        };
+        for (n, line) in mtl_text.lines().enumerate() {
+            let mut words = line.split_whitespace();
+            if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke" | "Tf")) = words.next() {
+                let numbers = words.take(3).filter(|w| w.parse::<f32>().is_ok()).count();
+                if numbers < 3 {
+                    return Err(Error::Asset {
+                        path: mtl.clone(),
+                        message: format!("line {}: `{key}` needs three numbers (r g b)", n + 1),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// MTL Kd/Ks/Ns/Ni/d onto the Phong material.

@@ -1,0 +1,107 @@
+//! Checkpoints: a render's raw accumulation (sums, sums of squares, sample counts, ray
+//! counters) saved to disk so it can continue later. Because every sample is a pure
+//! function of (pixel, sample index, seed) and samples are added in index order, a resumed
+//! render is bit-identical to one that never stopped.
+
+use super::tracer::RayCounts;
+use crate::error::{Error, Result};
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"PRISMCK1";
+
+/// A saved accumulation and what it belongs to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    /// Hash of the scene and every setting that changes the samples (not spp).
+    pub key: u64,
+    pub width: u32,
+    pub height: u32,
+    /// Every pixel has had samples `0..samples_done` (fewer where adaptive stopped it).
+    pub samples_done: u32,
+    pub seconds: f64,
+    pub rays: RayCounts,
+    pub sum: Vec<[f32; 4]>,
+    pub sum_sq: Vec<[f32; 4]>,
+}
+
+/// FNV-1a: a stable hash (std's hasher may change between releases).
+pub fn stable_hash(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+impl Checkpoint {
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let mut bytes = Vec::with_capacity(96 + 32 * self.sum.len());
+        bytes.extend_from_slice(MAGIC);
+        bytes.extend_from_slice(&self.key.to_le_bytes());
+        for v in [self.width, self.height, self.samples_done] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        bytes.extend_from_slice(&self.seconds.to_le_bytes());
+        let r = &self.rays;
+        for v in [
+            r.camera,
+            r.shadow,
+            r.secondary,
+            r.nan_samples,
+            r.pruned_branches,
+            r.dropped_branches,
+        ] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        bytes.extend_from_slice(&r.max_branch_weight.to_le_bytes());
+        bytes.extend_from_slice(&r.max_weight_sum.to_le_bytes());
+        bytes.extend_from_slice(&[0; 4]);
+        bytes.extend_from_slice(bytemuck::cast_slice(&self.sum));
+        bytes.extend_from_slice(bytemuck::cast_slice(&self.sum_sq));
+        crate::output::write_atomically(path, |tmp| {
+            std::fs::write(tmp, &bytes).map_err(|e| Error::io(tmp, e))
+        })
+    }
+
+    pub fn load(path: &Path) -> Result<Checkpoint> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bad = |why: &str| Error::Asset {
+            path: path.to_path_buf(),
+            message: format!("not a prism checkpoint: {why}"),
+        };
+        if bytes.len() < 96 || &bytes[..8] != MAGIC {
+            return Err(bad("wrong header"));
+        }
+        let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
+        let (width, height, samples_done) = (u32_at(16), u32_at(20), u32_at(24));
+        let pixels = width as usize * height as usize;
+        let body = 96;
+        if bytes.len() != body + 32 * pixels {
+            return Err(bad(&format!(
+                "{} bytes for a {width}x{height} image",
+                bytes.len()
+            )));
+        }
+        let floats = |from: usize| -> Vec<[f32; 4]> {
+            bytemuck::pod_collect_to_vec(&bytes[from..from + 16 * pixels])
+        };
+        Ok(Checkpoint {
+            key: u64_at(8),
+            width,
+            height,
+            samples_done,
+            seconds: f64::from_le_bytes(bytes[28..36].try_into().expect("8 bytes")),
+            rays: RayCounts {
+                camera: u64_at(36),
+                shadow: u64_at(44),
+                secondary: u64_at(52),
+                nan_samples: u64_at(60),
+                pruned_branches: u64_at(68),
+                dropped_branches: u64_at(76),
+                max_branch_weight: f32::from_bits(u32_at(84)),
+                max_weight_sum: f32::from_bits(u32_at(88)),
+            },
+            sum: floats(body),
+            sum_sq: floats(body + 16 * pixels),
+        })
+    }
+}

@@ -1,0 +1,195 @@
+//! A bounded mutation fuzzer for the scene parser and the OBJ/MTL path (stable Rust; the
+//! `cargo fuzz` route needs a nightly toolchain this project does not assume). Every
+//! mutated input must load or fail with an error; a panic is a bug. The default run is
+//! short; `PRISM_FUZZ_ITERATIONS=200000 cargo test --release --test fuzz` (tools/fuzz.sh)
+//! runs longer. Inputs that ever crashed are kept below as regression cases.
+
+mod common;
+
+use common::*;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// Mutations that hit parsers where they break: numbers at the edges of f64/u32, broken
+/// tokens, duplicated or dropped lines, and random bytes.
+fn mutate(rng: &mut TestRng, text: &str) -> String {
+    const SPLICE: &[&str] = &[
+        "nan",
+        "inf",
+        "-inf",
+        "1e309",
+        "-1e-320",
+        "0",
+        "-0",
+        "4294967296",
+        "-1",
+        "1e38",
+        "[",
+        "]",
+        "=",
+        "\"",
+        "[[objects]]",
+        "type = \"mesh\"",
+        "[[lights]]",
+        "{",
+        "}",
+        ",",
+        "\n",
+        "#",
+        "0x",
+        "9999999999999999999999",
+        "[1, 2]",
+        "[1, 2, 3, 4]",
+        "\u{0}",
+        "é",
+        "[materials.x]",
+        "scale = 0",
+        "radius = 1e-45",
+        "rays = 0",
+        "file = \"/dev/null\"",
+    ];
+    let mut s: Vec<char> = text.chars().collect();
+    for _ in 0..1 + rng.next_u64() % 4 {
+        let at = if s.is_empty() {
+            0
+        } else {
+            (rng.next_u64() % s.len() as u64) as usize
+        };
+        match rng.next_u64() % 5 {
+            0 => {
+                let end = (at + 1 + (rng.next_u64() % 12) as usize).min(s.len());
+                s.drain(at..end);
+            }
+            1 => {
+                let w = SPLICE[(rng.next_u64() % SPLICE.len() as u64) as usize];
+                s.splice(at..at, w.chars());
+            }
+            2 => {
+                let end = (at + (rng.next_u64() % 40) as usize).min(s.len());
+                let copy: Vec<char> = s[at..end].to_vec();
+                s.splice(at..at, copy);
+            }
+            3 => {
+                if at < s.len() {
+                    s[at] = char::from_u32((rng.next_u64() % 128) as u32).unwrap_or('?');
+                }
+            }
+            _ => {
+                // Replace a number with an extreme one.
+                if let Some(p) = s[at..].iter().position(|c| c.is_ascii_digit()) {
+                    let w = SPLICE[(rng.next_u64() % 10) as usize];
+                    s.splice(at + p..at + p + 1, w.chars());
+                }
+            }
+        }
+    }
+    s.into_iter().collect()
+}
+
+fn iterations() -> u64 {
+    std::env::var("PRISM_FUZZ_ITERATIONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3000)
+}
+
+#[test]
+fn mutated_scene_files_never_panic() {
+    let dir = std::env::temp_dir().join(format!("prism-fuzz-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let mut seeds: Vec<String> = std::fs::read_dir(repo_path("scenes"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "toml"))
+        .map(|e| {
+            std::fs::read_to_string(e.path())
+                .unwrap()
+                .replace("assets/bunny.obj", "tri.obj")
+        })
+        .collect();
+    seeds.sort();
+    let mut rng = TestRng::new(0xf022);
+    let (mut ok, mut errors) = (0, 0);
+    for i in 0..iterations() {
+        let input = mutate(&mut rng, &seeds[(i % seeds.len() as u64) as usize]);
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            prism::scene::parse_str(&input, &dir.join("fuzz.toml"), &dir)
+        }));
+        match result {
+            Ok(Ok(_)) => ok += 1,
+            Ok(Err(e)) => {
+                errors += 1;
+                let text = e.to_string();
+                assert!(!text.is_empty());
+                if let prism::Error::Scene { line, column, .. } = e {
+                    assert!(line >= 1 && column >= 1, "{text}");
+                }
+            }
+            Err(_) => panic!("the scene parser panicked on input {i}:\n{input}"),
+        }
+    }
+    eprintln!(
+        "scene fuzz: {} inputs, {ok} loaded, {errors} rejected, 0 panics",
+        iterations()
+    );
+    assert!(
+        ok > 0 && errors > 0,
+        "the mutations are too mild or too harsh"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn mutated_obj_and_mtl_files_never_panic() {
+    let dir = std::env::temp_dir().join(format!("prism-fuzz-obj-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bunny = std::fs::read_to_string(repo_path("scenes/assets/bunny.obj")).unwrap();
+    // A small seed: a slice of the bunny plus normals, texture coordinates and a material.
+    let mut seed = String::from("mtllib m.mtl\nusemtl red\n");
+    seed.extend(
+        bunny
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .take(60)
+            .map(|l| format!("{l}\n")),
+    );
+    seed.push_str("vn 0 0 1\nvt 0.5 0.5\nf 1/1/1 2/1/1 3/1/1\nf 4 5 6 7\nf 8//1 9//1 10//1\n");
+    let mtl_seed = "newmtl red\nKd 0.8 0.1 0.1\nKs 0.5 0.5 0.5\nNs 40\nNi 1.5\nd 0.9\n";
+    let scene = "[[objects]]\ntype = \"mesh\"\nfile = \"f.obj\"\n";
+    let mut rng = TestRng::new(0x0b1);
+    let (mut ok, mut errors) = (0, 0);
+    for i in 0..iterations() / 2 {
+        let obj = mutate(&mut rng, &seed);
+        let mtl = if i % 3 == 0 {
+            mutate(&mut rng, mtl_seed)
+        } else {
+            mtl_seed.to_string()
+        };
+        std::fs::write(dir.join("f.obj"), &obj).unwrap();
+        std::fs::write(dir.join("m.mtl"), &mtl).unwrap();
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            prism::scene::parse_str(scene, &dir.join("s.toml"), &dir)
+        }));
+        match result {
+            Ok(Ok(s)) => {
+                ok += 1;
+                // What loads must be finite: no NaN vertex survives into the scene.
+                assert!(
+                    s.meshes
+                        .iter()
+                        .flat_map(|m| &m.positions)
+                        .all(|p| p.is_finite())
+                        || s.dropped_triangles > 0
+                );
+            }
+            Ok(Err(_)) => errors += 1,
+            Err(_) => panic!("the OBJ path panicked on input {i}:\n{obj}\n--- mtl ---\n{mtl}"),
+        }
+    }
+    eprintln!(
+        "OBJ fuzz: {} inputs, {ok} loaded, {errors} rejected, 0 panics",
+        iterations() / 2
+    );
+    assert!(ok > 0 && errors > 0);
+    std::fs::remove_dir_all(dir).ok();
+}
