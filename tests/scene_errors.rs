@@ -130,6 +130,12 @@ const CASES: &[Case] = &[
         expect: &["m.mtl: line 2: `Kd` needs three numbers (r g b)"],
     },
     Case {
+        name: "OBJ with a NaN vertex",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"nan.obj\"\n",
+        files: &[("nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n")],
+        expect: &["nan.obj: vertex 2 is not finite (1 NaN 0)"],
+    },
+    Case {
         name: "OBJ index out of range",
         scene: "[[objects]]\ntype = \"mesh\"\nfile = \"bad.obj\"\n",
         files: &[("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")],

@@ -65,7 +65,16 @@ pub fn load_obj(
         let m = &model.mesh;
         let base = mesh.positions.len() as u32;
         let vertex_count = m.positions.len() / 3;
-        for p in m.positions.chunks_exact(3) {
+        for (i, p) in m.positions.chunks_exact(3).enumerate() {
+            if !p.iter().all(|c| c.is_finite()) {
+                return Err(asset_error(format!(
+                    "vertex {} is not finite ({} {} {}): fix or remove it",
+                    base as usize + i + 1,
+                    p[0],
+                    p[1],
+                    p[2]
+                )));
+            }
             let p = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
             mesh.positions
                 .push(world_from_object.transform_point3(p).as_vec3());
