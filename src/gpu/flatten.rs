@@ -361,6 +361,9 @@ fn gpu_light(l: &Light) -> Option<GpuLight> {
     Some(g)
 }
 
+/// Most strata of one jittered pattern; beyond it the pattern repeats in blocks of 256.
+pub const JITTER_STRATA_MAX: u32 = 1024;
+
 /// What a render asks of the image's sampling: the part of the per-render constants that
 /// does not come from the scene's content.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -395,7 +398,9 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
             let n = (frame.spp as f64).sqrt().round() as u32;
             (n, n)
         }
-        _ => crate::sampling::strata(frame.spp),
+        // Long or open-ended renders (stop rules set a high cap) cycle through blocks of
+        // 256 strata, so a pixel is stratified at every multiple of 256 samples.
+        _ => crate::sampling::strata(if frame.spp <= JITTER_STRATA_MAX { frame.spp } else { 256 }),
     };
     GpuSceneInfo {
         camera_position: scene.camera.position.as_vec3().to_array(),

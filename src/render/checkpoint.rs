@@ -1,13 +1,16 @@
-//! Checkpoints: a render's raw accumulation (sums, sums of squares, sample counts, ray
-//! counters) saved to disk so it can continue later. Because every sample is a pure
-//! function of (pixel, sample index, seed) and samples are added in index order, a resumed
-//! render is bit-identical to one that never stopped.
+//! Checkpoints and partials: a render's raw accumulation (sums, sums of squares, sample
+//! counts, ray counters) saved to disk, with the sample range and image region it covers.
+//! A checkpoint continues later (`--resume`); partials from several machines are merged.
+//! Because every sample is a pure function of (pixel, sample index, seed) and samples are
+//! added in index order, a resumed render is bit-identical to one that never stopped.
 
 use super::tracer::RayCounts;
 use crate::error::{Error, Result};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"PRISMCK1";
+/// Bytes before the per-pixel data.
+const HEADER: usize = 112;
 
 /// A saved accumulation and what it belongs to.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,8 +19,12 @@ pub struct Checkpoint {
     pub key: u64,
     pub width: u32,
     pub height: u32,
-    /// Every pixel has had samples `0..samples_done` (fewer where adaptive stopped it).
+    /// First sample index this accumulation holds (0 unless it is a `--samples` shard).
+    pub sample_begin: u32,
+    /// Pixels have had samples `sample_begin..samples_done` (fewer where adaptive stopped).
     pub samples_done: u32,
+    /// The pixels covered: x, y, width, height (the whole image unless a `--tile` shard).
+    pub region: [u32; 4],
     pub seconds: f64,
     pub rays: RayCounts,
     pub sum: Vec<[f32; 4]>,
@@ -33,32 +40,26 @@ pub fn stable_hash(text: &str) -> u64 {
 
 impl Checkpoint {
     pub fn save(&self, path: &Path) -> Result<()> {
-        let mut bytes = Vec::with_capacity(96 + 32 * self.sum.len());
+        let mut bytes = Vec::with_capacity(HEADER + 32 * self.sum.len());
         bytes.extend_from_slice(MAGIC);
         bytes.extend_from_slice(&self.key.to_le_bytes());
-        for v in [self.width, self.height, self.samples_done] {
+        for v in [self.width, self.height, self.sample_begin, self.samples_done] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in self.region {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
         bytes.extend_from_slice(&self.seconds.to_le_bytes());
         let r = &self.rays;
-        for v in [
-            r.camera,
-            r.shadow,
-            r.secondary,
-            r.nan_samples,
-            r.pruned_branches,
-            r.dropped_branches,
-        ] {
+        for v in [r.camera, r.shadow, r.secondary, r.nan_samples, r.pruned_branches, r.dropped_branches] {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
         bytes.extend_from_slice(&r.max_branch_weight.to_le_bytes());
         bytes.extend_from_slice(&r.max_weight_sum.to_le_bytes());
-        bytes.extend_from_slice(&[0; 4]);
+        debug_assert_eq!(bytes.len(), HEADER);
         bytes.extend_from_slice(bytemuck::cast_slice(&self.sum));
         bytes.extend_from_slice(bytemuck::cast_slice(&self.sum_sq));
-        crate::output::write_atomically(path, |tmp| {
-            std::fs::write(tmp, &bytes).map_err(|e| Error::io(tmp, e))
-        })
+        crate::output::write_atomically(path, |tmp| std::fs::write(tmp, &bytes).map_err(|e| Error::io(tmp, e)))
     }
 
     pub fn load(path: &Path) -> Result<Checkpoint> {
@@ -67,41 +68,37 @@ impl Checkpoint {
             path: path.to_path_buf(),
             message: format!("not a prism checkpoint: {why}"),
         };
-        if bytes.len() < 96 || &bytes[..8] != MAGIC {
+        if bytes.len() < HEADER || &bytes[..8] != MAGIC {
             return Err(bad("wrong header"));
         }
         let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
         let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
-        let (width, height, samples_done) = (u32_at(16), u32_at(20), u32_at(24));
+        let (width, height) = (u32_at(16), u32_at(20));
         let pixels = width as usize * height as usize;
-        let body = 96;
-        if bytes.len() != body + 32 * pixels {
-            return Err(bad(&format!(
-                "{} bytes for a {width}x{height} image",
-                bytes.len()
-            )));
+        if bytes.len() != HEADER + 32 * pixels {
+            return Err(bad(&format!("{} bytes for a {width}x{height} image", bytes.len())));
         }
-        let floats = |from: usize| -> Vec<[f32; 4]> {
-            bytemuck::pod_collect_to_vec(&bytes[from..from + 16 * pixels])
-        };
+        let floats = |from: usize| -> Vec<[f32; 4]> { bytemuck::pod_collect_to_vec(&bytes[from..from + 16 * pixels]) };
         Ok(Checkpoint {
             key: u64_at(8),
             width,
             height,
-            samples_done,
-            seconds: f64::from_le_bytes(bytes[28..36].try_into().expect("8 bytes")),
+            sample_begin: u32_at(24),
+            samples_done: u32_at(28),
+            region: [u32_at(32), u32_at(36), u32_at(40), u32_at(44)],
+            seconds: f64::from_le_bytes(bytes[48..56].try_into().expect("8 bytes")),
             rays: RayCounts {
-                camera: u64_at(36),
-                shadow: u64_at(44),
-                secondary: u64_at(52),
-                nan_samples: u64_at(60),
-                pruned_branches: u64_at(68),
-                dropped_branches: u64_at(76),
-                max_branch_weight: f32::from_bits(u32_at(84)),
-                max_weight_sum: f32::from_bits(u32_at(88)),
+                camera: u64_at(56),
+                shadow: u64_at(64),
+                secondary: u64_at(72),
+                nan_samples: u64_at(80),
+                pruned_branches: u64_at(88),
+                dropped_branches: u64_at(96),
+                max_branch_weight: f32::from_bits(u32_at(104)),
+                max_weight_sum: f32::from_bits(u32_at(108)),
             },
-            sum: floats(body),
-            sum_sq: floats(body + 16 * pixels),
+            sum: floats(HEADER),
+            sum_sq: floats(HEADER + 16 * pixels),
         })
     }
 }

@@ -44,6 +44,10 @@ pub struct RenderOptions {
     pub min_weight: f32,
     /// Pending secondary rays kept at once (at most `RAY_STACK_SIZE`, the default).
     pub ray_stack_limit: u32,
+    /// First sample index to take (a `--samples A..B` shard takes A..spp).
+    pub first_sample: u32,
+    /// Render only these pixels: x, y, width, height (a `--tile` shard).
+    pub region: Option<[u32; 4]>,
     /// Continue this saved accumulation (it must come from the same scene and settings).
     pub resume: Option<Arc<Checkpoint>>,
     /// Save the accumulation to this file every `checkpoint_seconds` and when stopping.
@@ -78,6 +82,8 @@ impl RenderOptions {
             ray_stack_limit: crate::gpu::layout::RAY_STACK_SIZE,
             target_error: None,
             time_limit: None,
+            first_sample: 0,
+            region: None,
             resume: None,
             checkpoint: None,
             checkpoint_seconds: 60.0,
@@ -163,6 +169,17 @@ impl RenderOptions {
                 "width, height, spp and tile size must be at least 1".into(),
             ));
         }
+        if self.first_sample >= self.spp {
+            return Err(Error::Usage(format!("the sample range {}..{} is empty", self.first_sample, self.spp)));
+        }
+        if let Some([x, y, w, h]) = self.region
+            && (w == 0 || h == 0 || x as u64 + w as u64 > self.width as u64 || y as u64 + h as u64 > self.height as u64)
+        {
+            return Err(Error::Usage(format!(
+                "the tile {x},{y},{w},{h} is empty or outside the {}x{} image",
+                self.width, self.height
+            )));
+        }
         if self.max_depth > crate::scene::MAX_DEPTH {
             return Err(Error::Usage(format!(
                 "max depth must be at most {}",
@@ -217,8 +234,11 @@ pub struct Accumulation {
     pub stopped_by: StopReason,
     /// Passes rendered (a pass adds the same samples to every tile).
     pub passes: u32,
-    /// Sample indices `0..samples_done` have been taken (or skipped by the adaptive rule).
+    /// Sample indices `sample_begin..samples_done` have been taken (or skipped by the
+    /// adaptive rule) for the pixels of `region`.
+    pub sample_begin: u32,
     pub samples_done: u32,
+    pub region: [u32; 4],
     pub longest_pass_seconds: f64,
 }
 
@@ -254,7 +274,9 @@ impl Accumulation {
             key,
             width: self.width,
             height: self.height,
+            sample_begin: self.sample_begin,
             samples_done: self.samples_done,
+            region: self.region,
             seconds: self.seconds,
             rays: self.rays,
             sum: self.sum.clone(),
@@ -378,16 +400,18 @@ pub fn render(
     let tile = options.tile_size.min(w.max(h));
     let tile_pixels = tile as u64 * tile as u64;
     let max_batch = (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, options.spp as u64) as u32;
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(tile))
-        .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
+    let region = options.region.unwrap_or([0, 0, w, h]);
+    let [rx, ry, rw, rh] = region;
+    let tiles: Vec<(u32, u32)> = (0..rh.div_ceil(tile))
+        .flat_map(|ty| (0..rw.div_ceil(tile)).map(move |tx| (rx + tx * tile, ry + ty * tile)))
         .collect();
     let total = options.spp as u64 * tiles.len() as u64;
 
     let key = options.key(scene);
     let (mut sample_begin, earlier_seconds) = match &options.resume {
-        None => (0, 0.0),
+        None => (options.first_sample, 0.0),
         Some(c) => {
-            if c.key != key || (c.width, c.height) != (w, h) {
+            if c.key != key || (c.width, c.height) != (w, h) || c.region != region || c.sample_begin != options.first_sample {
                 return Err(Error::Usage(
                     "the checkpoint comes from another scene or other settings (size, seed, sampler, depth); render it with the ones it was made with".into(),
                 ));
@@ -429,7 +453,9 @@ pub fn render(
             stopped_by,
             passes,
             longest_pass_seconds: longest_pass,
+            sample_begin: options.first_sample,
             samples_done,
+            region,
         })
     };
     let mut done = 0u32;
@@ -445,7 +471,7 @@ pub fn render(
         for (k, &(x, y)) in tiles.iter().enumerate() {
             let params = GpuDispatch {
                 tile_origin: [x, y],
-                tile_size: [tile.min(w - x), tile.min(h - y)],
+                tile_size: [tile.min(rx + rw - x), tile.min(ry + rh - y)],
                 sample_begin,
                 sample_count,
                 _pad: [0; 2],

@@ -555,10 +555,10 @@ impl Ctx<'_> {
                 return Err(self.error(
                     span,
                     format!(
-                        "lights[{i}]: field `{name}` does not apply to a {:?} light",
-                        d.kind
-                    )
-                    .to_lowercase(),
+                        "lights[{i}]: field `{name}` does not apply to this light type (its fields: color, intensity{}{})",
+                        if allowed.is_empty() { "" } else { ", " },
+                        allowed.join(", ")
+                    ),
                 ));
             }
         }
