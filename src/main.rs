@@ -81,6 +81,15 @@ enum Command {
         /// Continue the render saved in this checkpoint (same scene and settings).
         #[arg(long)]
         resume: Option<PathBuf>,
+        /// Render only sample indices A..B (a shard; see `prism merge`).
+        #[arg(long, value_name = "A..B")]
+        samples: Option<String>,
+        /// Render only the pixels x, y, width, height (a shard).
+        #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
+        tile_region: Vec<u32>,
+        /// Write the raw accumulation here instead of an image (for `prism merge`).
+        #[arg(long)]
+        partial: Option<PathBuf>,
         /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
         #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
         aov: Vec<String>,
@@ -120,6 +129,15 @@ enum Command {
         height: Option<u32>,
         #[arg(long, default_value = "convergence")]
         out: PathBuf,
+    },
+    /// Combine partial renders (`--partial`) into one image.
+    Merge {
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long)]
+        stats: Option<PathBuf>,
     },
     /// Compare two images (PNG or EXR); exit status 1 when the difference passes the threshold.
     Diff {
@@ -194,6 +212,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     };
     match cli.command {
         Command::Info => info(&gpu_options),
+        Command::Merge {
+            parts,
+            output,
+            stats,
+        } => merge(&parts, &output, stats.as_deref()),
         Command::Converge {
             scene,
             reference,
@@ -261,6 +284,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             checkpoint,
             checkpoint_every,
             resume,
+            samples,
+            tile_region,
+            partial,
         } => {
             let args = RenderArgs {
                 scene_path: &scene,
@@ -281,6 +307,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 checkpoint: checkpoint.as_deref(),
                 checkpoint_every,
                 resume: resume.as_deref(),
+                samples: samples.as_deref(),
+                tile_region: &tile_region,
+                partial: partial.as_deref(),
             };
             render(&args, &gpu_options)
         }
@@ -317,6 +346,48 @@ fn info(options: &GpuOptions) -> anyhow::Result<()> {
         );
         println!("  max_texture_dimension_2d {}", l.max_texture_dimension_2d);
         println!("  features {:?}", a.features);
+    }
+    Ok(())
+}
+
+fn merge(parts: &[PathBuf], output: &Path, stats: Option<&Path>) -> anyhow::Result<()> {
+    let loaded = parts
+        .iter()
+        .map(|p| prism::render::checkpoint::Checkpoint::load(p))
+        .collect::<prism::Result<Vec<_>>>()?;
+    let merged = prism::render::merge::merge(&loaded, parts)?;
+    for gap in &merged.gaps {
+        eprintln!("warning: {gap}");
+    }
+    let acc = &merged.accumulation;
+    prism::output::write_image(output, acc.width, acc.height, &acc.mean())?;
+    eprintln!(
+        "merged {} partials: {}x{}, {} rays, estimated RMSE {:.5}",
+        parts.len(),
+        acc.width,
+        acc.height,
+        acc.rays.total(),
+        acc.estimated_rmse
+    );
+    if let Some(path) = stats {
+        let json = serde_json::json!({
+            "partials": parts,
+            "width": acc.width,
+            "height": acc.height,
+            "samples": merged.samples,
+            "rays": acc.rays.total(),
+            "rays_by_kind": acc.rays,
+            "seconds": acc.seconds,
+            "estimated_rmse": acc.estimated_rmse,
+            "gaps": merged.gaps,
+        });
+        let text = serde_json::to_string_pretty(&json).context("encoding stats")?;
+        prism::output::write_atomically(path, |tmp| {
+            std::fs::write(tmp, &text).map_err(|e| Error::Io {
+                path: tmp.to_path_buf(),
+                source: e,
+            })
+        })?;
     }
     Ok(())
 }
@@ -538,6 +609,9 @@ struct RenderArgs<'a> {
     checkpoint: Option<&'a Path>,
     checkpoint_every: f64,
     resume: Option<&'a Path>,
+    samples: Option<&'a str>,
+    tile_region: &'a [u32],
+    partial: Option<&'a Path>,
 }
 
 fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
@@ -585,6 +659,28 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.sampler = args.sampler.unwrap_or(options.sampler);
     options.filter = args.filter.unwrap_or(options.filter);
     options.max_depth = args.max_depth.unwrap_or(options.max_depth);
+    if let Some(range) = args.samples {
+        let parsed = range.split_once("..").and_then(|(a, b)| {
+            Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?))
+        });
+        let Some((a, b)) = parsed.filter(|(a, b)| a < b) else {
+            return Err(Error::Usage(format!(
+                "--samples {range:?}: expected A..B with A < B, e.g. 0..64"
+            ))
+            .into());
+        };
+        options.first_sample = a;
+        options.sample_end = Some(b);
+    }
+    match *args.tile_region {
+        [] => {}
+        [x, y, w, h] => options.region = Some([x, y, w, h]),
+        _ => {
+            return Err(
+                Error::Usage("--tile-region takes four numbers: x,y,width,height".into()).into(),
+            );
+        }
+    }
     options.checkpoint = args.checkpoint.map(Path::to_path_buf);
     options.checkpoint_seconds = args.checkpoint_every.max(0.0);
     if let Some(path) = args.resume {
@@ -656,7 +752,10 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
 
-    prism::output::write_image(args.output, image.width, image.height, &image.mean())?;
+    match args.partial {
+        Some(path) => image.checkpoint(options.key(&prepared.scene)).save(path)?,
+        None => prism::output::write_image(args.output, image.width, image.height, &image.mean())?,
+    }
     if let Some(path) = &spp_image {
         // Sample count per pixel, scaled so the render's maximum spp is white.
         let scale = 1.0 / options.spp as f32;

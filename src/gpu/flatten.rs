@@ -400,7 +400,11 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
         }
         // Long or open-ended renders (stop rules set a high cap) cycle through blocks of
         // 256 strata, so a pixel is stratified at every multiple of 256 samples.
-        _ => crate::sampling::strata(if frame.spp <= JITTER_STRATA_MAX { frame.spp } else { 256 }),
+        _ => crate::sampling::strata(if frame.spp <= JITTER_STRATA_MAX {
+            frame.spp
+        } else {
+            256
+        }),
     };
     GpuSceneInfo {
         camera_position: scene.camera.position.as_vec3().to_array(),

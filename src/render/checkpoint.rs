@@ -10,7 +10,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"PRISMCK1";
 /// Bytes before the per-pixel data.
-const HEADER: usize = 112;
+const HEADER: usize = 116;
 
 /// A saved accumulation and what it belongs to.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +25,8 @@ pub struct Checkpoint {
     pub samples_done: u32,
     /// The pixels covered: x, y, width, height (the whole image unless a `--tile` shard).
     pub region: [u32; 4],
+    /// Samples per pixel of the whole render the shards belong to.
+    pub spp: u32,
     pub seconds: f64,
     pub rays: RayCounts,
     pub sum: Vec<[f32; 4]>,
@@ -43,7 +45,12 @@ impl Checkpoint {
         let mut bytes = Vec::with_capacity(HEADER + 32 * self.sum.len());
         bytes.extend_from_slice(MAGIC);
         bytes.extend_from_slice(&self.key.to_le_bytes());
-        for v in [self.width, self.height, self.sample_begin, self.samples_done] {
+        for v in [
+            self.width,
+            self.height,
+            self.sample_begin,
+            self.samples_done,
+        ] {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
         for v in self.region {
@@ -51,15 +58,25 @@ impl Checkpoint {
         }
         bytes.extend_from_slice(&self.seconds.to_le_bytes());
         let r = &self.rays;
-        for v in [r.camera, r.shadow, r.secondary, r.nan_samples, r.pruned_branches, r.dropped_branches] {
+        for v in [
+            r.camera,
+            r.shadow,
+            r.secondary,
+            r.nan_samples,
+            r.pruned_branches,
+            r.dropped_branches,
+        ] {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
         bytes.extend_from_slice(&r.max_branch_weight.to_le_bytes());
         bytes.extend_from_slice(&r.max_weight_sum.to_le_bytes());
+        bytes.extend_from_slice(&self.spp.to_le_bytes());
         debug_assert_eq!(bytes.len(), HEADER);
         bytes.extend_from_slice(bytemuck::cast_slice(&self.sum));
         bytes.extend_from_slice(bytemuck::cast_slice(&self.sum_sq));
-        crate::output::write_atomically(path, |tmp| std::fs::write(tmp, &bytes).map_err(|e| Error::io(tmp, e)))
+        crate::output::write_atomically(path, |tmp| {
+            std::fs::write(tmp, &bytes).map_err(|e| Error::io(tmp, e))
+        })
     }
 
     pub fn load(path: &Path) -> Result<Checkpoint> {
@@ -76,9 +93,14 @@ impl Checkpoint {
         let (width, height) = (u32_at(16), u32_at(20));
         let pixels = width as usize * height as usize;
         if bytes.len() != HEADER + 32 * pixels {
-            return Err(bad(&format!("{} bytes for a {width}x{height} image", bytes.len())));
+            return Err(bad(&format!(
+                "{} bytes for a {width}x{height} image",
+                bytes.len()
+            )));
         }
-        let floats = |from: usize| -> Vec<[f32; 4]> { bytemuck::pod_collect_to_vec(&bytes[from..from + 16 * pixels]) };
+        let floats = |from: usize| -> Vec<[f32; 4]> {
+            bytemuck::pod_collect_to_vec(&bytes[from..from + 16 * pixels])
+        };
         Ok(Checkpoint {
             key: u64_at(8),
             width,
@@ -97,6 +119,7 @@ impl Checkpoint {
                 max_branch_weight: f32::from_bits(u32_at(104)),
                 max_weight_sum: f32::from_bits(u32_at(108)),
             },
+            spp: u32_at(112),
             sum: floats(HEADER),
             sum_sq: floats(HEADER + 16 * pixels),
         })

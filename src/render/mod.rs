@@ -3,6 +3,7 @@
 mod buffers;
 pub mod checkpoint;
 pub mod device;
+pub mod merge;
 pub mod probe;
 pub mod trace;
 pub mod tracer;

@@ -44,8 +44,10 @@ pub struct RenderOptions {
     pub min_weight: f32,
     /// Pending secondary rays kept at once (at most `RAY_STACK_SIZE`, the default).
     pub ray_stack_limit: u32,
-    /// First sample index to take (a `--samples A..B` shard takes A..spp).
+    /// Sample indices to take, `first_sample..sample_end` (default `0..spp`): a
+    /// `--samples A..B` shard. `spp` stays the whole render's count, which sets the patterns.
     pub first_sample: u32,
+    pub sample_end: Option<u32>,
     /// Render only these pixels: x, y, width, height (a `--tile` shard).
     pub region: Option<[u32; 4]>,
     /// Continue this saved accumulation (it must come from the same scene and settings).
@@ -83,6 +85,7 @@ impl RenderOptions {
             target_error: None,
             time_limit: None,
             first_sample: 0,
+            sample_end: None,
             region: None,
             resume: None,
             checkpoint: None,
@@ -136,6 +139,9 @@ impl RenderOptions {
             width: 1,
             height: 1,
             spp: 1,
+            first_sample: 0,
+            sample_end: None,
+            region: None,
             resume: None,
             checkpoint: None,
             interrupt: None,
@@ -169,11 +175,18 @@ impl RenderOptions {
                 "width, height, spp and tile size must be at least 1".into(),
             ));
         }
-        if self.first_sample >= self.spp {
-            return Err(Error::Usage(format!("the sample range {}..{} is empty", self.first_sample, self.spp)));
+        let end = self.sample_end.unwrap_or(self.spp);
+        if self.first_sample >= end || end > self.spp {
+            return Err(Error::Usage(format!(
+                "the sample range {}..{end} is empty or beyond the render's {} spp",
+                self.first_sample, self.spp
+            )));
         }
         if let Some([x, y, w, h]) = self.region
-            && (w == 0 || h == 0 || x as u64 + w as u64 > self.width as u64 || y as u64 + h as u64 > self.height as u64)
+            && (w == 0
+                || h == 0
+                || x as u64 + w as u64 > self.width as u64
+                || y as u64 + h as u64 > self.height as u64)
         {
             return Err(Error::Usage(format!(
                 "the tile {x},{y},{w},{h} is empty or outside the {}x{} image",
@@ -235,7 +248,8 @@ pub struct Accumulation {
     /// Passes rendered (a pass adds the same samples to every tile).
     pub passes: u32,
     /// Sample indices `sample_begin..samples_done` have been taken (or skipped by the
-    /// adaptive rule) for the pixels of `region`.
+    /// adaptive rule) for the pixels of `region`, of a render of `spp` samples.
+    pub spp: u32,
     pub sample_begin: u32,
     pub samples_done: u32,
     pub region: [u32; 4],
@@ -277,6 +291,7 @@ impl Accumulation {
             sample_begin: self.sample_begin,
             samples_done: self.samples_done,
             region: self.region,
+            spp: self.spp,
             seconds: self.seconds,
             rays: self.rays,
             sum: self.sum.clone(),
@@ -411,7 +426,11 @@ pub fn render(
     let (mut sample_begin, earlier_seconds) = match &options.resume {
         None => (options.first_sample, 0.0),
         Some(c) => {
-            if c.key != key || (c.width, c.height) != (w, h) || c.region != region || c.sample_begin != options.first_sample {
+            if c.key != key
+                || (c.width, c.height) != (w, h)
+                || c.region != region
+                || c.sample_begin != options.first_sample
+            {
                 return Err(Error::Usage(
                     "the checkpoint comes from another scene or other settings (size, seed, sampler, depth); render it with the ones it was made with".into(),
                 ));
@@ -453,6 +472,7 @@ pub fn render(
             stopped_by,
             passes,
             longest_pass_seconds: longest_pass,
+            spp: options.spp,
             sample_begin: options.first_sample,
             samples_done,
             region,
@@ -464,8 +484,9 @@ pub fn render(
     let mut batch = 1u32;
     let mut longest_pass = 0.0f64;
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    while sample_begin < options.spp {
-        let sample_count = batch.min(options.spp - sample_begin);
+    let sample_end = options.sample_end.unwrap_or(options.spp);
+    while sample_begin < sample_end {
+        let sample_count = batch.min(sample_end - sample_begin);
         let pass_start = Instant::now();
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         for (k, &(x, y)) in tiles.iter().enumerate() {
@@ -512,7 +533,7 @@ pub fn render(
         let per_sample = pass_seconds / sample_count as f64;
         let wanted = (PASS_SECONDS / per_sample.max(1e-9)).floor() as u64;
         batch = wanted.clamp(1, (4 * sample_count as u64).min(max_batch as u64)) as u32;
-        if sample_begin >= options.spp {
+        if sample_begin >= sample_end {
             break;
         }
         if options

@@ -11,6 +11,7 @@ mod reliability;
 mod render;
 mod sampling;
 mod secondary;
+mod shards;
 mod trace;
 
 use prism::render::{Gpu, GpuOptions};
