@@ -7,6 +7,7 @@ mod common;
 mod cli;
 mod convergence;
 mod golden;
+mod ray;
 mod reliability;
 mod render;
 mod sampling;

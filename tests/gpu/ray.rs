@@ -1,0 +1,83 @@
+//! The Ray driver (tools/ray_render.py) on a local single-machine cluster on 127.0.0.1:
+//! three shards, one of which fails once and is retried, merge to the unsplit render.
+//! Needs `pip install ray` (CI installs it); a local run without it skips.
+
+use crate::common::*;
+use crate::gpu;
+use std::process::Command;
+
+fn ray_available() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import ray"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok && std::env::var("CI").is_ok_and(|v| v == "true" || v == "1") {
+        panic!("CI requires the Ray Python package (pip install ray)");
+    }
+    ok
+}
+
+#[test]
+fn ray_driver_renders_three_shards_like_the_unsplit_render() {
+    if gpu().is_none() || !ray_available() {
+        eprintln!("skipping: no GPU adapter or no Ray");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("prism-ray-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let prism = env!("CARGO_BIN_EXE_prism");
+    // A prism that fails the first time it renders shard 4..8, to exercise the retry.
+    let flaky = dir.join("flaky-prism.sh");
+    let marker = dir.join("failed-once");
+    std::fs::write(
+        &flaky,
+        format!(
+            "#!/bin/sh\ncase \"$*\" in *'--samples 4..8'*) if [ ! -e '{m}' ]; then touch '{m}'; exit 1; fi;; esac\nexec '{prism}' \"$@\"\n",
+            m = marker.display()
+        ),
+    )
+    .unwrap();
+    Command::new("chmod")
+        .arg("+x")
+        .arg(&flaky)
+        .status()
+        .unwrap();
+    let scene = repo_path("scenes/showcase.toml");
+    let size = ["--width", "40", "--height", "30"];
+    let whole = dir.join("whole.exr");
+    let out = Command::new(prism)
+        .arg("render")
+        .arg(&scene)
+        .args(size)
+        .args(["--spp", "12", "-o"])
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let merged = dir.join("ray.exr");
+    let run = Command::new("python3")
+        .arg(repo_path("tools/ray_render.py"))
+        .arg(&scene)
+        .args(["--shards", "3", "--spp", "12", "--workers", "2", "-o"])
+        .arg(&merged)
+        .arg("--prism")
+        .arg(&flaky)
+        .arg("--")
+        .args(size)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(marker.exists(), "the flaky shard never ran");
+    assert!(stderr.contains("3/3"), "{stderr}");
+    let a = prism::output::read_image(&whole).unwrap().2;
+    let b = prism::output::read_image(&merged).unwrap().2;
+    let worst = a
+        .iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .map(|(x, y)| (x - y).abs() / x.abs().max(1e-3))
+        .fold(0.0, f32::max);
+    assert!(worst < 1e-5, "merged Ray render differs by {worst}");
+    std::fs::remove_dir_all(dir).ok();
+}
