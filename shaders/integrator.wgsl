@@ -11,7 +11,7 @@ struct Dispatch {
     _pad: vec2u,
 }
 
-@group(0) @binding(1) var<uniform> dispatch: Dispatch;
+@group(0) @binding(1) var<storage, read> dispatch: Dispatch;
 // Per pixel: (sum of r, g, b, sample count) and (sum of r^2, g^2, b^2, unused).
 @group(0) @binding(2) var<storage, read_write> accum_sum: array<vec4f>;
 @group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;

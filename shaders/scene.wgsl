@@ -1,4 +1,7 @@
-// Per-render constants (GpuSceneInfo): camera, image size, counts of each buffer.
+// Per-render constants (GpuSceneInfo): camera, image size, counts of each buffer. A
+// read-only storage buffer rather than a uniform one: lavapipe inlines small uniform
+// buffers into the shader and recompiles it whenever their values change, which cost
+// seconds per dispatch (and per frame) for the larger kernels.
 
 struct SceneInfo {
     camera_position: vec3f,
@@ -35,4 +38,4 @@ struct SceneInfo {
     ray_stack_limit: u32,
 }
 
-@group(0) @binding(0) var<uniform> scene_info: SceneInfo;
+@group(0) @binding(0) var<storage, read> scene_info: SceneInfo;

@@ -24,7 +24,7 @@ struct TraceParams {
     _pad: u32,
 }
 
-@group(0) @binding(5) var<uniform> trace_params: TraceParams;
+@group(0) @binding(5) var<storage, read> trace_params: TraceParams;
 @group(0) @binding(6) var<storage, read> trace_rays_in: array<TraceRay>;
 @group(0) @binding(7) var<storage, read_write> trace_hits: array<TraceHit>;
 

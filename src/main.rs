@@ -90,6 +90,10 @@ enum Command {
         /// Write the raw accumulation here instead of an image (for `prism merge`).
         #[arg(long)]
         partial: Option<PathBuf>,
+        /// Render frames A..B of the scene's camera path; `####` in -o (and --partial,
+        /// --stats) becomes the frame number, else `_NNNN` goes before the extension.
+        #[arg(long, value_name = "A..B")]
+        frames: Option<String>,
         /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
         #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
         aov: Vec<String>,
@@ -287,6 +291,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             samples,
             tile_region,
             partial,
+            frames,
         } => {
             let args = RenderArgs {
                 scene_path: &scene,
@@ -310,6 +315,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 samples: samples.as_deref(),
                 tile_region: &tile_region,
                 partial: partial.as_deref(),
+                frames: frames.as_deref(),
             };
             render(&args, &gpu_options)
         }
@@ -612,6 +618,7 @@ struct RenderArgs<'a> {
     samples: Option<&'a str>,
     tile_region: &'a [u32],
     partial: Option<&'a Path>,
+    frames: Option<&'a str>,
 }
 
 fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
@@ -648,7 +655,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     }
     let setup_start = Instant::now();
     let scene = prism::scene::load(args.scene_path)?;
-    let prepared = Prepared::new(scene);
+    let mut prepared = Prepared::new(scene);
     let mut options = RenderOptions::from_scene(&prepared.scene);
     options.width = args.width.unwrap_or(options.width);
     options.height = args.height.unwrap_or(options.height);
@@ -739,118 +746,183 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     prepared.render(&gpu, &options.warm_up(), &mut |_, _| {})?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
 
-    let bar = indicatif::ProgressBar::new(1);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} dispatches, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let image = prepared.render(&gpu, &options, &mut |done, total| {
-        bar.set_length(total);
-        bar.set_position(done);
-    })?;
-    bar.finish_and_clear();
-
-    match args.partial {
-        Some(path) => image.checkpoint(options.key(&prepared.scene)).save(path)?,
-        None => prism::output::write_image(args.output, image.width, image.height, &image.mean())?,
-    }
-    if let Some(path) = &spp_image {
-        // Sample count per pixel, scaled so the render's maximum spp is white.
-        let scale = 1.0 / options.spp as f32;
-        // Stored linearly so the PNG's sRGB value is proportional to the count.
-        let counts: Vec<[f32; 3]> = image
-            .sum
-            .iter()
-            .map(|s| [prism::output::srgb_to_linear(s[3] * scale); 3])
-            .collect();
-        prism::output::write_image(path, image.width, image.height, &counts)?;
-    }
-    let rays = image.rays.total();
-    let mrays = rays as f64 / image.seconds.max(1e-9) / 1e6;
-    eprintln!(
-        "{}x{}, {} spp, {:.3} s, {:.2} Mrays/s ({} rays), setup {:.3} s, {}",
-        image.width,
-        image.height,
-        options.spp,
-        image.seconds,
-        mrays,
-        rays,
-        setup_seconds,
-        gpu.adapter_name()
-    );
-    eprintln!(
-        "estimated RMSE {:.5}, mean {:.1} spp; stopped: {}",
-        image.estimated_rmse,
-        image.mean_spp(),
-        image.stopped_by.describe()
-    );
-    if image.stopped_by == prism::render::StopReason::Interrupted {
-        eprintln!(
-            "interrupted after {} samples per pixel; image written{}",
-            image.samples_done,
-            if options.checkpoint.is_some() {
-                ", checkpoint saved (continue with --resume)"
-            } else {
-                ""
+    let frames = match args.frames {
+        None => None,
+        Some(range) => {
+            let total = prepared.scene.animation.as_ref().map_or(1, |a| a.frames);
+            let parsed = range.split_once("..").and_then(|(a, b)| {
+                Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?))
+            });
+            match parsed.filter(|(a, b)| a < b && *b <= total) {
+                Some((a, b)) => Some(a..b),
+                None => return Err(Error::Usage(format!(
+                    "--frames {range:?}: expected A..B with A < B <= {total} (the scene's frames)"
+                ))
+                .into()),
             }
-        );
-    }
-    if image.rays.nan_samples > 0 {
-        eprintln!(
-            "warning: {} samples were NaN/Inf and left out of the image",
-            image.rays.nan_samples
-        );
-    }
-    if let Some(path) = args.stats {
-        let stats = serde_json::json!({
-            "scene": args.scene_path,
-            "output": args.output,
-            "width": image.width,
-            "height": image.height,
-            "spp": options.spp,
-            "sampler": options.sampler.name(),
-            "filter": options.filter.name(),
-            "mean_spp": image.mean_spp(),
-            "estimated_rmse": image.estimated_rmse,
-            "stopped_by": image.stopped_by,
-            "seed": options.seed,
-            "seconds": image.seconds,
-            "setup_seconds": setup_seconds,
-            "bvh_build_seconds": prepared.gpu.bvh_stats.build_seconds,
-            "rays": rays,
-            "rays_by_kind": image.rays,
-            "mrays_per_s": mrays,
-            "nan_samples": image.rays.nan_samples,
-            "max_depth": options.max_depth,
-            "pruned_branches": image.rays.pruned_branches,
-            "dropped_branches": image.rays.dropped_branches,
-            "rays_per_pixel": rays as f64 / (image.width as f64 * image.height as f64),
-            "adapter": gpu.adapter_name(),
-            "bvh_nodes": prepared.gpu.bvh_stats.nodes,
-            "bvh_depth": prepared.gpu.bvh_stats.depth,
-            "sah_cost": prepared.gpu.bvh_stats.sah_cost,
-            "primitives": prepared.gpu.bvh_primitives + prepared.gpu.shapes.len() - prepared.gpu.bounded_shape_count as usize,
-            "triangles": prepared.scene.triangle_count(),
-            "dropped_triangles": prepared.scene.dropped_triangles,
-            "gpu_scene_bytes": prepared.gpu.buffer_bytes(),
-            "features": prepared.gpu.features.names(),
-            "shader_features": options.shader_features(&prepared.gpu).names(),
-            "dispatches": image.dispatches,
-        });
-        let text = serde_json::to_string_pretty(&stats).context("encoding stats")?;
-        prism::output::write_atomically(path, |tmp| {
-            std::fs::write(tmp, &text).map_err(|e| Error::Io {
-                path: tmp.to_path_buf(),
-                source: e,
+        }
+    };
+    let base_seed = options.seed;
+    for frame in frames.clone().unwrap_or(0..1) {
+        let per_frame = |p: Option<&Path>| {
+            p.map(|p| {
+                if frames.is_some() {
+                    frame_path(p, frame)
+                } else {
+                    p.to_path_buf()
+                }
             })
+        };
+        let output = per_frame(Some(args.output)).expect("an output path");
+        let partial = per_frame(args.partial);
+        let stats = per_frame(args.stats);
+        let spp_frame = per_frame(spp_image.as_deref());
+        if frames.is_some() {
+            prepared.scene.camera = prepared.scene.camera_at(frame);
+            // Each frame its own noise, reproducibly.
+            options.seed = base_seed.wrapping_add(frame.wrapping_mul(0x9e37_79b9));
+        }
+        let bar = indicatif::ProgressBar::new(1);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} dispatches, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        let image = prepared.render(&gpu, &options, &mut |done, total| {
+            bar.set_length(total);
+            bar.set_position(done);
         })?;
-    }
-    if image.stopped_by == prism::render::StopReason::Interrupted {
-        return Err(Interrupted.into());
+        bar.finish_and_clear();
+
+        match partial.as_deref() {
+            Some(path) => image.checkpoint(options.key(&prepared.scene)).save(path)?,
+            None => prism::output::write_image(
+                output.as_path(),
+                image.width,
+                image.height,
+                &image.mean(),
+            )?,
+        }
+        if let Some(path) = &spp_frame {
+            // Sample count per pixel, scaled so the render's maximum spp is white.
+            let scale = 1.0 / options.spp as f32;
+            // Stored linearly so the PNG's sRGB value is proportional to the count.
+            let counts: Vec<[f32; 3]> = image
+                .sum
+                .iter()
+                .map(|s| [prism::output::srgb_to_linear(s[3] * scale); 3])
+                .collect();
+            prism::output::write_image(path, image.width, image.height, &counts)?;
+        }
+        let rays = image.rays.total();
+        let mrays = rays as f64 / image.seconds.max(1e-9) / 1e6;
+        eprintln!(
+            "{}x{}, {} spp, {:.3} s, {:.2} Mrays/s ({} rays), setup {:.3} s, {}",
+            image.width,
+            image.height,
+            options.spp,
+            image.seconds,
+            mrays,
+            rays,
+            setup_seconds,
+            gpu.adapter_name()
+        );
+        eprintln!(
+            "estimated RMSE {:.5}, mean {:.1} spp; stopped: {}",
+            image.estimated_rmse,
+            image.mean_spp(),
+            image.stopped_by.describe()
+        );
+        if image.stopped_by == prism::render::StopReason::Interrupted {
+            eprintln!(
+                "interrupted after {} samples per pixel; image written{}",
+                image.samples_done,
+                if options.checkpoint.is_some() {
+                    ", checkpoint saved (continue with --resume)"
+                } else {
+                    ""
+                }
+            );
+        }
+        if image.rays.nan_samples > 0 {
+            eprintln!(
+                "warning: {} samples were NaN/Inf and left out of the image",
+                image.rays.nan_samples
+            );
+        }
+        if let Some(path) = stats.as_deref() {
+            let stats = serde_json::json!({
+                "scene": args.scene_path,
+                "output": output.as_path(),
+                "width": image.width,
+                "height": image.height,
+                "spp": options.spp,
+                "sampler": options.sampler.name(),
+                "filter": options.filter.name(),
+                "mean_spp": image.mean_spp(),
+                "estimated_rmse": image.estimated_rmse,
+                "stopped_by": image.stopped_by,
+                "seed": options.seed,
+                "seconds": image.seconds,
+                "setup_seconds": setup_seconds,
+                "bvh_build_seconds": prepared.gpu.bvh_stats.build_seconds,
+                "rays": rays,
+                "rays_by_kind": image.rays,
+                "mrays_per_s": mrays,
+                "nan_samples": image.rays.nan_samples,
+                "max_depth": options.max_depth,
+                "pruned_branches": image.rays.pruned_branches,
+                "dropped_branches": image.rays.dropped_branches,
+                "rays_per_pixel": rays as f64 / (image.width as f64 * image.height as f64),
+                "adapter": gpu.adapter_name(),
+                "bvh_nodes": prepared.gpu.bvh_stats.nodes,
+                "bvh_depth": prepared.gpu.bvh_stats.depth,
+                "sah_cost": prepared.gpu.bvh_stats.sah_cost,
+                "primitives": prepared.gpu.bvh_primitives + prepared.gpu.shapes.len() - prepared.gpu.bounded_shape_count as usize,
+                "triangles": prepared.scene.triangle_count(),
+                "dropped_triangles": prepared.scene.dropped_triangles,
+                "gpu_scene_bytes": prepared.gpu.buffer_bytes(),
+                "features": prepared.gpu.features.names(),
+                "shader_features": options.shader_features(&prepared.gpu).names(),
+                "dispatches": image.dispatches,
+            });
+            let text = serde_json::to_string_pretty(&stats).context("encoding stats")?;
+            prism::output::write_atomically(path, |tmp| {
+                std::fs::write(tmp, &text).map_err(|e| Error::Io {
+                    path: tmp.to_path_buf(),
+                    source: e,
+                })
+            })?;
+        }
+        if image.stopped_by == prism::render::StopReason::Interrupted {
+            return Err(Interrupted.into());
+        }
     }
     Ok(())
+}
+
+/// `out_####.png` → `out_0042.png`; without a `#` run the frame goes before the extension.
+fn frame_path(path: &Path, frame: u32) -> PathBuf {
+    let text = path.to_string_lossy();
+    if let Some(start) = text.find('#') {
+        let len = text[start..].chars().take_while(|&c| c == '#').count();
+        return PathBuf::from(format!(
+            "{}{:0len$}{}",
+            &text[..start],
+            frame,
+            &text[start + len..]
+        ));
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}_{frame:04}.{}", ext.to_string_lossy()),
+        None => format!("{stem}_{frame:04}"),
+    };
+    path.with_file_name(name)
 }
 
 /// The render was stopped by Ctrl-C after saving its work: exit status 130, as shells do.

@@ -7,8 +7,9 @@ spreads them over the cluster; prism's counter-based sampling makes the merged i
 the single-machine render (to float summation order). Workers need the prism binary and the
 scene (with its assets) at the same paths, e.g. on a shared filesystem.
 
-    tools/ray_render.py SCENE --shards K -o OUT.png [--spp N] [--address HOST:PORT]
-                        [--prism PATH] [-- EXTRA prism render ARGS]
+    tools/ray_render.py SCENE --shards K --spp N -o OUT.png [--address HOST:PORT]
+                        [--prism PATH] [--workers W] [-- EXTRA prism render ARGS]
+    tools/ray_render.py SCENE --frames A..B -o OUT_####.png ...   (one task per frame)
 
 Without --address a local single-machine cluster is started on 127.0.0.1.
 """
@@ -28,11 +29,24 @@ def shard_ranges(spp, shards):
     return [(a, b) for a, b in zip(bounds, bounds[1:]) if a < b]
 
 
+def frame_path(path, frame):
+    """`out_####.png` -> `out_0042.png`, as prism names frames."""
+    start = path.find("#")
+    if start >= 0:
+        end = start
+        while end < len(path) and path[end] == "#":
+            end += 1
+        return f"{path[:start]}{frame:0{end - start}d}{path[end:]}"
+    stem, ext = os.path.splitext(path)
+    return f"{stem}_{frame:04d}{ext}"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scene")
     parser.add_argument("--shards", type=int, default=4)
-    parser.add_argument("--spp", type=int, required=True, help="samples per pixel of the whole render")
+    parser.add_argument("--spp", type=int, help="samples per pixel of the whole render (sample shards)")
+    parser.add_argument("--frames", help="A..B: render these frames of the camera path, one task each")
     parser.add_argument("-o", "--output", required=True)
     parser.add_argument("--address", help="Ray cluster address; default: start a local one")
     parser.add_argument("--prism", default=os.environ.get("PRISM", "prism"))
@@ -67,7 +81,13 @@ def main():
             with open(part, "rb") as f:
                 return a, b, f.read()
 
-    task = render_shard.options(num_gpus=1) if gpus >= 1 else render_shard.options(num_cpus=1)
+    resources = {"num_gpus": 1} if gpus >= 1 else {"num_cpus": 1}
+    if args.frames:
+        render_frames(args, ray, prism, scene, extra, resources)
+        return
+    if args.spp is None:
+        parser.error("--spp is needed to shard samples (or use --frames)")
+    task = render_shard.options(**resources)
     ranges = shard_ranges(args.spp, args.shards)
     start = time.time()
     pending = [task.remote(a, b) for a, b in ranges]
@@ -91,6 +111,37 @@ def main():
             cmd += ["--stats", args.stats]
         subprocess.run(cmd, check=True)
     print(f"{len(ranges)} shards in {time.time() - start:.1f} s -> {args.output}", file=sys.stderr)
+
+
+def render_frames(args, ray, prism, scene, extra, resources):
+    """One task per frame; each writes its image, which the driver saves under its name."""
+    a, b = (int(x) for x in args.frames.split(".."))
+    ext = os.path.splitext(args.output)[1] or ".png"
+    spp = ["--spp", str(args.spp)] if args.spp else []
+
+    @ray.remote(max_retries=args.retries, retry_exceptions=True)
+    def render_frame(frame):
+        with tempfile.TemporaryDirectory() as tmp:
+            out = os.path.join(tmp, "frame" + ext)
+            cmd = [prism, "render", scene, "--frames", f"{frame}..{frame + 1}", "-o", out, *spp, *extra]
+            done = subprocess.run(cmd, capture_output=True, text=True)
+            if done.returncode != 0:
+                raise RuntimeError(f"frame {frame} failed ({done.returncode}): {done.stderr.strip()}")
+            with open(frame_path(out, frame), "rb") as f:
+                return frame, f.read()
+
+    start = time.time()
+    pending = [render_frame.options(**resources).remote(f) for f in range(a, b)]
+    count = 0
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        frame, data = ray.get(ready[0])
+        with open(frame_path(args.output, frame), "wb") as f:
+            f.write(data)
+        count += 1
+        print(f"frame {frame} done ({count}/{b - a}, {time.time() - start:.1f} s)", file=sys.stderr, flush=True)
+    ray.shutdown()
+    print(f"{b - a} frames in {time.time() - start:.1f} s", file=sys.stderr)
 
 
 if __name__ == "__main__":

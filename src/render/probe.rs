@@ -42,7 +42,7 @@ pub fn probe(
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("scene info"),
                 contents: bytemuck::bytes_of(info),
-                usage: wgpu::BufferUsages::UNIFORM,
+                usage: wgpu::BufferUsages::STORAGE,
             });
         let out = storage(
             gpu,

@@ -61,14 +61,14 @@ pub fn trace(
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("scene info"),
                     contents: bytemuck::bytes_of(&info),
-                    usage: wgpu::BufferUsages::UNIFORM,
+                    usage: wgpu::BufferUsages::STORAGE,
                 });
             let params_buf = gpu
                 .device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("trace params"),
                     contents: bytemuck::bytes_of(&params),
-                    usage: wgpu::BufferUsages::UNIFORM,
+                    usage: wgpu::BufferUsages::STORAGE,
                 });
             let ray_buf = storage(gpu, "rays", chunk, wgpu::BufferUsages::empty())?;
             let hit_buf = storage(

@@ -342,12 +342,12 @@ pub fn render(
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("scene info"),
                     contents: bytemuck::bytes_of(&info),
-                    usage: wgpu::BufferUsages::UNIFORM,
+                    usage: wgpu::BufferUsages::STORAGE,
                 });
             let dispatch_buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("dispatch"),
                 size: std::mem::size_of::<GpuDispatch>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
             let zeros = vec![[0.0f32; 4]; pixels as usize];

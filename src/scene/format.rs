@@ -25,6 +25,26 @@ pub struct SceneFile {
     pub objects: Vec<Spanned<ObjectDesc>>,
     #[serde(default)]
     pub lights: Vec<Spanned<LightDesc>>,
+    pub animation: Option<AnimationDesc>,
+}
+
+/// `[animation]`: frames and a camera path through keyframes.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnimationDesc {
+    pub frames: Spanned<u32>,
+    /// `[[animation.camera]]` keyframes, in frame order.
+    #[serde(default)]
+    pub camera: Vec<Spanned<CameraKeyDesc>>,
+}
+
+/// One camera keyframe; between keyframes position and look_at move linearly.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraKeyDesc {
+    pub frame: Spanned<u32>,
+    pub position: Spanned<Vec3Desc>,
+    pub look_at: Spanned<Vec3Desc>,
 }
 
 /// `[camera]`: a pinhole camera and the image size.

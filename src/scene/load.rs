@@ -1,11 +1,11 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    CameraDesc, FilterKind, FresnelKind, LightDesc, LightKind, MaterialDesc, ObjectDesc,
-    ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, Vec3Desc,
+    AnimationDesc, CameraDesc, FilterKind, FresnelKind, LightDesc, LightKind, MaterialDesc,
+    ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, Vec3Desc,
 };
 use super::mesh::load_obj;
-use super::{Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot};
+use super::{Animation, Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot};
 use crate::error::{Error, Result};
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
 use std::collections::HashMap;
@@ -226,6 +226,10 @@ impl Ctx<'_> {
             .map(|(i, l)| self.light(l, i))
             .collect::<Result<Vec<_>>>()?;
 
+        let animation = match &file.animation {
+            None => None,
+            Some(a) => Some(self.animation(a, &camera)?),
+        };
         Ok(Scene {
             camera,
             render,
@@ -234,7 +238,40 @@ impl Ctx<'_> {
             meshes,
             lights,
             dropped_triangles,
+            animation,
         })
+    }
+
+    fn animation(&self, a: &AnimationDesc, camera: &Camera) -> Result<Animation> {
+        let frames = *a.frames.get_ref();
+        if frames == 0 {
+            return Err(self.error(a.frames.span(), "animation.frames: expected at least 1"));
+        }
+        let mut keys: Vec<(u32, DVec3, DVec3)> = Vec::new();
+        for (i, k) in a.camera.iter().enumerate() {
+            let d = k.get_ref();
+            let what = format!("animation.camera[{i}]");
+            let frame = *d.frame.get_ref();
+            if keys.last().is_some_and(|last| last.0 >= frame) {
+                return Err(self.error(
+                    d.frame.span(),
+                    format!("{what}.frame: keyframes must be in increasing frame order"),
+                ));
+            }
+            let position = self.vec3(&d.position, &format!("{what}.position"))?;
+            let look_at = self.vec3(&d.look_at, &format!("{what}.look_at"))?;
+            let forward = look_at - position;
+            if forward.length_squared() == 0.0
+                || forward.normalize().cross(camera.up.normalize()).length() < 1e-6
+            {
+                return Err(self.error(
+                    k.span(),
+                    format!("{what}: look_at must differ from position and not be along camera.up"),
+                ));
+            }
+            keys.push((frame, position, look_at));
+        }
+        Ok(Animation { frames, keys })
     }
 
     fn camera(&self, c: &CameraDesc) -> Result<Camera> {

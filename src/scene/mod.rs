@@ -185,6 +185,40 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Degenerate (zero-area or non-finite) triangles dropped while loading meshes.
     pub dropped_triangles: usize,
+    /// Frames and camera keyframes, when the scene is animated.
+    pub animation: Option<Animation>,
+}
+
+/// A camera path: keyframes (frame, position, look_at) in increasing frame order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Animation {
+    pub frames: u32,
+    pub keys: Vec<(u32, DVec3, DVec3)>,
+}
+
+impl Scene {
+    /// The camera at `frame`: keyframes interpolated linearly, held before the first and
+    /// after the last; the scene's own camera when it has no path.
+    pub fn camera_at(&self, frame: u32) -> Camera {
+        let mut camera = self.camera.clone();
+        let Some(a) = self.animation.as_ref().filter(|a| !a.keys.is_empty()) else {
+            return camera;
+        };
+        let keys = &a.keys;
+        let (position, look_at) = match keys.iter().position(|k| k.0 >= frame) {
+            Some(0) => (keys[0].1, keys[0].2),
+            None => (keys[keys.len() - 1].1, keys[keys.len() - 1].2),
+            Some(i) => {
+                let (f0, p0, l0) = keys[i - 1];
+                let (f1, p1, l1) = keys[i];
+                let t = (frame - f0) as f64 / (f1 - f0) as f64;
+                (p0.lerp(p1, t), l0.lerp(l1, t))
+            }
+        };
+        camera.position = position;
+        camera.look_at = look_at;
+        camera
+    }
 }
 
 impl Scene {

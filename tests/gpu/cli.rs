@@ -82,3 +82,49 @@ fn unknown_adapter_exits_3_with_a_hint() {
     assert!(stderr.contains("no-such-adapter-xyz"), "{stderr}");
     assert!(!std::path::Path::new("/tmp/prism-never-written.png").exists());
 }
+
+#[test]
+fn frames_render_one_image_each_and_alone_the_same() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("prism-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = repo_path("scenes/orbit.toml");
+    let run = |frames: &str, pattern: &str| {
+        let out = prism()
+            .arg("render")
+            .arg(&scene)
+            .args(["--width", "32", "--height", "24", "--frames", frames, "-o"])
+            .arg(dir.join(pattern))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run("0..3", "all_####.png");
+    run("2..3", "one.png");
+    let read = |name: &str| image::open(dir.join(name)).unwrap().to_rgb8();
+    let frames: Vec<_> = ["all_0000.png", "all_0001.png", "all_0002.png"]
+        .iter()
+        .map(|n| read(n))
+        .collect();
+    assert_ne!(frames[0], frames[1], "the camera did not move");
+    assert_eq!(
+        read("one_0002.png"),
+        frames[2],
+        "frame 2 alone differs from frame 2 of the batch"
+    );
+    let bad = prism()
+        .arg("render")
+        .arg(&scene)
+        .args(["--frames", "3..99", "-o"])
+        .arg(dir.join("x.png"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    std::fs::remove_dir_all(dir).ok();
+}

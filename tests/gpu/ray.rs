@@ -79,5 +79,46 @@ fn ray_driver_renders_three_shards_like_the_unsplit_render() {
         .map(|(x, y)| (x - y).abs() / x.abs().max(1e-3))
         .fold(0.0, f32::max);
     assert!(worst < 1e-5, "merged Ray render differs by {worst}");
+
+    // Frames: one Ray task per frame gives the frames prism renders itself.
+    let orbit = repo_path("scenes/orbit.toml");
+    let direct = Command::new(prism)
+        .arg("render")
+        .arg(&orbit)
+        .args(size)
+        .args(["--frames", "0..2", "-o"])
+        .arg(dir.join("d_##.png"))
+        .output()
+        .unwrap();
+    assert!(
+        direct.status.success(),
+        "{}",
+        String::from_utf8_lossy(&direct.stderr)
+    );
+    let run = Command::new("python3")
+        .arg(repo_path("tools/ray_render.py"))
+        .arg(&orbit)
+        .args(["--frames", "0..2", "--workers", "2", "-o"])
+        .arg(dir.join("r_##.png"))
+        .arg("--prism")
+        .arg(prism)
+        .arg("--")
+        .args(size)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    for f in ["00", "01"] {
+        let a = std::fs::read(dir.join(format!("d_{f}.png"))).unwrap();
+        let b = std::fs::read(dir.join(format!("r_{f}.png"))).unwrap();
+        assert_eq!(
+            image::load_from_memory(&a).unwrap().to_rgb8(),
+            image::load_from_memory(&b).unwrap().to_rgb8(),
+            "frame {f}"
+        );
+    }
     std::fs::remove_dir_all(dir).ok();
 }
