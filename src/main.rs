@@ -387,13 +387,7 @@ fn merge(parts: &[PathBuf], output: &Path, stats: Option<&Path>) -> anyhow::Resu
             "estimated_rmse": acc.estimated_rmse,
             "gaps": merged.gaps,
         });
-        let text = serde_json::to_string_pretty(&json).context("encoding stats")?;
-        prism::output::write_atomically(path, |tmp| {
-            std::fs::write(tmp, &text).map_err(|e| Error::Io {
-                path: tmp.to_path_buf(),
-                source: e,
-            })
-        })?;
+        write_json(path, &json)?;
     }
     Ok(())
 }
@@ -582,13 +576,7 @@ fn bench(
         }
     }
     if let Some(path) = json {
-        let text = serde_json::to_string_pretty(&rows).context("encoding bench rows")?;
-        prism::output::write_atomically(path, |tmp| {
-            std::fs::write(tmp, &text).map_err(|e| Error::Io {
-                path: tmp.to_path_buf(),
-                source: e,
-            })
-        })?;
+        write_json(path, &rows)?;
     }
     Ok(())
 }
@@ -887,13 +875,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
                 "shader_features": options.shader_features(&prepared.gpu).names(),
                 "dispatches": image.dispatches,
             });
-            let text = serde_json::to_string_pretty(&stats).context("encoding stats")?;
-            prism::output::write_atomically(path, |tmp| {
-                std::fs::write(tmp, &text).map_err(|e| Error::Io {
-                    path: tmp.to_path_buf(),
-                    source: e,
-                })
-            })?;
+            write_json(path, &stats)?;
         }
         if image.stopped_by == prism::render::StopReason::Interrupted {
             return Err(Interrupted.into());
@@ -923,6 +905,18 @@ fn frame_path(path: &Path, frame: u32) -> PathBuf {
         None => format!("{stem}_{frame:04}"),
     };
     path.with_file_name(name)
+}
+
+/// Pretty JSON, written atomically like every output.
+fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(value).context("encoding JSON")?;
+    prism::output::write_atomically(path, |tmp| {
+        std::fs::write(tmp, &text).map_err(|e| Error::Io {
+            path: tmp.to_path_buf(),
+            source: e,
+        })
+    })?;
+    Ok(())
 }
 
 /// The render was stopped by Ctrl-C after saving its work: exit status 130, as shells do.

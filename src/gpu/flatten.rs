@@ -382,6 +382,26 @@ pub struct FrameSettings {
     pub ray_stack_limit: u32,
 }
 
+impl FrameSettings {
+    /// One pixel, one centred sample, no secondary rays: for kernels that only need the
+    /// scene constants (the trace API, probe kernels).
+    pub fn single_pixel() -> FrameSettings {
+        FrameSettings {
+            width: 1,
+            height: 1,
+            seed: 0,
+            spp: 1,
+            sampler: SamplerKind::Center,
+            filter: FilterKind::Box,
+            adaptive_min_spp: 2,
+            adaptive_threshold: 1.0,
+            max_depth: 0,
+            min_weight: 0.0,
+            ray_stack_limit: 1,
+        }
+    }
+}
+
 fn code(table: &[(&str, u32)], name: &str) -> u32 {
     table
         .iter()

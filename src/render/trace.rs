@@ -7,7 +7,6 @@ use crate::gpu::GpuScene;
 use crate::gpu::flatten::{FrameSettings, scene_info};
 use crate::gpu::layout::{GpuHit, GpuRay, GpuTraceParams};
 use crate::scene::Scene;
-use crate::scene::{FilterKind, SamplerKind};
 use crate::shader::Kernel;
 use wgpu::util::DeviceExt;
 
@@ -32,20 +31,7 @@ pub fn trace(
     let bind1 = gpu.scoped("binding the scene", || {
         buffers.bind_group(gpu, &pipeline, Kernel::Trace)
     })?;
-    let frame = FrameSettings {
-        width: 1,
-        height: 1,
-        seed: 0,
-        spp: 1,
-        sampler: SamplerKind::Center,
-        filter: FilterKind::Box,
-        adaptive_min_spp: 2,
-        adaptive_threshold: 1.0,
-        max_depth: 0,
-        min_weight: 0.0,
-        ray_stack_limit: 1,
-    };
-    let info = scene_info(scene, gpu_scene, &frame);
+    let info = scene_info(scene, gpu_scene, &FrameSettings::single_pixel());
     let mut hits = Vec::with_capacity(rays.len());
     for chunk in rays.chunks(CHUNK) {
         let groups = (chunk.len() as u32).div_ceil(64);

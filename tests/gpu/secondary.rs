@@ -10,7 +10,6 @@ use prism::gpu::flatten::{FrameSettings, scene_info};
 use prism::gpu::{Feature, Features};
 use prism::reference::Oracle;
 use prism::render::{Accumulation, RenderOptions};
-use prism::scene::{FilterKind, SamplerKind};
 
 fn parse(text: &str) -> prism::scene::Scene {
     let dir = repo_path("scenes");
@@ -21,19 +20,7 @@ fn parse(text: &str) -> prism::scene::Scene {
 fn probe(body: &str, n: u32) -> Option<Vec<[f32; 4]>> {
     let gpu = gpu()?;
     let prepared = Prepared::new(parse("[camera]\nwidth = 1\nheight = 1\n"));
-    let frame = FrameSettings {
-        width: 1,
-        height: 1,
-        seed: 0,
-        spp: 1,
-        sampler: SamplerKind::Center,
-        filter: FilterKind::Box,
-        adaptive_min_spp: 2,
-        adaptive_threshold: 1.0,
-        max_depth: 0,
-        min_weight: 0.0,
-        ray_stack_limit: 1,
-    };
+    let frame = FrameSettings::single_pixel();
     let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
     let features = Features::default()
         .with(Feature::Transparency)
