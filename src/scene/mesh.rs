@@ -132,18 +132,22 @@ pub fn load_obj(
 /// Colour lines (Ka/Kd/Ks/Ke/Tf) of the MTL files an OBJ names need three numbers: tobj
 /// panics on fewer, and a message with the line is better than its failure anyway.
 fn check_mtl_colours(obj: &Path) -> Result<()> {
-    let Ok(text) = std::fs::read_to_string(obj) else {
+    // Bytes, not strings: tobj also reads files that are not valid UTF-8 (cargo fuzz found
+    // the MTL crash behind an OBJ with stray bytes).
+    let Ok(bytes) = std::fs::read(obj) else {
         return Ok(());
     };
+    let text = String::from_utf8_lossy(&bytes);
     let dir = obj.parent().unwrap_or(Path::new("."));
     for lib in text
         .lines()
         .filter_map(|l| l.trim().strip_prefix("mtllib "))
     {
         let mtl = dir.join(lib.trim());
-        let Ok(mtl_text) = std::fs::read_to_string(&mtl) else {
+        let Ok(mtl_bytes) = std::fs::read(&mtl) else {
             continue;
         };
+        let mtl_text = String::from_utf8_lossy(&mtl_bytes);
         for (n, line) in mtl_text.lines().enumerate() {
             let mut words = line.split_whitespace();
             if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke" | "Tf")) = words.next() {
