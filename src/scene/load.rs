@@ -459,20 +459,28 @@ impl Ctx<'_> {
             ObjectKind::Box => &[],
             ObjectKind::Mesh => &["file", "smooth"],
         };
-        for (name, span) in present {
-            if let Some(span) = span
-                && !allowed.contains(&name)
-            {
-                return Err(self.error(
-                    span,
-                    format!(
-                        "{what}: field `{name}` does not apply to this type (its own fields: {}; all objects: material, translate, rotate, scale)",
-                        if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
-                    ),
-                ));
-            }
+        self.only_allowed(&present, allowed, |name| {
+            format!(
+                "{what}: field `{name}` does not apply to this type (its own fields: {}; all objects: material, translate, rotate, scale)",
+                if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
+            )
+        })
+    }
+
+    /// The first field set in `present` that is not in `allowed`, as an error at its span.
+    fn only_allowed(
+        &self,
+        present: &[(&str, Option<Range<usize>>)],
+        allowed: &[&str],
+        message: impl Fn(&str) -> String,
+    ) -> Result<()> {
+        match present
+            .iter()
+            .find(|(name, span)| span.is_some() && !allowed.contains(name))
+        {
+            Some((name, Some(span))) => Err(self.error(span.clone(), message(name))),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     /// translate · rotate(z·y·x) · scale, checked to be invertible.
@@ -585,20 +593,13 @@ impl Ctx<'_> {
             ("cone_deg", d.cone_deg.as_ref().map(Spanned::span)),
             ("soft_edge_deg", d.soft_edge_deg.as_ref().map(Spanned::span)),
         ];
-        for (name, span) in present {
-            if let Some(span) = span
-                && !allowed.contains(&name)
-            {
-                return Err(self.error(
-                    span,
-                    format!(
-                        "lights[{i}]: field `{name}` does not apply to this light type (its fields: color, intensity{}{})",
-                        if allowed.is_empty() { "" } else { ", " },
-                        allowed.join(", ")
-                    ),
-                ));
-            }
-        }
+        self.only_allowed(&present, allowed, |name| {
+            format!(
+                "lights[{i}]: field `{name}` does not apply to this light type (its fields: color, intensity{}{})",
+                if allowed.is_empty() { "" } else { ", " },
+                allowed.join(", ")
+            )
+        })?;
         if d.kind == LightKind::Ambient {
             return Ok(Light::Ambient { radiance });
         }
