@@ -58,14 +58,7 @@ impl Checkpoint {
         }
         bytes.extend_from_slice(&self.seconds.to_le_bytes());
         let r = &self.rays;
-        for v in [
-            r.camera,
-            r.shadow,
-            r.secondary,
-            r.nan_samples,
-            r.pruned_branches,
-            r.dropped_branches,
-        ] {
+        for v in r.counts() {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
         bytes.extend_from_slice(&r.max_branch_weight.to_le_bytes());

@@ -224,6 +224,18 @@ pub struct RayCounts {
 }
 
 impl RayCounts {
+    /// The six counts in the order of the shader's counter slots.
+    pub fn counts(&self) -> [u64; 6] {
+        [
+            self.camera,
+            self.shadow,
+            self.secondary,
+            self.nan_samples,
+            self.pruned_branches,
+            self.dropped_branches,
+        ]
+    }
+
     pub fn total(&self) -> u64 {
         self.camera + self.shadow + self.secondary
     }
@@ -592,17 +604,7 @@ fn initial_counters(resume: Option<&Checkpoint>) -> [u32; COUNTER_WORDS] {
     let mut words = [0u32; COUNTER_WORDS];
     if let Some(c) = resume {
         let r = &c.rays;
-        for (k, v) in [
-            r.camera,
-            r.shadow,
-            r.secondary,
-            r.nan_samples,
-            r.pruned_branches,
-            r.dropped_branches,
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (k, v) in r.counts().into_iter().enumerate() {
             words[2 * k] = v as u32;
             words[2 * k + 1] = (v >> 32) as u32;
         }
