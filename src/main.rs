@@ -147,10 +147,11 @@ enum Command {
     Diff {
         a: PathBuf,
         b: PathBuf,
-        /// rmse (lower is closer) or psnr in dB (higher is closer).
+        /// rmse (lower is closer), psnr in dB (higher is closer) or flip (mean LDR FLIP,
+        /// perceptual, 0 = identical; the first image is the reference).
         #[arg(long, default_value = "rmse")]
         metric: prism::metrics::Metric,
-        /// Fail (exit 1) when rmse is above, or psnr below, this value.
+        /// Fail (exit 1) when rmse or flip is above, or psnr below, this value.
         #[arg(long)]
         threshold: Option<f64>,
         /// Write a per-pixel error image.
@@ -512,12 +513,36 @@ fn diff(
     use prism::metrics::{Metric, psnr, rmse};
     let input = prism::metrics::load_pair(a, b)?;
     let e = rmse(&input.a, &input.b);
-    let (name, value, over) = match metric {
-        Metric::Rmse => ("RMSE", e, threshold.is_some_and(|t| e > t)),
-        Metric::Psnr => {
+    let flip = (metric == Metric::Flip).then(|| {
+        // FLIP judges displayed images: linear (EXR) values are shown as a PNG would be.
+        let display = |img: &[[f32; 3]]| -> Vec<[f32; 3]> {
+            match input.space {
+                "srgb" => img.to_vec(),
+                _ => img
+                    .iter()
+                    .map(|p| p.map(|c| prism::output::linear_to_srgb(c.clamp(0.0, 1.0))))
+                    .collect(),
+            }
+        };
+        let (w, h) = (input.width as usize, input.height as usize);
+        prism::metrics::flip_map(
+            &display(&input.a),
+            &display(&input.b),
+            w,
+            h,
+            prism::metrics::DEFAULT_PPD,
+        )
+    });
+    let (name, value, over) = match (metric, &flip) {
+        (Metric::Psnr, _) => {
             let p = psnr(&input.a, &input.b, 1.0);
             ("PSNR", p, threshold.is_some_and(|t| p < t))
         }
+        (Metric::Flip, Some(map)) => {
+            let mean = map.iter().map(|&v| v as f64).sum::<f64>() / map.len().max(1) as f64;
+            ("FLIP", mean, threshold.is_some_and(|t| mean > t))
+        }
+        _ => ("RMSE", e, threshold.is_some_and(|t| e > t)),
     };
     let unit = if metric == Metric::Psnr { " dB" } else { "" };
     println!(
@@ -534,7 +559,10 @@ fn diff(
                 .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs()))
                 .fold(0.0, f32::max),
         };
-        let map = prism::metrics::heatmap(&input.a, &input.b, scale);
+        let map = match &flip {
+            Some(errors) => prism::metrics::error_ramp(errors, 1.0),
+            None => prism::metrics::heatmap(&input.a, &input.b, scale),
+        };
         prism::output::write_image(path, input.width, input.height, &map)?;
     }
     if over {

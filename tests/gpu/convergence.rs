@@ -168,6 +168,11 @@ fn diff_reports_known_errors_and_fails_past_its_threshold() {
     let (code, text) = run(&[&a, &b], &["--metric", "psnr"]);
     assert_eq!(code, Some(0));
     assert!(text.contains("PSNR 13.979"), "{text}"); // 20 log10(1 / 0.2)
+    let (code, text) = run(&[&a, &a], &["--metric", "flip", "--threshold", "0"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("FLIP 0.000000"), "{text}");
+    let (code, text) = run(&[&a, &b], &["--metric", "flip", "--threshold", "0.01"]);
+    assert_eq!(code, Some(1), "a 0.2 offset is visible: {text}");
     let heat = dir.join("heat.png");
     let (code, text) = run(
         &[&a, &b],

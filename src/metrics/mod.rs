@@ -1,6 +1,9 @@
 //! Image comparison: the metrics the golden tests use, and that users get for their own
 //! image-diff tests.
 
+mod flip;
+pub use flip::{DEFAULT_PPD, flip_map, mean_flip};
+
 /// Root-mean-square error over all channels.
 pub fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
     assert_eq!(a.len(), b.len(), "images differ in size");
@@ -38,6 +41,8 @@ pub fn fraction_differing(a: &[[f32; 3]], b: &[[f32; 3]], tolerance: f32) -> f64
 pub enum Metric {
     Rmse,
     Psnr,
+    /// Mean LDR FLIP (perceptual, in [0, 1]).
+    Flip,
 }
 
 impl std::str::FromStr for Metric {
@@ -46,7 +51,8 @@ impl std::str::FromStr for Metric {
         match s {
             "rmse" => Ok(Metric::Rmse),
             "psnr" => Ok(Metric::Psnr),
-            _ => Err("expected rmse or psnr".into()),
+            "flip" => Ok(Metric::Flip),
+            _ => Err("expected rmse, psnr or flip".into()),
         }
     }
 }
@@ -96,10 +102,19 @@ pub fn load_pair(a: &std::path::Path, b: &std::path::Path) -> crate::Result<Diff
 /// Per-pixel error image: the largest channel difference, scaled so `scale` is white,
 /// through a black → red → yellow → white ramp.
 pub fn heatmap(a: &[[f32; 3]], b: &[[f32; 3]], scale: f32) -> Vec<[f32; 3]> {
-    a.iter()
+    let errors: Vec<f32> = a
+        .iter()
         .zip(b)
-        .map(|(p, q)| {
-            let e = (0..3).map(|c| (p[c] - q[c]).abs()).fold(0.0, f32::max);
+        .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).abs()).fold(0.0, f32::max))
+        .collect();
+    error_ramp(&errors, scale)
+}
+
+/// Per-pixel errors (e.g. a FLIP map) through the heatmap's colour ramp, `scale` white.
+pub fn error_ramp(errors: &[f32], scale: f32) -> Vec<[f32; 3]> {
+    errors
+        .iter()
+        .map(|&e| {
             let x = (e / scale.max(f32::MIN_POSITIVE)).clamp(0.0, 1.0) * 3.0;
             let rgb = [
                 x.min(1.0),
