@@ -41,7 +41,7 @@ fn prepare_ray(ray: Ray) -> PreparedRay {
 fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<function, Hit>) -> bool {
     var found = false;
     if (prim & SHAPE_REF_BIT) != 0u {
-//#if spheres || boxes
+//#if spheres || boxes || tori
         found = intersect_shape(prim & ~SHAPE_REF_BIT, ray, t_min, hit);
 //#endif
     } else {
@@ -54,7 +54,7 @@ fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<fun
 
 fn surface_at(ray: Ray, hit: Hit) -> Surface {
     var s: Surface;
-//#if spheres || boxes || planes
+//#if spheres || boxes || planes || tori
     if (hit.prim & SHAPE_REF_BIT) != 0u {
         s = shape_surface(hit.prim & ~SHAPE_REF_BIT, ray, hit.t);
     }

@@ -43,7 +43,7 @@ fn trace_rays(@builtin(global_invocation_id) gid: vec3u) {
         out.t = hit.t;
         out.normal = s.ng;
         if (hit.prim & SHAPE_REF_BIT) != 0u {
-//#if spheres || boxes || planes
+//#if spheres || boxes || planes || tori
             out.prim = shapes[hit.prim & ~SHAPE_REF_BIT].id;
 //#endif
             out.uv = s.uv;

@@ -71,6 +71,9 @@ impl Oracle {
                 ShapeKind::Sphere => sphere(ol, dl, t_min, t_max)?,
                 ShapeKind::Box => unit_box(ol, dl, t_min, t_max)?,
                 ShapeKind::Plane => plane(ol, dl, t_min, t_max)?,
+                ShapeKind::Torus { minor_radius } => {
+                    torus(ol, dl, minor_radius as f64, t_min, t_max)?
+                }
             };
             let normal = (s.object_from_world.matrix3.transpose() * n).normalize();
             Some(RefHit { t, prim, normal })
@@ -205,6 +208,43 @@ fn unit_box(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> 
 fn plane(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
     let t = -o.y / d.y;
     in_range(t, t_min, t_max).then_some((t, DVec3::Y))
+}
+
+/// Exact distance to the torus of major radius 1 and minor radius `r` about the y axis.
+fn torus_distance(p: DVec3, r: f64) -> f64 {
+    let ring = (p.x * p.x + p.z * p.z).sqrt() - 1.0;
+    (ring * ring + p.y * p.y).sqrt() - r
+}
+
+/// Sphere tracing (Hart, "Sphere tracing", The Visual Computer 12(10), 1996) on the exact
+/// distance in f64: a method independent of the shader's quartic root finder, so the two
+/// cannot share a mistake. Steps are never longer than the distance to the surface, so
+/// no crossing is skipped; grazing rays just take more steps.
+fn torus(o: DVec3, d: DVec3, r: f64, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
+    let len = d.length();
+    let dn = d / len;
+    // Start where the ray enters the bounding sphere (radius 1 + r), or at t_min.
+    let b = o.dot(dn);
+    let disc = (1.0 + r).powi(2) - (o - b * dn).length_squared();
+    if disc < 0.0 {
+        return None;
+    }
+    let (enter, exit) = (-b - disc.sqrt(), -b + disc.sqrt());
+    let mut s = enter.max(t_min * len);
+    let end = exit.min(t_max * len);
+    for _ in 0..1_000_000 {
+        if s > end {
+            return None;
+        }
+        let dist = torus_distance(o + s * dn, r).abs();
+        if dist < 1e-13 {
+            let p = o + s * dn;
+            let ring = DVec3::new(p.x, 0.0, p.z).normalize();
+            return in_range(s / len, t_min, t_max).then(|| (s / len, (p - ring).normalize()));
+        }
+        s += dist;
+    }
+    None
 }
 
 /// Möller–Trumbore in f64 (exact enough as an oracle; edge-on rays are the tests' margin).

@@ -49,6 +49,10 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/shapes/plane.wgsl"),
     ),
     (
+        "shapes/torus.wgsl",
+        include_str!("../shaders/shapes/torus.wgsl"),
+    ),
+    (
         "shapes/triangle.wgsl",
         include_str!("../shaders/shapes/triangle.wgsl"),
     ),
@@ -86,13 +90,14 @@ fn source(name: &str) -> &'static str {
 /// The files a kernel needs for a feature set, in dependency order.
 fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
     let has = |f| features.contains(f);
-    let shapes = has(Feature::Spheres) || has(Feature::Boxes) || has(Feature::Planes);
+    let shapes = features.has_shapes();
     let mut list = vec!["common.wgsl", "rng.wgsl", "scene.wgsl"];
     let optional = [
         ("shapes/shape.wgsl", shapes),
         ("shapes/sphere.wgsl", has(Feature::Spheres)),
         ("shapes/box.wgsl", has(Feature::Boxes)),
         ("shapes/plane.wgsl", has(Feature::Planes)),
+        ("shapes/torus.wgsl", has(Feature::Tori)),
         ("shapes/triangle.wgsl", has(Feature::Triangles)),
     ];
     list.extend(optional.iter().filter(|(_, on)| *on).map(|(f, _)| *f));
@@ -124,12 +129,14 @@ fn header(features: Features, kernel: Kernel) -> String {
          const BVH_STACK_SIZE: u32 = {}u;\n\
          const SHAPE_SPHERE: u32 = {}u;\n\
          const SHAPE_BOX: u32 = {}u;\n\
-         const SHAPE_PLANE: u32 = {}u;\n",
+         const SHAPE_PLANE: u32 = {}u;\n\
+         const SHAPE_TORUS: u32 = {}u;\n",
         features.names().join(", "),
         bvh::MAX_DEPTH,
         code(ShapeKind::Sphere),
         code(ShapeKind::Box),
         code(ShapeKind::Plane),
+        code(ShapeKind::Torus { minor_radius: 0.0 }),
     ) + &shared_codes()
 }
 

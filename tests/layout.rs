@@ -39,7 +39,7 @@ fn expected() -> Vec<Expected> {
                 kind,
                 material,
                 id,
-                _pad
+                param
             ]
         ),
         fields!(

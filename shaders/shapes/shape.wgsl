@@ -1,5 +1,6 @@
 // Analytic shapes (GpuShape): each is intersected in its own object space, where it is a
-// unit sphere, the cube [-1, 1]^3 or the plane y = 0. The object-space direction is not
+// unit sphere, the cube [-1, 1]^3, the plane y = 0 or a torus of major radius 1 (minor
+// radius `param`). The object-space direction is not
 // renormalised, so the ray parameter t is the same in both spaces.
 
 struct Shape {
@@ -8,7 +9,7 @@ struct Shape {
     kind: u32,
     material: u32,
     id: u32,
-    _pad: u32,
+    param: f32,
 }
 
 @group(1) @binding(4) var<storage, read> shapes: array<Shape>;
@@ -32,6 +33,11 @@ fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) ->
 //#if planes
     if shape.kind == SHAPE_PLANE {
         t = intersect_unit_plane(o, d, t_min, (*hit).t);
+    }
+//#endif
+//#if tori
+    if shape.kind == SHAPE_TORUS {
+        t = intersect_unit_torus(o, d, shape.param, t_min, (*hit).t);
     }
 //#endif
     if t < 0.0 {
@@ -68,6 +74,14 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     if shape.kind == SHAPE_PLANE {
         p.y = 0.0;
         uv = p.xz;
+    }
+//#endif
+//#if tori
+    if shape.kind == SHAPE_TORUS {
+        let surface = unit_torus_surface(p, shape.param);
+        p = surface[0];
+        n = surface[1];
+        uv = unit_torus_uv(p);
     }
 //#endif
     var s: Surface;

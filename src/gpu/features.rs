@@ -10,6 +10,8 @@ pub enum Feature {
     Spheres,
     Boxes,
     Planes,
+    /// Tori: the quartic root finder.
+    Tori,
     /// Any light other than ambient: the light loop and shadow rays.
     PointLights,
     /// Lights with a radius: N stratified shadow rays per shadow test.
@@ -39,12 +41,13 @@ pub enum Feature {
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 23] = [
+    pub const ALL: [Feature; 24] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
         Feature::Boxes,
         Feature::Planes,
+        Feature::Tori,
         Feature::PointLights,
         Feature::SoftShadows,
         Feature::SpotLights,
@@ -73,6 +76,7 @@ impl Feature {
             Feature::Spheres => "spheres",
             Feature::Boxes => "boxes",
             Feature::Planes => "planes",
+            Feature::Tori => "tori",
             Feature::PointLights => "point_lights",
             Feature::SoftShadows => "soft_shadows",
             Feature::SpotLights => "spot_lights",
@@ -123,6 +127,19 @@ impl Features {
 
     pub fn contains(self, f: Feature) -> bool {
         self.0 & (1 << f as u32) != 0
+    }
+
+    /// Any analytic shape: the shape buffer and shapes/shape.wgsl are needed. WGSL
+    /// directives spell the same test as `spheres || boxes || planes || tori`.
+    pub fn has_shapes(self) -> bool {
+        [
+            Feature::Spheres,
+            Feature::Boxes,
+            Feature::Planes,
+            Feature::Tori,
+        ]
+        .into_iter()
+        .any(|f| self.contains(f))
     }
 
     pub fn insert(&mut self, f: Feature) {

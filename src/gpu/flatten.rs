@@ -46,19 +46,37 @@ pub fn shape_kind_code(kind: ShapeKind) -> u32 {
         ShapeKind::Sphere => 0,
         ShapeKind::Box => 1,
         ShapeKind::Plane => 2,
+        ShapeKind::Torus { .. } => 3,
+    }
+}
+
+/// The one shape parameter the shader needs besides the transform (torus minor radius).
+fn shape_param(kind: ShapeKind) -> f32 {
+    match kind {
+        ShapeKind::Torus { minor_radius } => minor_radius,
+        _ => 0.0,
     }
 }
 
 /// World bounds of a bounded shape, rounded outward so f32 traversal never culls a hit.
 pub fn shape_bounds(kind: ShapeKind, world_from_object: &DAffine3) -> Aabb {
     debug_assert!(kind != ShapeKind::Plane);
+    // Object-space half extents: the unit cube, or the torus's ring and tube.
+    let half = match kind {
+        ShapeKind::Torus { minor_radius } => {
+            let r = minor_radius as f64;
+            DVec3::new(1.0 + r, r, 1.0 + r)
+        }
+        _ => DVec3::ONE,
+    };
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for i in 0..8 {
-        let corner = DVec3::new(
-            if i & 1 == 0 { -1.0 } else { 1.0 },
-            if i & 2 == 0 { -1.0 } else { 1.0 },
-            if i & 4 == 0 { -1.0 } else { 1.0 },
-        );
+        let corner = half
+            * DVec3::new(
+                if i & 1 == 0 { -1.0 } else { 1.0 },
+                if i & 2 == 0 { -1.0 } else { 1.0 },
+                if i & 4 == 0 { -1.0 } else { 1.0 },
+            );
         let p = world_from_object.transform_point3(corner);
         lo = lo.min(p);
         hi = hi.max(p);
@@ -103,6 +121,7 @@ pub fn scene_features(scene: &Scene) -> Features {
             ShapeKind::Sphere => Feature::Spheres,
             ShapeKind::Box => Feature::Boxes,
             ShapeKind::Plane => Feature::Planes,
+            ShapeKind::Torus { .. } => Feature::Tori,
         });
     }
     for l in &scene.lights {
@@ -194,7 +213,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
             kind: shape_kind_code(s.kind),
             material: s.material,
             id: id as u32,
-            _pad: 0,
+            param: shape_param(s.kind),
         })
         .collect();
 

@@ -67,7 +67,8 @@ pub struct GpuShape {
     pub material: u32,                // 100
     /// Primitive id reported by `trace` (the shape's index in the scene).
     pub id: u32, // 104
-    pub _pad: u32,                    // 108
+    /// Torus: minor radius in object space (the major radius is 1).
+    pub param: f32, // 108
 }
 
 /// `Material` in materials/phong.wgsl.

@@ -72,9 +72,7 @@ impl SceneBuffers {
     /// Uploads the buffers a shader built for `shader` features binds (a superset of the
     /// scene's own features for the full shader).
     pub fn upload(gpu: &Gpu, scene: &GpuScene, shader: Features) -> Result<SceneBuffers> {
-        let has_shapes = shader.contains(Feature::Spheres)
-            || shader.contains(Feature::Boxes)
-            || shader.contains(Feature::Planes);
+        let has_shapes = shader.has_shapes();
         gpu.scoped("uploading the scene", || -> Result<SceneBuffers> {
             Ok(SceneBuffers {
                 nodes: required(optional(gpu, "bvh nodes", &scene.nodes, true)?),

@@ -155,6 +155,7 @@ pub enum ObjectKind {
     Sphere,
     Plane,
     Box,
+    Torus,
     Mesh,
 }
 
@@ -175,6 +176,10 @@ pub struct ObjectDesc {
     pub material: Option<Spanned<String>>,
     pub center: Option<Spanned<Vec3Desc>>,
     pub radius: Option<Spanned<f64>>,
+    /// Torus: radius of the ring (centre to tube centre).
+    pub major_radius: Option<Spanned<f64>>,
+    /// Torus: radius of the tube.
+    pub minor_radius: Option<Spanned<f64>>,
     pub point: Option<Spanned<Vec3Desc>>,
     pub normal: Option<Spanned<Vec3Desc>>,
     pub file: Option<Spanned<String>>,

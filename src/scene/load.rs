@@ -18,6 +18,8 @@ pub const MAX_DEPTH: u32 = 16;
 
 /// Most shadow rays one light may fire per shadow test.
 pub const MAX_SHADOW_RAYS: u32 = 1024;
+/// Thinnest torus tube, relative to the ring radius, that the f32 root finder resolves.
+pub const MIN_TORUS_RATIO: f64 = 1e-3;
 
 /// The grid sampler needs a square sample count.
 pub fn check_grid_spp(spp: u32) -> std::result::Result<(), String> {
@@ -448,6 +450,8 @@ impl Ctx<'_> {
         let present = [
             ("center", d.center.as_ref().map(Spanned::span)),
             ("radius", d.radius.as_ref().map(Spanned::span)),
+            ("major_radius", d.major_radius.as_ref().map(Spanned::span)),
+            ("minor_radius", d.minor_radius.as_ref().map(Spanned::span)),
             ("point", d.point.as_ref().map(Spanned::span)),
             ("normal", d.normal.as_ref().map(Spanned::span)),
             ("file", d.file.as_ref().map(Spanned::span)),
@@ -457,6 +461,7 @@ impl Ctx<'_> {
             ObjectKind::Sphere => &["center", "radius"],
             ObjectKind::Plane => &["point", "normal"],
             ObjectKind::Box => &[],
+            ObjectKind::Torus => &["center", "major_radius", "minor_radius"],
             ObjectKind::Mesh => &["file", "smooth"],
         };
         self.only_allowed(&present, allowed, |name| {
@@ -549,6 +554,37 @@ impl Ctx<'_> {
                 (ShapeKind::Plane, DAffine3::from_mat3_translation(m, p))
             }
             ObjectKind::Box => (ShapeKind::Box, DAffine3::IDENTITY),
+            ObjectKind::Torus => {
+                let c = self.vec3_or(&d.center, &format!("{what}.center"), DVec3::ZERO)?;
+                let major = self.number_or(
+                    &d.major_radius,
+                    &format!("{what}.major_radius"),
+                    1.0,
+                    |x| x > 0.0,
+                    "a radius > 0",
+                )?;
+                // Thinner tubes than 1/1000 of the ring lose the f32 quartic's precision.
+                let minor = self.number_or(
+                    &d.minor_radius,
+                    &format!("{what}.minor_radius"),
+                    0.25 * major,
+                    |x| x >= major * MIN_TORUS_RATIO && x <= major,
+                    &format!(
+                        "a tube radius in [{MIN_TORUS_RATIO} × major_radius, major_radius] = [{}, {major}]",
+                        major * MIN_TORUS_RATIO
+                    ),
+                )?;
+                (
+                    ShapeKind::Torus {
+                        minor_radius: (minor / major) as f32,
+                    },
+                    DAffine3::from_scale_rotation_translation(
+                        DVec3::splat(major),
+                        DQuat::IDENTITY,
+                        c,
+                    ),
+                )
+            }
             ObjectKind::Mesh => {
                 return Err(self.error(span, format!("{what}: a mesh is not an analytic shape")));
             }

@@ -108,7 +108,7 @@ impl Default for Material {
 }
 
 /// The analytic shapes, each defined in its own object space.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ShapeKind {
     /// The unit sphere at the origin.
     Sphere,
@@ -116,6 +116,9 @@ pub enum ShapeKind {
     Box,
     /// The plane y = 0, normal +y, unbounded (kept outside the BVH).
     Plane,
+    /// The torus about the y axis with major radius 1 and this minor radius, in (0, 1]:
+    /// the object transform carries the major radius, so one parameter is left.
+    Torus { minor_radius: f32 },
 }
 
 /// An analytic shape placed in the world.

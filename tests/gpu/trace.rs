@@ -142,3 +142,128 @@ fn any_hit_agrees_with_closest_hit() {
         "{occluded} occluded: the t_max range is not exercised"
     );
 }
+
+/// Tori that stress the quartic: an ordinary one, a thin ring (R = 100 r), a fat one
+/// (r = 0.95 R) and a tilted, unevenly scaled one, far enough apart that each one's rays
+/// start outside the others.
+const TORI: &str = r#"
+    [[objects]]
+    type = "torus"
+    major_radius = 1.0
+    minor_radius = 0.3
+    [[objects]]
+    type = "torus"
+    center = [10, 0, 0]
+    major_radius = 1.0
+    minor_radius = 0.01
+    [[objects]]
+    type = "torus"
+    center = [20, 0, 0]
+    major_radius = 1.0
+    minor_radius = 0.95
+    [[objects]]
+    type = "torus"
+    translate = [30, 0, 0]
+    rotate = [30, 10, 50]
+    scale = [1.0, 0.6, 1.3]
+    minor_radius = 0.4
+"#;
+
+/// Rays at one torus (centre c, major radius 1, minor r, axis y): a third aimed anywhere
+/// near it, a third grazing the tube (tangent at a random surface point, moved off it by
+/// 10⁻⁴..10⁻² of r to either side), a third parallel to the axis through the hole.
+fn torus_rays(rng: &mut TestRng, c: DVec3, r: f64, n: usize) -> Vec<(DVec3, DVec3)> {
+    (0..n)
+        .map(|i| match i % 3 {
+            0 => {
+                let o = c + rng.unit_vector() * 4.0;
+                let target = c + rng.unit_vector() * (1.0 + r) * rng.f64();
+                (o, (target - o).normalize())
+            }
+            1 => {
+                let (phi, theta) = (rng.range(0.0, 6.2832), rng.range(0.0, 6.2832));
+                let ring = DVec3::new(phi.cos(), 0.0, phi.sin());
+                let normal = ring * theta.cos() + DVec3::Y * theta.sin();
+                let p = c + ring + normal * r;
+                let tangent = normal.cross(rng.unit_vector()).normalize();
+                let off = r * 10f64.powf(rng.range(-4.0, -2.0)) * rng.range(-1.0, 1.0).signum();
+                let o = p + normal * off - tangent * 4.0;
+                (o, tangent)
+            }
+            _ => {
+                let radial = (1.0 - r) * rng.f64().sqrt() * 1.2;
+                let phi = rng.range(0.0, 6.2832);
+                let o = c + DVec3::new(radial * phi.cos(), 4.0, radial * phi.sin());
+                (o, DVec3::new(rng.range(-1e-3, 1e-3), -1.0, 0.0).normalize())
+            }
+        })
+        .map(|(o, d): (DVec3, DVec3)| (o.as_vec3().as_dvec3(), d.as_vec3().as_dvec3()))
+        .collect()
+}
+
+#[test]
+fn torus_matches_the_f64_oracle_on_grazing_and_axial_rays() {
+    let Some(gpu) = gpu() else { return };
+    let dir = std::env::temp_dir();
+    let scene = prism::scene::parse_str(TORI, &dir.join("tori.toml"), &dir).unwrap();
+    let oracle = Oracle::new(&scene);
+    let prepared = Prepared::new(scene);
+    let mut rng = TestRng::new(21);
+    let mut rays = Vec::new();
+    for (c, r) in [
+        (DVec3::ZERO, 0.3),
+        (DVec3::new(10.0, 0.0, 0.0), 0.01),
+        (DVec3::new(20.0, 0.0, 0.0), 0.95),
+        (DVec3::new(30.0, 0.0, 0.0), 0.4),
+    ] {
+        rays.extend(torus_rays(&mut rng, c, r, 25_000));
+    }
+    let gpu_rays: Vec<GpuRay> = rays
+        .iter()
+        .map(|(o, d)| GpuRay {
+            origin: o.as_vec3().to_array(),
+            t_min: 0.0,
+            direction: d.as_vec3().to_array(),
+            t_max: f32::MAX,
+        })
+        .collect();
+    let hits = prepared.trace(gpu, &gpu_rays, false).expect("trace");
+    let (mut agree, mut both, mut oracle_hits, mut worst_t) = (0, 0, 0, 0.0f64);
+    let mut first_disagreement = None;
+    for (i, ((o, d), g)) in rays.iter().zip(&hits).enumerate() {
+        let r = oracle.closest_brute_force(*o, *d, 0.0, f64::INFINITY);
+        oracle_hits += r.is_some() as usize;
+        if (g.prim != NONE) == r.is_some() {
+            agree += 1;
+        } else if first_disagreement.is_none() {
+            first_disagreement = Some((i, *o, *d, r.map(|h| h.t), g.t));
+        }
+        if let Some(r) = r.filter(|r| g.prim == r.prim) {
+            both += 1;
+            // Relative to the distance, but not below 1 % of the torus's size (as above).
+            let e = (g.t as f64 - r.t).abs() / r.t.max(0.01);
+            if e > worst_t && e > 1e-4 {
+                eprintln!(
+                    "ray {i} ({}): {o:?} {d:?} gpu t {} oracle t {}",
+                    i % 3,
+                    g.t,
+                    r.t
+                );
+            }
+            worst_t = worst_t.max(e);
+        }
+    }
+    let n = rays.len();
+    eprintln!(
+        "torus vs oracle: {n} rays, {oracle_hits} hits, hit/miss agree {:.4}% ({} differ), max rel t error {worst_t:.2e}; first difference {first_disagreement:?}",
+        100.0 * agree as f64 / n as f64,
+        n - agree
+    );
+    assert!(
+        oracle_hits > n / 3 && oracle_hits < n * 9 / 10,
+        "{oracle_hits} hits"
+    );
+    assert!(agree as f64 >= 0.9999 * n as f64, "hit/miss agreement");
+    assert!(both as f64 >= 0.999 * oracle_hits as f64, "same torus");
+    assert!(worst_t <= 1e-4, "t error {worst_t}");
+}
