@@ -30,17 +30,56 @@ fn affine_normal(object_from_world: Affine, n: vec3f) -> vec3f {
     return normalize(object_from_world.r0.xyz * n.x + object_from_world.r1.xyz * n.y + object_from_world.r2.xyz * n.z);
 }
 
+// Relative rounding error of a computed hit point, per unit of the magnitudes it was
+// computed from: 8 units of f32 roundoff (2^-24), enough for the reprojection and the
+// object-to-world map (pbrt-v4 bounds them by gamma(5) and gamma(3)), with margin for GPU
+// arithmetic that is not correctly rounded.
+const HIT_ERROR: f32 = 4.7683716e-7;
+
+// Error bound of affine_point(m, p): the magnitudes it sums, per output component, times
+// HIT_ERROR; the largest component, so the bound holds along any normal.
+fn affine_point_error(m: Affine, p: vec3f) -> f32 {
+    let a = abs(p);
+    let e = vec3f(
+        dot(abs(m.r0.xyz), a) + abs(m.r0.w),
+        dot(abs(m.r1.xyz), a) + abs(m.r1.w),
+        dot(abs(m.r2.xyz), a) + abs(m.r2.w),
+    );
+    return HIT_ERROR * max(max(e.x, e.y), e.z);
+}
+
+// The next representable f32 above x (below for next_float_down); WGSL has no nextafter.
+fn next_float_up(x: f32) -> f32 {
+    if x == 0.0 {
+        return 1.17549435e-38;
+    }
+    let bits = bitcast<u32>(x);
+    return bitcast<f32>(select(bits - 1u, bits + 1u, x > 0.0));
+}
+
+fn next_float_down(x: f32) -> f32 {
+    return -next_float_up(-x);
+}
+
 // Moves a hit point off its surface along the geometric normal `n` (on the side the new
-// ray leaves from) by a fixed number of ulps, so the offset scales with the magnitude of
-// the point instead of using a fixed epsilon. Wächter & Binder, "A Fast and Robust Method
-// for Avoiding Self-Intersection", Ray Tracing Gems ch. 6 (2019).
-fn offset_ray_origin(p: vec3f, n: vec3f) -> vec3f {
-    let origin = 1.0 / 32.0;
-    let float_scale = 1.0 / 65536.0;
-    let int_scale = 256.0;
-    let of_i = vec3i(int_scale * n);
-    let p_i = bitcast<vec3f>(bitcast<vec3i>(p) + select(of_i, -of_i, p < vec3f(0.0)));
-    return select(p_i, p + float_scale * n, abs(p) < vec3f(origin));
+// ray leaves from) by the hit point's own error bound `error`, then one more ulp away per
+// component, so the new origin is on the right side however the point was rounded. No
+// fixed epsilon: the offset follows the magnitudes the point was computed from, which is
+// what keeps both acne and light leaks away from 1e-3 to 1e5 and far off the origin.
+// pbrt-v4, OffsetRayOrigin (Pharr, Jakob, Humphreys, "Physically Based Rendering", 4th
+// ed., section 6.8.6).
+fn offset_ray_origin(p: vec3f, error: f32, n: vec3f) -> vec3f {
+    let d = error * (abs(n.x) + abs(n.y) + abs(n.z));
+    let offset = d * n;
+    var po = p + offset;
+    for (var i = 0; i < 3; i++) {
+        if offset[i] > 0.0 {
+            po[i] = next_float_up(po[i]);
+        } else if offset[i] < 0.0 {
+            po[i] = next_float_down(po[i]);
+        }
+    }
+    return po;
 }
 
 // NaN/Inf test on the bit pattern: WGSL leaves isNan out and may optimise x != x away.

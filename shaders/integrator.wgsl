@@ -45,7 +45,7 @@ fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<funct
     let ns = s.ns * flip;
     var c = scene_info.ambient * m.ambient;
 //#if point_lights
-    let origin = offset_ray_origin(s.p, ng);
+    let origin = offset_ray_origin(s.p, s.error, ng);
     for (var i = 0u; i < scene_info.light_count; i++) {
         let light = lights[i];
         let to_light = light.position - origin;
@@ -252,8 +252,8 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
         if dot(r_dir, ng) <= 0.0 {
             r_dir = reflect(d, ng);
         }
-        let reflected = PendingRay(Ray(offset_ray_origin(s.p, ng), r_dir), w_reflect, r.depth + 1u, r.media);
-        let transmitted = PendingRay(Ray(offset_ray_origin(s.p, -ng), t_dir), w_transmit, r.depth + 1u, t_media);
+        let reflected = PendingRay(Ray(offset_ray_origin(s.p, s.error, ng), r_dir), w_reflect, r.depth + 1u, r.media);
+        let transmitted = PendingRay(Ray(offset_ray_origin(s.p, s.error, -ng), t_dir), w_transmit, r.depth + 1u, t_media);
         push_branch(&stack, &sp, reflected, counts);
         push_branch(&stack, &sp, transmitted, counts);
     }

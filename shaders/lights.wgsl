@@ -67,7 +67,7 @@ fn shadow_transmittance(origin: vec3f, dir: vec3f, distance: f32) -> vec3f {
             return t;
         }
         let behind = select(s.ng, -s.ng, dot(s.ng, dir) < 0.0);
-        o = offset_ray_origin(s.p, behind);
+        o = offset_ray_origin(s.p, s.error, behind);
         remaining = length(origin + dir * distance - o);
     }
     return vec3f(0.0);

@@ -13,6 +13,9 @@ struct Hit {
 // What shading needs to know about a hit point.
 struct Surface {
     p: vec3f,
+    // Bound on the rounding error of p, per component, in world units: how far a new ray
+    // must start from p to be surely off the surface (offset_ray_origin).
+    error: f32,
     // Geometric normal, unit length: the side the surface faces by its winding/shape.
     ng: vec3f,
     // Shading normal (interpolated vertex normals, later normal maps).

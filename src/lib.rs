@@ -64,7 +64,18 @@ impl Prepared {
 
     /// Casts `rays` through the renderer's traversal: closest hits, or any hit for shadow
     /// queries. Directions need not be unit length; t is in units of the given direction.
+    /// Origins are in the scene file's world space; they move to render space in f64.
     pub fn trace(&self, gpu: &render::Gpu, rays: &[GpuRay], any_hit: bool) -> Result<Vec<GpuHit>> {
-        render::trace(gpu, &self.scene, &self.gpu, rays, any_hit)
+        let origin = self.scene.render_origin;
+        let in_render_space: Vec<GpuRay> = rays
+            .iter()
+            .map(|r| GpuRay {
+                origin: (glam::Vec3::from_array(r.origin).as_dvec3() - origin)
+                    .as_vec3()
+                    .to_array(),
+                ..*r
+            })
+            .collect();
+        render::trace(gpu, &self.scene, &self.gpu, &in_render_space, any_hit)
     }
 }

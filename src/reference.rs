@@ -23,6 +23,8 @@ struct RefShape {
 
 /// The scene's primitives in f64.
 pub struct Oracle {
+    /// The scene's render origin: rays come in world space and are moved by it.
+    origin: DVec3,
     shapes: Vec<RefShape>,
     triangles: Vec<[DVec3; 3]>,
 }
@@ -46,15 +48,32 @@ impl Oracle {
                     .map(|t| t.map(|i| m.positions[i as usize].as_dvec3()))
             })
             .collect();
-        Oracle { shapes, triangles }
+        Oracle {
+            origin: scene.render_origin,
+            shapes,
+            triangles,
+        }
     }
 
     pub fn primitive_count(&self) -> usize {
         self.shapes.len() + self.triangles.len()
     }
 
-    /// Ray against primitive `prim`: the nearest t in (t_min, t_max), if any.
+    /// Ray (origin in world space) against primitive `prim`: the nearest t in
+    /// (t_min, t_max), if any.
     pub fn intersect(
+        &self,
+        prim: u32,
+        o: DVec3,
+        d: DVec3,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<RefHit> {
+        self.intersect_render(prim, o - self.origin, d, t_min, t_max)
+    }
+
+    /// As [`Oracle::intersect`], the origin already in render space.
+    fn intersect_render(
         &self,
         prim: u32,
         o: DVec3,
@@ -115,10 +134,11 @@ impl Oracle {
         t_min: f64,
         t_max: f64,
     ) -> Option<RefHit> {
+        let o = o - self.origin;
         let mut best: Option<RefHit> = None;
         let consider = |prim: u32, best: &mut Option<RefHit>| {
             let limit = best.map_or(t_max, |h| h.t);
-            if let Some(h) = self.intersect(prim, o, d, t_min, limit) {
+            if let Some(h) = self.intersect_render(prim, o, d, t_min, limit) {
                 *best = Some(h);
             }
         };

@@ -11,13 +11,15 @@ fn camera_path_interpolates_between_keyframes() {
     let scene = load_scene("scenes/orbit.toml");
     let a = scene.animation.as_ref().expect("orbit.toml is animated");
     assert_eq!(a.frames, 24);
-    let p = |f| scene.camera_at(f).position;
+    // Positions are in render space; add the render origin back to compare with the file.
+    let p = |f| scene.camera_at(f).position + scene.render_origin;
     assert_eq!(p(0), DVec3::new(0.0, 2.5, 7.0));
     assert_eq!(p(12), DVec3::new(7.0, 3.5, 0.0));
     assert!((p(6) - DVec3::new(3.5, 3.0, 3.5)).length() < 1e-12);
     assert_eq!(p(23), DVec3::new(0.0, 2.5, -7.0));
     assert_eq!(p(40), p(23));
-    assert_eq!(scene.camera_at(5).look_at, DVec3::new(0.0, 0.8, 0.0));
+    let look_at = scene.camera_at(5).look_at + scene.render_origin;
+    assert!((look_at - DVec3::new(0.0, 0.8, 0.0)).length() < 1e-12);
 }
 
 #[test]

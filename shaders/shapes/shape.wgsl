@@ -67,6 +67,8 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
 //#if boxes
     if shape.kind == SHAPE_BOX {
         n = unit_box_normal(p);
+        // Reproject onto the face: o + t d has an error that grows with t.
+        p = select(p, n, n != vec3f(0.0));
         uv = unit_box_uv(p, n);
     }
 //#endif
@@ -86,6 +88,7 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
 //#endif
     var s: Surface;
     s.p = affine_point(shape.world_from_object, p);
+    s.error = affine_point_error(shape.world_from_object, p);
     s.ng = affine_normal(shape.object_from_world, n);
     s.ns = s.ng;
     s.uv = uv;

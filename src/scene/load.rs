@@ -161,6 +161,13 @@ impl Ctx<'_> {
             })?;
             camera.medium = Some(id);
         }
+        // Render space: world space moved so the camera is at the origin (pbrt-v4's
+        // "camera-world" space). Done here in f64, before anything becomes f32, so a scene
+        // far from the world origin keeps full f32 precision where the camera looks.
+        let origin = camera.position;
+        let render_from_world = DAffine3::from_translation(-origin);
+        camera.position = DVec3::ZERO;
+        camera.look_at -= origin;
         let mut shapes = Vec::new();
         let mut meshes = Vec::new();
         let mut dropped_triangles = 0;
@@ -195,7 +202,7 @@ impl Ctx<'_> {
                     let mesh_path = base_dir.join(file_field.get_ref());
                     let loaded = load_obj(
                         &mesh_path,
-                        &world_from_object,
+                        &(render_from_world * world_from_object),
                         desc.smooth.as_ref().is_none_or(|s| *s.get_ref()),
                         material,
                         &mut materials,
@@ -214,7 +221,7 @@ impl Ctx<'_> {
                     let (kind, local) = self.shape_local(desc, kind, &what, obj.span())?;
                     shapes.push(Shape {
                         kind,
-                        world_from_object: world_from_object * local,
+                        world_from_object: render_from_world * world_from_object * local,
                         material: material.unwrap_or(0),
                     });
                 }
@@ -225,12 +232,12 @@ impl Ctx<'_> {
             .lights
             .iter()
             .enumerate()
-            .map(|(i, l)| self.light(l, i))
+            .map(|(i, l)| self.light(l, i, origin))
             .collect::<Result<Vec<_>>>()?;
 
         let animation = match &file.animation {
             None => None,
-            Some(a) => Some(self.animation(a, &camera)?),
+            Some(a) => Some(self.animation(a, &camera, origin)?),
         };
         Ok(Scene {
             camera,
@@ -241,10 +248,12 @@ impl Ctx<'_> {
             lights,
             dropped_triangles,
             animation,
+            render_origin: origin,
         })
     }
 
-    fn animation(&self, a: &AnimationDesc, camera: &Camera) -> Result<Animation> {
+    /// Keyframes, moved into render space (relative to `origin`).
+    fn animation(&self, a: &AnimationDesc, camera: &Camera, origin: DVec3) -> Result<Animation> {
         let frames = *a.frames.get_ref();
         if frames == 0 {
             return Err(self.error(a.frames.span(), "animation.frames: expected at least 1"));
@@ -271,7 +280,7 @@ impl Ctx<'_> {
                     format!("{what}: look_at must differ from position and not be along camera.up"),
                 ));
             }
-            keys.push((frame, position, look_at));
+            keys.push((frame, position - origin, look_at - origin));
         }
         Ok(Animation { frames, keys })
     }
@@ -591,7 +600,8 @@ impl Ctx<'_> {
         })
     }
 
-    fn light(&self, l: &Spanned<LightDesc>, i: usize) -> Result<Light> {
+    /// A light, its position in render space (relative to `origin`).
+    fn light(&self, l: &Spanned<LightDesc>, i: usize, origin: DVec3) -> Result<Light> {
         let d = l.get_ref();
         let what = |f: &str| format!("lights[{i}].{f}");
         let colour = self.colour_or(&d.color, &what("color"), Vec3::ONE)?;
@@ -640,7 +650,7 @@ impl Ctx<'_> {
             return Ok(Light::Ambient { radiance });
         }
         let position = match &d.position {
-            Some(p) => self.vec3(p, &what("position"))?.as_vec3(),
+            Some(p) => (self.vec3(p, &what("position"))? - origin).as_vec3(),
             None => {
                 return Err(self.error(l.span(), format!("lights[{i}]: missing field `position`")));
             }

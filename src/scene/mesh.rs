@@ -167,17 +167,16 @@ fn check_mtl_colours(obj: &Path) -> Result<()> {
 /// MTL Kd/Ks/Ns/Ni/d onto the Phong material.
 fn from_mtl(m: &tobj::Material) -> Material {
     let d = Material::default();
-    let diffuse = m.diffuse.map_or(d.diffuse, Vec3::from_array);
-    let finite_or = |x: Option<f32>, default: f32, lo: f32, hi: f32| {
+    // tobj reads f64 (its use_f64 feature, for far-off vertices); colours are f32 here.
+    let colour = |c: [f64; 3]| DVec3::from_array(c).as_vec3();
+    let diffuse = m.diffuse.map_or(d.diffuse, colour);
+    let finite_or = |x: Option<f64>, default: f32, lo: f32, hi: f32| {
         x.filter(|v| v.is_finite())
-            .map_or(default, |v| v.clamp(lo, hi))
+            .map_or(default, |v| (v as f32).clamp(lo, hi))
     };
     Material {
         diffuse: diffuse.max(Vec3::ZERO),
-        specular: m
-            .specular
-            .map_or(d.specular, Vec3::from_array)
-            .max(Vec3::ZERO),
+        specular: m.specular.map_or(d.specular, colour).max(Vec3::ZERO),
         shininess: finite_or(m.shininess, d.shininess, 0.0, 1e4),
         ambient: diffuse.max(Vec3::ZERO),
         reflectivity: Vec3::ZERO,

@@ -190,6 +190,11 @@ pub struct Scene {
     pub dropped_triangles: usize,
     /// Frames and camera keyframes, when the scene is animated.
     pub animation: Option<Animation>,
+    /// Where the render-space origin lies in the scene file's world space: the camera.
+    /// Every position in a `Scene` (shapes, meshes, lights, camera, keyframes) is relative
+    /// to it, so f32 keeps its precision where the camera looks however far from the
+    /// world origin the scene is. Rays given in world space subtract it (in f64).
+    pub render_origin: DVec3,
 }
 
 /// A camera path: keyframes (frame, position, look_at) in increasing frame order.
@@ -200,8 +205,8 @@ pub struct Animation {
 }
 
 impl Scene {
-    /// The camera at `frame`: keyframes interpolated linearly, held before the first and
-    /// after the last; the scene's own camera when it has no path.
+    /// The camera at `frame` (in render space): keyframes interpolated linearly, held
+    /// before the first and after the last; the scene's own camera when it has no path.
     pub fn camera_at(&self, frame: u32) -> Camera {
         let mut camera = self.camera.clone();
         let Some(a) = self.animation.as_ref().filter(|a| !a.keys.is_empty()) else {

@@ -13,6 +13,7 @@ mod render;
 mod sampling;
 mod secondary;
 mod shards;
+mod stress;
 mod trace;
 
 use prism::render::{Gpu, GpuOptions};

@@ -171,7 +171,8 @@ fn mirror_sphere_reflection_matches_f64_cpu_rays() {
             let sx = (2.0 * (x as f64 + 0.5) / 48.0 - 1.0) * tan;
             let sy = (1.0 - 2.0 * (y as f64 + 0.5) / 48.0) * tan;
             let d = (forward + sx * right + sy * up).normalize();
-            let o = scene.camera.position;
+            // The oracle takes world-space rays; the scene's camera is in render space.
+            let o = scene.camera.position + scene.render_origin;
             let expected = match seen(o, d) {
                 None => background,
                 Some((colour, hit)) if hit.prim != 0 => colour,
