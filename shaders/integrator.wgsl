@@ -17,7 +17,7 @@ struct Dispatch {
 @group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;
 // (low, high) u32 pairs: camera, shadow and secondary rays, NaN/Inf samples, pruned and
 // dropped branches; then the largest branch weight and leaf-weight sum as f32 bits.
-@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>, 14>;
+@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>, COUNTER_WORDS>;
 
 const COUNT_CAMERA: u32 = 0u;
 const COUNT_SHADOW: u32 = 1u;
@@ -326,6 +326,9 @@ fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_i
     let pixel = dispatch.tile_origin + gid.xy;
     if all(gid.xy < dispatch.tile_size) && pixel.x < scene_info.width && pixel.y < scene_info.height {
         render_pixel(pixel, &counts);
+        if counts.n[COUNT_NAN] != 0u {
+            atomicMax(&counters[2u * COUNTS + 2u], 0xffffffffu - (pixel.y * scene_info.width + pixel.x));
+        }
     }
     for (var k = 0u; k < COUNTS; k++) {
         if counts.n[k] != 0u {

@@ -862,8 +862,11 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             );
         }
         if image.rays.nan_samples > 0 {
+            let first = image.rays.first_nan_pixel.map_or(String::new(), |[x, y]| {
+                format!(" (first at pixel {x}, {y})")
+            });
             eprintln!(
-                "warning: {} samples were NaN/Inf and left out of the image",
+                "warning: {} samples were NaN/Inf and left out of the image{first}",
                 image.rays.nan_samples
             );
         }
@@ -887,6 +890,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
                 "rays_by_kind": image.rays,
                 "mrays_per_s": mrays,
                 "nan_samples": image.rays.nan_samples,
+                "first_nan_pixel": image.rays.first_nan_pixel,
                 "max_depth": options.max_depth,
                 "pruned_branches": image.rays.pruned_branches,
                 "dropped_branches": image.rays.dropped_branches,

@@ -143,8 +143,8 @@ fn header(features: Features, kernel: Kernel) -> String {
 /// Sampler, filter and light-flag codes, from their Rust tables.
 fn shared_codes() -> String {
     use crate::gpu::layout::{
-        FILTER_CODES, FRESNEL_CODES, LIGHT_HARD_CONE, LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS,
-        MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES,
+        COUNTER_WORDS, FILTER_CODES, FRESNEL_CODES, LIGHT_HARD_CONE, LIGHT_SPOT,
+        MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES,
     };
     let mut out = String::new();
     let tables = [
@@ -166,6 +166,7 @@ fn shared_codes() -> String {
         ),
         ("RAY_STACK_SIZE", RAY_STACK_SIZE),
         ("MEDIA_DEPTH", MEDIA_DEPTH),
+        ("COUNTER_WORDS", COUNTER_WORDS as u32),
     ] {
         out.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }

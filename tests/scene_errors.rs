@@ -45,6 +45,21 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "torus tube wider than its ring",
+        scene: "[[objects]]\ntype = \"torus\"\nmajor_radius = 1\nminor_radius = 1.5\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:16",
+            "minor_radius: expected a tube radius in [0.001 × major_radius, major_radius] = [0.001, 1], got 1.5",
+        ],
+    },
+    Case {
+        name: "torus field on a sphere",
+        scene: "[[objects]]\ntype = \"sphere\"\nminor_radius = 0.2\n",
+        files: &[],
+        expect: &["scene.toml:3:16", "field `minor_radius` does not apply to this type"],
+    },
+    Case {
         name: "negative radius",
         scene: "[[objects]]\ntype = \"sphere\"\nradius = -1.5\n",
         files: &[],

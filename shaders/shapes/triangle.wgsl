@@ -53,6 +53,18 @@ fn triangle_ray(ray: Ray) -> TriangleRay {
     return TriangleRay(ray.origin, kx, shear, ky, kz);
 }
 
+// The 2D edge function p.x q.y - p.y q.x, always evaluated with its vertices in one
+// canonical order. The two triangles sharing an edge then compute bit-identical values of
+// opposite sign for it, even where the shader compiler fuses the products into an fma
+// (which is not antisymmetric and would open cracks along shared edges). lavapipe does not
+// fuse these (the crack test passes either way there); other drivers' compilers may.
+fn edge_function(p: vec2f, q: vec2f) -> f32 {
+    if p.x < q.x || (p.x == q.x && p.y < q.y) {
+        return p.x * q.y - p.y * q.x;
+    }
+    return -(q.x * p.y - q.y * p.x);
+}
+
 fn intersect_triangle(index: u32, r: TriangleRay, t_min: f32, hit: ptr<function, Hit>) -> bool {
     let tri = triangles[index];
     let a = tri.p0 - r.origin;
@@ -64,9 +76,9 @@ fn intersect_triangle(index: u32, r: TriangleRay, t_min: f32, hit: ptr<function,
     let by = b[r.ky] - r.shear.y * b[r.kz];
     let cx = c[r.kx] - r.shear.x * c[r.kz];
     let cy = c[r.ky] - r.shear.y * c[r.kz];
-    let u = cx * by - cy * bx;
-    let v = ax * cy - ay * cx;
-    let w = bx * ay - by * ax;
+    let u = edge_function(vec2f(cx, cy), vec2f(bx, by));
+    let v = edge_function(vec2f(ax, ay), vec2f(cx, cy));
+    let w = edge_function(vec2f(bx, by), vec2f(ax, ay));
     if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
         return false;
     }

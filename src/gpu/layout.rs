@@ -247,8 +247,9 @@ pub struct GpuTraceParams {
 /// Counters the render kernel adds to: (low, high) u32 pairs for camera rays, shadow rays,
 /// secondary rays, NaN/Inf samples, branches pruned by weight, branches dropped from a full
 /// stack; then the largest branch weight and the largest per-camera-ray sum of leaf weights
-/// as f32 bits (non-negative floats order like their bits).
-pub const COUNTER_WORDS: usize = 14;
+/// as f32 bits (non-negative floats order like their bits); then the first pixel with a
+/// NaN/Inf sample as u32::MAX − (y · width + x), so atomicMax keeps the first (0: none).
+pub const COUNTER_WORDS: usize = 15;
 
 impl GpuHit {
     /// What a ray that hits nothing reports.

@@ -111,6 +111,7 @@ impl Checkpoint {
                 dropped_branches: u64_at(96),
                 max_branch_weight: f32::from_bits(u32_at(104)),
                 max_weight_sum: f32::from_bits(u32_at(108)),
+                first_nan_pixel: None,
             },
             spp: u32_at(112),
             sum: floats(HEADER),

@@ -221,6 +221,10 @@ pub struct RayCounts {
     pub max_branch_weight: f32,
     /// Largest sum, over one camera ray, of the weights of its tree's leaves.
     pub max_weight_sum: f32,
+    /// The first pixel (x, y; row-major order) with a NaN/Inf sample, to start debugging
+    /// from. Not kept in checkpoints; reported on its own in `--stats`.
+    #[serde(skip)]
+    pub first_nan_pixel: Option<[u32; 2]>,
 }
 
 impl RayCounts {
@@ -478,6 +482,10 @@ pub fn render(
                 dropped_branches: wide(5),
                 max_branch_weight: f32::from_bits(counters[12]),
                 max_weight_sum: f32::from_bits(counters[13]),
+                first_nan_pixel: (counters[14] != 0).then(|| {
+                    let index = u32::MAX - counters[14];
+                    [index % w, index / w]
+                }),
             },
             seconds: earlier_seconds + start.elapsed().as_secs_f64(),
             dispatches,

@@ -75,13 +75,13 @@ pub fn load_obj(
                     p[2]
                 )));
             }
-            let p = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+            let p = DVec3::new(p[0], p[1], p[2]);
             mesh.positions
                 .push(world_from_object.transform_point3(p).as_vec3());
         }
         if m.normals.len() == m.positions.len() {
             for n in m.normals.chunks_exact(3) {
-                let n = DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                let n = DVec3::new(n[0], n[1], n[2]);
                 let w = (normal_from_object * n).normalize_or_zero().as_vec3();
                 normals.push(w);
             }

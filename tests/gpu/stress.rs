@@ -302,3 +302,328 @@ fn no_light_leaks_at_any_scale_or_offset() {
     }
     assert!(failures.is_empty(), "light leaked: {failures:?}");
 }
+
+/// A NaN that reaches the radiance (here planted in a material on the GPU side, which the
+/// loader would refuse) is dropped, counted, and located: the first pixel reported is the
+/// first pixel, in row-major order, that sees the poisoned sphere.
+#[test]
+fn nan_samples_are_dropped_counted_and_located() {
+    let Some(gpu) = gpu() else { return };
+    let text = r#"
+        [camera]
+        position = [0, 0, 5]
+        look_at = [0, 0, 0]
+        fov_deg = 30
+        [materials.poisoned]
+        diffuse = [0.5, 0.5, 0.5]
+        [[objects]]
+        type = "sphere"
+        center = [0.4, 0.2, 0]
+        radius = 0.5
+        material = "poisoned"
+        [[lights]]
+        type = "point"
+        position = [0, 0, 5]
+    "#;
+    let scene = parse_in(&repo_path("scenes"), text);
+    let options = RenderOptions {
+        width: 48,
+        height: 48,
+        spp: 4,
+        ..RenderOptions::from_scene(&scene)
+    };
+    let clean = Prepared::new(scene.clone())
+        .render(gpu, &options, &mut |_, _| {})
+        .unwrap();
+    assert_eq!(clean.rays.nan_samples, 0);
+    assert_eq!(clean.rays.first_nan_pixel, None);
+    let mut poisoned = Prepared::new(scene);
+    poisoned.gpu.materials[1].diffuse = [f32::NAN, 0.5, 0.5];
+    let acc = poisoned.render(gpu, &options, &mut |_, _| {}).unwrap();
+    let mean = acc.mean();
+    let first = clean
+        .mean()
+        .iter()
+        .position(|c| c[0] > 0.0)
+        .expect("sphere visible");
+    assert!(acc.rays.nan_samples > 0);
+    assert_eq!(
+        acc.rays.first_nan_pixel,
+        Some([first as u32 % 48, first as u32 / 48])
+    );
+    assert!(
+        mean.iter().flatten().all(|v| v.is_finite()),
+        "a NaN reached the image"
+    );
+}
+
+/// A fine mesh (jittered vertices, so edges run at every angle) traced at its own vertices
+/// and along its shared edges: watertight intersection must hit one of the neighbours,
+/// never slip between them.
+#[test]
+fn rays_at_shared_edges_and_vertices_never_slip_through() {
+    let Some(gpu) = gpu() else { return };
+    let n = 60;
+    let mut rng = TestRng::new(7);
+    let mut grid = Vec::new();
+    for i in 0..=n {
+        for j in 0..=n {
+            let jitter = |rng: &mut TestRng, k: usize| {
+                if k == 0 || k == n {
+                    0.0
+                } else {
+                    rng.range(-0.3, 0.3)
+                }
+            };
+            let x = (i as f64 + jitter(&mut rng, i)) / n as f64 * 2.0 - 1.0;
+            let z = (j as f64 + jitter(&mut rng, j)) / n as f64 * 2.0 - 1.0;
+            let y = 0.2 * (3.0 * x).sin() * (2.0 * z).cos();
+            grid.push(DVec3::new(x, y, z).as_vec3().as_dvec3());
+        }
+    }
+    let at = |i: usize, j: usize| i * (n + 1) + j;
+    let mut obj: String = grid
+        .iter()
+        .map(|p| format!("v {} {} {}\n", p.x, p.y, p.z))
+        .collect();
+    let mut edges = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+            obj.push_str(&format!(
+                "f {} {} {}\nf {} {} {}\n",
+                a + 1,
+                b + 1,
+                d + 1,
+                a + 1,
+                d + 1,
+                c + 1
+            ));
+            edges.extend([(a, d), (b, d), (c, d)]);
+        }
+    }
+    let dir = temp_dir("cracks");
+    std::fs::write(dir.join("grid.obj"), obj).unwrap();
+    let scene = parse_in(&dir, "[[objects]]\ntype = \"mesh\"\nfile = \"grid.obj\"\n");
+    let interior = |p: DVec3| p.x.abs() < 0.99 && p.z.abs() < 0.99;
+    let mut targets: Vec<DVec3> = grid.iter().copied().filter(|&p| interior(p)).collect();
+    for &(a, b) in &edges {
+        let t = rng.f64();
+        let p = grid[a].lerp(grid[b], t);
+        if interior(p) {
+            targets.push(p);
+        }
+    }
+    let rays: Vec<GpuRay> = targets
+        .iter()
+        .map(|&p| {
+            // Within 35° of vertical, steeper than any slope of the surface (31°): a ray
+            // aimed at a ridge cannot graze past it as at a silhouette.
+            let up = DVec3::new(rng.range(-0.5, 0.5), 1.0, rng.range(-0.5, 0.5));
+            let o = p + up.normalize() * 3.0;
+            GpuRay {
+                origin: o.as_vec3().to_array(),
+                t_min: 0.0,
+                direction: (p - o).normalize().as_vec3().to_array(),
+                t_max: f32::MAX,
+            }
+        })
+        .collect();
+    let oracle = prism::reference::Oracle::new(&scene);
+    let hits = Prepared::new(scene).trace(gpu, &rays, false).unwrap();
+    let missed = hits.iter().filter(|h| h.prim == NONE).count();
+    for (r, h) in rays
+        .iter()
+        .zip(&hits)
+        .filter(|(_, h)| h.prim == NONE)
+        .take(4)
+    {
+        let o = glam::Vec3::from_array(r.origin).as_dvec3();
+        let d = glam::Vec3::from_array(r.direction).as_dvec3();
+        eprintln!(
+            "missed {r:?} {h:?} oracle {:?}",
+            oracle.closest_brute_force(o, d, 0.0, f64::INFINITY)
+        );
+    }
+    eprintln!(
+        "cracks: {missed} of {} rays at vertices and shared edges missed",
+        rays.len()
+    );
+    std::fs::remove_dir_all(dir).ok();
+    assert!(rays.len() > 10_000);
+    assert_eq!(missed, 0, "rays slipped between triangles");
+}
+
+/// 10⁶ tiny triangles tiling a square render exactly like the same square as two
+/// triangles: no crack, no lost triangle, a deep BVH traversed right.
+#[test]
+fn a_million_tiny_triangles_render_like_two() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = temp_dir("million");
+    let square = |cells: usize| -> String {
+        let mut obj = String::with_capacity(cells * cells * 40);
+        for i in 0..=cells {
+            for j in 0..=cells {
+                let (x, z) = (i as f64 / cells as f64 - 0.5, j as f64 / cells as f64 - 0.5);
+                obj.push_str(&format!("v {x} 0 {z}\n"));
+            }
+        }
+        let at = |i: usize, j: usize| i * (cells + 1) + j + 1;
+        for i in 0..cells {
+            for j in 0..cells {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+                obj.push_str(&format!("f {a} {d} {b}\nf {a} {c} {d}\n"));
+            }
+        }
+        obj
+    };
+    std::fs::write(dir.join("fine.obj"), square(708)).unwrap();
+    std::fs::write(dir.join("coarse.obj"), square(1)).unwrap();
+    let scene = |file: &str| {
+        parse_in(
+            &dir,
+            &format!(
+                "[camera]\nposition = [0.1, 1.2, 0.3]\nlook_at = [0, 0, 0]\nfov_deg = 50\n\
+                 [render]\nbackground = [0, 0, 1]\n\
+                 [[objects]]\ntype = \"mesh\"\nfile = \"{file}\"\n\
+                 [[lights]]\ntype = \"point\"\nposition = [0.1, 1.2, 0.3]\n"
+            ),
+        )
+    };
+    let fine_scene = scene("fine.obj");
+    assert!(fine_scene.triangle_count() >= 1_000_000);
+    let fine = render_exact(&fine_scene, 96).unwrap().mean();
+    let coarse = render_exact(&scene("coarse.obj"), 96).unwrap().mean();
+    std::fs::remove_dir_all(dir).ok();
+    let background = |c: &[f32; 3]| c == &[0.0, 0.0, 1.0];
+    let cracks = fine
+        .iter()
+        .zip(&coarse)
+        .filter(|(f, c)| background(f) != background(c))
+        .count();
+    let worst = fine
+        .iter()
+        .zip(&coarse)
+        .flat_map(|(f, c)| (0..3).map(move |k| (f[k] - c[k]).abs()))
+        .fold(0.0, f32::max);
+    eprintln!(
+        "10^6 triangles vs 2: {cracks} pixels differ in coverage, largest difference {worst:.2e}"
+    );
+    assert!(coarse.iter().filter(|c| !background(c)).count() > 96 * 96 / 2);
+    assert_eq!(cracks, 0);
+    assert!(worst < 1e-4, "shading differs by {worst}");
+}
+
+/// The torus scene at scale 1e-3 and 1e4 (camera and light scaled alike) renders the image
+/// it renders at scale 1.
+#[test]
+fn torus_renders_alike_at_every_scale() {
+    if gpu().is_none() {
+        return;
+    }
+    let text = |p: &Placement| {
+        format!(
+            r#"
+            [camera]
+            position = {eye}
+            look_at = {look}
+            fov_deg = 40
+            [render]
+            background = [0.1, 0.2, 0.3]
+            [materials.gold]
+            diffuse = [0.8, 0.6, 0.2]
+            specular = [0.5, 0.5, 0.5]
+            shininess = 40
+            [[objects]]
+            type = "torus"
+            translate = {c}
+            rotate = [25, 0, 10]
+            major_radius = {major}
+            minor_radius = {minor}
+            material = "gold"
+            [[objects]]
+            type = "torus"
+            translate = {c2}
+            rotate = [90, 0, 0]
+            major_radius = {major}
+            minor_radius = {thin}
+            material = "gold"
+            [[lights]]
+            type = "point"
+            position = {light}
+            "#,
+            eye = p.point(0.0, 2.0, 5.0),
+            look = p.point(0.0, 0.0, 0.0),
+            c = p.point(-0.6, 0.0, 0.0),
+            c2 = p.point(1.2, 0.3, -0.5),
+            major = p.length(1.0),
+            minor = p.length(0.35),
+            thin = p.length(0.02),
+            light = p.point(3.0, 5.0, 4.0),
+        )
+    };
+    let dir = repo_path("scenes");
+    let render = |p: Placement| render_exact(&parse_in(&dir, &text(&p)), 64).unwrap().mean();
+    let reference = render(Placement {
+        scale: 1.0,
+        offset: DVec3::ZERO,
+    });
+    for scale in [1e-3, 1e4] {
+        let image = render(Placement {
+            scale,
+            offset: DVec3::ZERO,
+        });
+        let rmse = prism::metrics::rmse(&image, &reference);
+        let differing = prism::metrics::fraction_differing(&image, &reference, 0.01);
+        eprintln!(
+            "torus at scale {scale}: RMSE {rmse:.2e}, {:.3}% pixels differ by > 0.01",
+            100.0 * differing
+        );
+        assert!(rmse < 2e-3, "RMSE {rmse} at scale {scale}");
+        assert!(
+            differing < 0.005,
+            "{differing} of pixels differ at scale {scale}"
+        );
+    }
+}
+
+/// Every scene in scenes/stress/ renders without a NaN/Inf sample, with a finite image
+/// that shows more than its background.
+#[test]
+fn stress_scenes_render_without_nan() {
+    let Some(gpu) = gpu() else { return };
+    let mut paths: Vec<_> = std::fs::read_dir(repo_path("scenes/stress"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 8, "stress scenes missing");
+    for path in paths {
+        let scene = prism::scene::load(&path).unwrap();
+        let background = scene.render.background.to_array();
+        let prepared = Prepared::new(scene);
+        let options = RenderOptions {
+            width: 48,
+            height: 48,
+            ..RenderOptions::from_scene(&prepared.scene)
+        };
+        let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+        let image = acc.mean();
+        let shown = image.iter().filter(|c| **c != background).count();
+        eprintln!(
+            "{}: {} NaN samples, {shown} pixels not background",
+            path.display(),
+            acc.rays.nan_samples
+        );
+        assert_eq!(acc.rays.nan_samples, 0, "{}", path.display());
+        assert!(
+            image.iter().flatten().all(|v| v.is_finite()),
+            "{}",
+            path.display()
+        );
+        assert!(shown > image.len() / 4, "{}: little to see", path.display());
+    }
+}

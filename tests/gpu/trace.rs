@@ -181,7 +181,10 @@ fn torus_rays(rng: &mut TestRng, c: DVec3, r: f64, n: usize) -> Vec<(DVec3, DVec
                 (o, (target - o).normalize())
             }
             1 => {
-                let (phi, theta) = (rng.range(0.0, 6.2832), rng.range(0.0, 6.2832));
+                let (phi, theta) = (
+                    rng.range(0.0, std::f64::consts::TAU),
+                    rng.range(0.0, std::f64::consts::TAU),
+                );
                 let ring = DVec3::new(phi.cos(), 0.0, phi.sin());
                 let normal = ring * theta.cos() + DVec3::Y * theta.sin();
                 let p = c + ring + normal * r;
@@ -192,7 +195,7 @@ fn torus_rays(rng: &mut TestRng, c: DVec3, r: f64, n: usize) -> Vec<(DVec3, DVec
             }
             _ => {
                 let radial = (1.0 - r) * rng.f64().sqrt() * 1.2;
-                let phi = rng.range(0.0, 6.2832);
+                let phi = rng.range(0.0, std::f64::consts::TAU);
                 let o = c + DVec3::new(radial * phi.cos(), 4.0, radial * phi.sin());
                 (o, DVec3::new(rng.range(-1e-3, 1e-3), -1.0, 0.0).normalize())
             }
