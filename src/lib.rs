@@ -22,6 +22,7 @@ pub mod error;
 pub mod gpu;
 pub mod metrics;
 pub mod output;
+pub mod preview;
 pub mod reference;
 pub mod render;
 pub mod sampling;

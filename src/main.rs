@@ -158,6 +158,27 @@ enum Command {
         #[arg(long)]
         heatmap: Option<PathBuf>,
     },
+    /// A window that refines the render while you move the camera (X11; see README).
+    Preview {
+        scene: PathBuf,
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        #[arg(long, default_value_t = 360)]
+        height: u32,
+        /// Exit after this many frames, writing the screenshot.
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Screenshot file (P key, and the end of a --frames run); the camera goes beside
+        /// it as NAME.camera.toml.
+        #[arg(long, default_value = "preview.png")]
+        screenshot: PathBuf,
+        /// GPU time budget per frame, milliseconds.
+        #[arg(long, default_value_t = 33.0)]
+        frame_ms: f64,
+        /// Orbit the camera every frame (a scripted flight, to measure the frame rate).
+        #[arg(long)]
+        auto_orbit: bool,
+    },
     /// Benchmarks: specialised vs full shader (compile and render time).
     Bench {
         /// Scenes to measure.
@@ -249,6 +270,34 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             threshold,
             heatmap,
         } => diff(&a, &b, metric, threshold, heatmap.as_deref()),
+        Command::Preview {
+            scene,
+            width,
+            height,
+            frames,
+            screenshot,
+            frame_ms,
+            auto_orbit,
+        } => {
+            if width == 0 || height == 0 || width > 8192 || height > 8192 {
+                return Err(Error::Usage(format!(
+                    "preview size {width}x{height}: expected 1..=8192 on each side"
+                ))
+                .into());
+            }
+            prism::preview::run(
+                Gpu::new(&gpu_options)?,
+                prism::preview::PreviewOptions {
+                    scene_path: scene,
+                    width,
+                    height,
+                    frames,
+                    auto_orbit,
+                    screenshot,
+                    target_frame_seconds: frame_ms / 1e3,
+                },
+            )
+        }
         Command::Bench {
             scenes,
             size,

@@ -57,7 +57,10 @@ const CASES: &[Case] = &[
         name: "torus field on a sphere",
         scene: "[[objects]]\ntype = \"sphere\"\nminor_radius = 0.2\n",
         files: &[],
-        expect: &["scene.toml:3:16", "field `minor_radius` does not apply to this type"],
+        expect: &[
+            "scene.toml:3:16",
+            "field `minor_radius` does not apply to this type",
+        ],
     },
     Case {
         name: "negative radius",

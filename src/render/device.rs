@@ -50,6 +50,9 @@ pub struct AdapterReport {
 
 /// A device with its queue, shared by every render and trace call of a process.
 pub struct Gpu {
+    /// Kept so a window (the preview) can make a surface on the same adapter.
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
@@ -174,6 +177,8 @@ impl Gpu {
             DiskCache { cache, file }
         });
         Ok(Gpu {
+            instance,
+            adapter,
             device,
             queue,
             info,
