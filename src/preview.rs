@@ -273,9 +273,7 @@ impl App {
                     p.low[(ly * lw + lx) as usize]
                 };
                 for v in c {
-                    out.push(
-                        (crate::output::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0).round() as u8,
-                    );
+                    out.push(srgb8(v));
                 }
                 out.push(255);
             }
@@ -375,7 +373,16 @@ impl App {
         let rgba = self.image_rgba8();
         let presented = self.present(&rgba)?;
         self.frames += 1;
-        self.first_frame.get_or_insert_with(Instant::now);
+        if self.first_frame.is_none() {
+            self.first_frame = Some(Instant::now());
+            eprintln!(
+                "preview: {}x{} on {}. Mouse: left orbit, right pan, wheel zoom; WASD QE fly, \
+                 R reset, N sampler, [ ] bounces, L soft shadows, P screenshot",
+                self.options.width,
+                self.options.height,
+                self.gpu.adapter_name()
+            );
+        }
         let done = self.options.frames.is_some_and(|n| self.frames >= n);
         if self.screenshot_requested || done {
             self.screenshot_requested = false;
@@ -785,6 +792,17 @@ impl ApplicationHandler for App {
             d.window.request_redraw();
         }
     }
+}
+
+/// Linear value to its 8-bit sRGB code, as PNG output encodes it, by a binary search over
+/// the 255 code boundaries (linear values of codes k − ½): a pow per channel and pixel
+/// took half the preview's frame time at 640×360.
+fn srgb8(v: f32) -> u8 {
+    static BOUNDS: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
+    let bounds = BOUNDS.get_or_init(|| {
+        std::array::from_fn(|k| crate::output::srgb_to_linear((k as f32 + 0.5) / 255.0))
+    });
+    bounds.partition_point(|&b| b <= v) as u8
 }
 
 /// The estimate needs two samples in a pixel; before that it is unknown.
