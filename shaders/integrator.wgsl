@@ -37,7 +37,11 @@ struct RayCounts {
 }
 
 fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
+//#if textures
+    let m = textured(materials[s.material], s);
+//#else
     let m = materials[s.material];
+//#endif
     let v = -ray.direction;
     // Shade the side the ray arrived on.
     let flip = select(1.0, -1.0, dot(s.ng, v) < 0.0);

@@ -22,6 +22,10 @@ struct Surface {
     ns: vec3f,
     uv: vec2f,
     material: u32,
+    // The point 3D textures see: object space for analytic shapes, render space for
+    // triangles (a texture adds the render origin to make it world space).
+    solid_point: vec3f,
+    solid_in_render_space: bool,
 }
 
 // Ray constants computed once per traversal.

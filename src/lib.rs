@@ -21,6 +21,7 @@ pub mod converge;
 pub mod error;
 pub mod gpu;
 pub mod metrics;
+pub mod noise;
 pub mod output;
 pub mod preview;
 pub mod reference;

@@ -52,6 +52,8 @@ const SOURCES: &[(&str, &str)] = &[
         "shapes/torus.wgsl",
         include_str!("../shaders/shapes/torus.wgsl"),
     ),
+    ("noise.wgsl", include_str!("../shaders/noise.wgsl")),
+    ("textures.wgsl", include_str!("../shaders/textures.wgsl")),
     (
         "shapes/triangle.wgsl",
         include_str!("../shaders/shapes/triangle.wgsl"),
@@ -109,6 +111,12 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
                 list.push("lights.wgsl");
             }
             list.push("materials/phong.wgsl");
+            if has(Feature::Noise) {
+                list.push("noise.wgsl");
+            }
+            if has(Feature::Textures) {
+                list.push("textures.wgsl");
+            }
             if has(Feature::Refraction) || has(Feature::Fresnel) {
                 list.push("materials/dielectric.wgsl");
             }
@@ -144,13 +152,14 @@ fn header(features: Features, kernel: Kernel) -> String {
 fn shared_codes() -> String {
     use crate::gpu::layout::{
         COUNTER_WORDS, FILTER_CODES, FRESNEL_CODES, LIGHT_HARD_CONE, LIGHT_SPOT,
-        MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES,
+        MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES, TEXTURE_CODES,
     };
     let mut out = String::new();
     let tables = [
         ("SAMPLER", &SAMPLER_CODES[..]),
         ("FILTER", &FILTER_CODES[..]),
         ("FRESNEL", &FRESNEL_CODES[..]),
+        ("TEXTURE", &TEXTURE_CODES[..]),
     ];
     for (prefix, table) in tables {
         for (name, value) in table {

@@ -57,6 +57,23 @@ fn expected() -> Vec<Expected> {
                 transmission,
                 flags,
                 absorption,
+                texture
+            ]
+        ),
+        fields!(
+            GpuTexture,
+            "Texture",
+            [
+                kind,
+                octaves,
+                fade,
+                seed,
+                color,
+                frequency,
+                repeat,
+                noise_frequency,
+                noise_amplitude,
+                world_from_render,
                 _pad
             ]
         ),

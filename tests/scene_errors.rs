@@ -63,6 +63,27 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "unknown texture type",
+        scene: "[materials.m.texture]\ntype = \"plaid\"\n",
+        files: &[],
+        expect: &["scene.toml:2:8", "unknown variant `plaid`", "checker"],
+    },
+    Case {
+        name: "texture octaves out of range",
+        scene: "[materials.m.texture]\ntype = \"marble\"\noctaves = 40\n",
+        files: &[],
+        expect: &["scene.toml:3:11", "octaves: expected 1 to 8, got 40"],
+    },
+    Case {
+        name: "ambient beside a texture",
+        scene: "[materials.m]\nambient = [1, 0, 0]\n[materials.m.texture]\ntype = \"checker\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:11",
+            "takes its ambient colour from the texture",
+        ],
+    },
+    Case {
         name: "negative radius",
         scene: "[[objects]]\ntype = \"sphere\"\nradius = -1.5\n",
         files: &[],

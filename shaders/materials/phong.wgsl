@@ -14,7 +14,8 @@ struct Material {
     transmission: vec3f,
     flags: u32,
     absorption: vec3f,
-    _pad: f32,
+    // Index into `textures`, or NONE.
+    texture: u32,
 }
 
 @group(1) @binding(5) var<storage, read> materials: array<Material>;

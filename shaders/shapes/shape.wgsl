@@ -89,6 +89,8 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     var s: Surface;
     s.p = affine_point(shape.world_from_object, p);
     s.error = affine_point_error(shape.world_from_object, p);
+    s.solid_point = p;
+    s.solid_in_render_space = false;
     s.ng = affine_normal(shape.object_from_world, n);
     s.ns = s.ng;
     s.uv = uv;

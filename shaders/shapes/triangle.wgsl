@@ -107,6 +107,8 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
     // pbrt-v4's bound gamma(7) * sum |b_i p_i|, with HIT_ERROR's margin.
     let m = abs(b0 * tri.p0) + abs(b.x * tri.p1) + abs(b.y * tri.p2);
     s.error = HIT_ERROR * max(max(m.x, m.y), m.z);
+    s.solid_point = s.p;
+    s.solid_in_render_space = true;
     s.ng = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
     s.ns = s.ng;
 //#if vertex_normals

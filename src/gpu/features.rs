@@ -37,11 +37,15 @@ pub enum Feature {
     Absorption,
     /// Shadow rays that pass through transmissive materials.
     TransmissiveShadows,
+    /// Procedural textures (the texture buffer and textures.wgsl).
+    Textures,
+    /// Perlin noise for the 3D textures (the permutation buffer and noise.wgsl).
+    Noise,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 24] = [
+    pub const ALL: [Feature; 26] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -66,6 +70,8 @@ impl Feature {
         Feature::Fresnel,
         Feature::Absorption,
         Feature::TransmissiveShadows,
+        Feature::Textures,
+        Feature::Noise,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -95,6 +101,8 @@ impl Feature {
             Feature::Fresnel => "fresnel",
             Feature::Absorption => "absorption",
             Feature::TransmissiveShadows => "transmissive_shadows",
+            Feature::Textures => "textures",
+            Feature::Noise => "noise",
         }
     }
 
@@ -106,6 +114,7 @@ impl Feature {
                 Some(Feature::PointLights)
             }
             Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
+            Feature::Noise => Some(Feature::Textures),
             _ => None,
         }
     }

@@ -3,7 +3,9 @@
 use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
-use crate::scene::{FilterKind, FresnelKind, Light, SamplerKind, Scene, ShapeKind};
+use crate::scene::{
+    FadeKind, FilterKind, FresnelKind, Light, SamplerKind, Scene, ShapeKind, Texture, TextureKind,
+};
 use glam::{DAffine3, DVec3, Vec3};
 
 /// The scene as the GPU sees it. Buffers that a scene's features do not need are empty and
@@ -21,6 +23,10 @@ pub struct GpuScene {
     pub materials: Vec<GpuMaterial>,
     /// Lights other than ambient (ambient is a constant in `SceneInfo`).
     pub lights: Vec<GpuLight>,
+    /// Procedural textures, referenced from materials.
+    pub textures: Vec<GpuTexture>,
+    /// The noise permutation table (512 entries), when a texture uses noise.
+    pub noise_permutation: Vec<u32>,
     pub features: Features,
     pub bvh_stats: BvhStats,
     /// Primitives in the BVH (bounded shapes + triangles).
@@ -37,6 +43,8 @@ impl GpuScene {
             + std::mem::size_of_val(self.shapes.as_slice())
             + std::mem::size_of_val(self.materials.as_slice())
             + std::mem::size_of_val(self.lights.as_slice())
+            + std::mem::size_of_val(self.textures.as_slice())
+            + std::mem::size_of_val(self.noise_permutation.as_slice())
     }
 }
 
@@ -143,6 +151,15 @@ pub fn scene_features(scene: &Scene) -> Features {
         f.insert(Feature::DepthOfField);
     }
     for m in &scene.materials {
+        if let Some(t) = &m.texture {
+            f.insert(Feature::Textures);
+            if matches!(
+                t.kind,
+                TextureKind::Wood | TextureKind::Marble | TextureKind::Noise
+            ) {
+                f.insert(Feature::Noise);
+            }
+        }
         if m.reflectivity.max_element() > 0.0 {
             f.insert(Feature::Reflection);
         }
@@ -277,10 +294,18 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         })
         .collect();
 
+    let mut textures = Vec::new();
     let materials = scene
         .materials
         .iter()
         .map(|m| GpuMaterial {
+            texture: match &m.texture {
+                None => NONE,
+                Some(t) => {
+                    textures.push(gpu_texture(t, scene.render_origin));
+                    textures.len() as u32 - 1
+                }
+            },
             diffuse: m.diffuse.to_array(),
             shininess: m.shininess,
             specular: m.specular.to_array(),
@@ -303,9 +328,13 @@ pub fn flatten(scene: &Scene) -> GpuScene {
                 0
             },
             absorption: m.absorption.to_array(),
-            _pad: 0.0,
         })
         .collect();
+    let noise_permutation = if features.contains(Feature::Noise) {
+        crate::noise::permutation()
+    } else {
+        Vec::new()
+    };
     let lights = scene.lights.iter().filter_map(gpu_light).collect();
 
     GpuScene {
@@ -317,9 +346,35 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         bounded_shape_count: bounded.len() as u32,
         materials,
         lights,
+        textures,
+        noise_permutation,
         features,
         bvh_stats: bvh.stats,
         bvh_primitives: boxes.len(),
+    }
+}
+
+fn gpu_texture(t: &Texture, render_origin: DVec3) -> GpuTexture {
+    let kind = match t.kind {
+        TextureKind::Checker => "CHECKER",
+        TextureKind::Stripes => "STRIPES",
+        TextureKind::Brick => "BRICK",
+        TextureKind::Wood => "WOOD",
+        TextureKind::Marble => "MARBLE",
+        TextureKind::Noise => "NOISE",
+    };
+    GpuTexture {
+        kind: code(&TEXTURE_CODES, kind),
+        octaves: t.octaves,
+        fade: (t.fade == FadeKind::Quintic) as u32,
+        seed: t.seed,
+        color: t.color.to_array(),
+        frequency: t.frequency,
+        repeat: t.repeat,
+        noise_frequency: t.noise_frequency,
+        noise_amplitude: t.noise_amplitude,
+        world_from_render: render_origin.as_vec3().to_array(),
+        _pad: 0,
     }
 }
 

@@ -90,8 +90,39 @@ pub struct GpuMaterial {
     pub flags: u32, // 76
     /// Beer–Lambert σa per unit length.
     pub absorption: [f32; 3], // 80
-    pub _pad: f32,              // 92
+    /// Index into the texture buffer, or [`NONE`].
+    pub texture: u32, // 92
 }
+
+/// `Texture` in textures.wgsl: a procedural pattern (see `scene::Texture`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuTexture {
+    /// `TEXTURE_*` code.
+    pub kind: u32, // 0
+    pub octaves: u32, // 4
+    /// 0: cubic fade, 1: quintic.
+    pub fade: u32, // 8
+    pub seed: u32,    // 12
+    pub color: [f32; 3], // 16
+    pub frequency: f32, // 28
+    pub repeat: [f32; 2], // 32
+    pub noise_frequency: f32, // 40
+    pub noise_amplitude: f32, // 44
+    /// The render origin: mesh points (render space) plus this are world points.
+    pub world_from_render: [f32; 3], // 48
+    pub _pad: u32,    // 60
+}
+
+/// Texture kind codes (`GpuTexture::kind`), mirrored as `TEXTURE_*` in the shader.
+pub const TEXTURE_CODES: [(&str, u32); 6] = [
+    ("CHECKER", 0),
+    ("STRIPES", 1),
+    ("BRICK", 2),
+    ("WOOD", 3),
+    ("MARBLE", 4),
+    ("NOISE", 5),
+];
 
 /// Material flag: shadow rays pass through, filtered by the transmission.
 pub const MATERIAL_TRANSMISSIVE_SHADOWS: u32 = 1;

@@ -15,6 +15,8 @@ pub struct SceneBuffers {
     shapes: Option<wgpu::Buffer>,
     materials: wgpu::Buffer,
     lights: Option<wgpu::Buffer>,
+    textures: Option<wgpu::Buffer>,
+    noise_permutation: Option<wgpu::Buffer>,
 }
 
 /// A storage buffer of `data`, refused with the figures when the device cannot bind it.
@@ -97,6 +99,28 @@ impl SceneBuffers {
                     &scene.lights,
                     shader.contains(Feature::PointLights),
                 )?,
+                textures: optional(
+                    gpu,
+                    "textures",
+                    &scene.textures,
+                    shader.contains(Feature::Textures),
+                )?,
+                noise_permutation: if shader.contains(Feature::Noise) {
+                    // The full shader binds it even for a scene without noise.
+                    let table = if scene.noise_permutation.is_empty() {
+                        crate::noise::permutation()
+                    } else {
+                        scene.noise_permutation.clone()
+                    };
+                    Some(storage(
+                        gpu,
+                        "noise permutation",
+                        &table,
+                        wgpu::BufferUsages::empty(),
+                    )?)
+                } else {
+                    None
+                },
             })
         })?
     }
@@ -123,6 +147,12 @@ impl SceneBuffers {
             entries.push(entry(5, &self.materials));
             if let Some(l) = &self.lights {
                 entries.push(entry(6, l));
+            }
+            if let Some(t) = &self.textures {
+                entries.push(entry(7, t));
+            }
+            if let Some(n) = &self.noise_permutation {
+                entries.push(entry(8, n));
             }
         }
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {

@@ -134,6 +134,55 @@ pub struct MaterialDesc {
     pub fresnel: Option<FresnelKind>,
     /// Shadow rays pass through the material, filtered by its transmission.
     pub transmissive_shadows: Option<bool>,
+    /// A pattern that replaces the diffuse (and ambient) colour.
+    pub texture: Option<Spanned<TextureDesc>>,
+}
+
+/// The kinds of procedural texture.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureKind {
+    /// From (u, v): alternating cells.
+    Checker,
+    /// From u: alternating bands.
+    Stripes,
+    /// From (u, v): the lecture's brick wall.
+    Brick,
+    /// From the 3D point: rings around the y axis disturbed by noise.
+    Wood,
+    /// From the 3D point: sine bands disturbed by turbulence.
+    Marble,
+    /// From the 3D point: fBm noise itself, for tuning.
+    Noise,
+}
+
+/// Perlin's fade curve: the lecture's cubic 3t² − 2t³ or the improved quintic.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum FadeKind {
+    Cubic,
+    Quintic,
+}
+
+/// `[materials.NAME.texture]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureDesc {
+    #[serde(rename = "type")]
+    pub kind: TextureKind,
+    /// The second colour (mortar, late wood, veins); the first is the material's diffuse.
+    pub color: Option<Spanned<Vec3Desc>>,
+    /// Pattern repeats along u and v.
+    pub repeat: Option<Spanned<[f64; 2]>>,
+    /// Texture frequency: rings or bands per unit of the 3D point.
+    pub frequency: Option<Spanned<f64>>,
+    pub noise_frequency: Option<Spanned<f64>>,
+    pub noise_amplitude: Option<Spanned<f64>>,
+    /// fBm / turbulence octaves.
+    pub octaves: Option<Spanned<u32>>,
+    pub fade: Option<FadeKind>,
+    /// Picks another noise instance.
+    pub seed: Option<u32>,
 }
 
 /// How reflection and transmission split at a dielectric boundary.

@@ -1,11 +1,14 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    AnimationDesc, CameraDesc, FilterKind, FresnelKind, LightDesc, LightKind, MaterialDesc,
-    ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, Vec3Desc,
+    AnimationDesc, CameraDesc, FadeKind, FilterKind, FresnelKind, LightDesc, LightKind,
+    MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile,
+    TextureDesc, Vec3Desc,
 };
 use super::mesh::load_obj;
-use super::{Animation, Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot};
+use super::{
+    Animation, Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot, Texture,
+};
 use crate::error::{Error, Result};
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
 use std::collections::HashMap;
@@ -18,6 +21,8 @@ pub const MAX_DEPTH: u32 = 16;
 
 /// Most shadow rays one light may fire per shadow test.
 pub const MAX_SHADOW_RAYS: u32 = 1024;
+/// Most noise octaves a texture may sum (each one is a full noise evaluation per hit).
+pub const MAX_OCTAVES: u32 = 8;
 /// Thinnest torus tube, relative to the ring radius, that the f32 root finder resolves.
 pub const MIN_TORUS_RATIO: f64 = 1e-3;
 
@@ -449,6 +454,73 @@ impl Ctx<'_> {
             absorption: self.colour_or(&m.absorption, &what("absorption"), d.absorption)?,
             fresnel: m.fresnel.unwrap_or(FresnelKind::None),
             transmissive_shadows: m.transmissive_shadows.unwrap_or(false),
+            texture: match &m.texture {
+                None => None,
+                Some(t) => {
+                    if let Some(a) = &m.ambient {
+                        return Err(self.error(
+                            a.span(),
+                            format!("{}: a textured material takes its ambient colour from the texture; remove `ambient`", what("ambient")),
+                        ));
+                    }
+                    Some(self.texture(t.get_ref(), &what("texture"))?)
+                }
+            },
+        })
+    }
+
+    fn texture(&self, t: &TextureDesc, what: &str) -> Result<Texture> {
+        let positive = |v: &Option<Spanned<f64>>, name: &str, default: f64| {
+            self.number_or(
+                v,
+                &format!("{what}.{name}"),
+                default,
+                |x| x > 0.0,
+                "a number > 0",
+            )
+        };
+        let repeat = match &t.repeat {
+            None => [1.0, 1.0],
+            Some(r) => {
+                let [u, v] = *r.get_ref();
+                if !(u.is_finite() && v.is_finite() && u > 0.0 && v > 0.0) {
+                    return Err(self.error(
+                        r.span(),
+                        format!("{what}.repeat: expected two numbers > 0, got [{u}, {v}]"),
+                    ));
+                }
+                [u as f32, v as f32]
+            }
+        };
+        let octaves = match &t.octaves {
+            None => 4,
+            Some(o) => {
+                let n = *o.get_ref();
+                if !(1..=MAX_OCTAVES).contains(&n) {
+                    return Err(self.error(
+                        o.span(),
+                        format!("{what}.octaves: expected 1 to {MAX_OCTAVES}, got {n}"),
+                    ));
+                }
+                n
+            }
+        };
+        Ok(Texture {
+            kind: t.kind,
+            color: self.colour_or(&t.color, &format!("{what}.color"), Vec3::ONE)?,
+            repeat,
+            frequency: positive(&t.frequency, "frequency", 1.0)? as f32,
+            noise_frequency: positive(&t.noise_frequency, "noise_frequency", 1.0)? as f32,
+            noise_amplitude: self.number_or(
+                &t.noise_amplitude,
+                &format!("{what}.noise_amplitude"),
+                1.0,
+                |x| x >= 0.0,
+                "a number ≥ 0",
+            )? as f32,
+            octaves,
+            fade: t.fade.unwrap_or(FadeKind::Cubic),
+            seed: t.seed.unwrap_or(0),
         })
     }
 

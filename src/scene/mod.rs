@@ -5,7 +5,7 @@ pub mod format;
 mod load;
 mod mesh;
 
-pub use format::{FilterKind, FresnelKind, SamplerKind};
+pub use format::{FadeKind, FilterKind, FresnelKind, SamplerKind, TextureKind};
 pub use load::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str};
 
 use glam::{DAffine3, DVec3, Vec3};
@@ -63,6 +63,7 @@ pub struct RenderSettings {
 /// transmitted ray refracted by Snell's law when `ior` differs from the medium's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
+    /// With a texture: the pattern's first colour.
     pub diffuse: Vec3,
     pub specular: Vec3,
     /// Phong exponent, ≥ 0.
@@ -79,6 +80,24 @@ pub struct Material {
     pub absorption: Vec3,
     pub fresnel: FresnelKind,
     pub transmissive_shadows: bool,
+    /// A procedural pattern for the diffuse and ambient colour.
+    pub texture: Option<Texture>,
+}
+
+/// A procedural texture: a blend factor f from (u, v) or from the 3D point, and the colour
+/// diffuse + f · (color − diffuse). 3D textures use the object's own space for analytic
+/// shapes (the pattern moves with the object) and world space for meshes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Texture {
+    pub kind: TextureKind,
+    pub color: Vec3,
+    pub repeat: [f32; 2],
+    pub frequency: f32,
+    pub noise_frequency: f32,
+    pub noise_amplitude: f32,
+    pub octaves: u32,
+    pub fade: FadeKind,
+    pub seed: u32,
 }
 
 impl Material {
@@ -103,6 +122,7 @@ impl Default for Material {
             absorption: Vec3::ZERO,
             fresnel: FresnelKind::None,
             transmissive_shadows: false,
+            texture: None,
         }
     }
 }

@@ -15,6 +15,7 @@ mod sampling;
 mod secondary;
 mod shards;
 mod stress;
+mod textures;
 mod trace;
 
 use prism::render::{Gpu, GpuOptions};

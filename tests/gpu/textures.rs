@@ -1,0 +1,117 @@
+//! Procedural textures on the GPU against their CPU twin (src/noise.rs): a plane seen
+//! straight from above under ambient light 1 shows exactly its texture colour, so each
+//! pixel can be checked against the CPU pattern at the pixel's hit point.
+
+use crate::gpu;
+use glam::{Vec2, Vec3};
+use prism::Prepared;
+use prism::render::RenderOptions;
+
+const SIZE: u32 = 64;
+
+fn plane_scene(texture: &str) -> prism::scene::Scene {
+    let text = format!(
+        r#"
+        [camera]
+        position = [0.3, 4, 0.2]
+        look_at = [0.3, 0, 0.2]
+        up = [0, 0, -1]
+        fov_deg = 60
+        [render]
+        background = [0, 0, 1]
+        [materials.t]
+        diffuse = [0.9, 0.6, 0.2]
+        [materials.t.texture]
+        {texture}
+        [[objects]]
+        type = "plane"
+        material = "t"
+        [[lights]]
+        type = "ambient"
+        "#
+    );
+    let dir = std::env::temp_dir();
+    prism::scene::parse_str(&text, &dir.join("texture.toml"), &dir).unwrap()
+}
+
+/// Fraction of pixels whose colour differs from the CPU pattern by more than 0.02, and the
+/// fraction that are not uniform (so the pattern is really exercised).
+fn compare(texture: &str) -> Option<(f64, f64)> {
+    let gpu = gpu()?;
+    let scene = plane_scene(texture);
+    let material = scene.materials[1].clone();
+    let t = material.texture.clone().unwrap();
+    let prepared = Prepared::new(scene.clone());
+    let options = RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        spp: 1,
+        sampler: prism::scene::SamplerKind::Center,
+        ..RenderOptions::from_scene(&scene)
+    };
+    let image = prepared
+        .render(gpu, &options, &mut |_, _| {})
+        .unwrap()
+        .mean();
+    let noise = prism::noise::Noise::default();
+    let (right, up, forward) = scene.camera.basis();
+    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
+    let eye = scene.camera.position + scene.render_origin;
+    let (mut wrong, mut varied) = (0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let sx = (2.0 * (x as f64 + 0.5) / SIZE as f64 - 1.0) * tan;
+            let sy = (1.0 - 2.0 * (y as f64 + 0.5) / SIZE as f64) * tan;
+            let d = (forward + sx * right + sy * up).normalize();
+            let p = eye + d * (-eye.y / d.y);
+            // The default plane's object space is world space (its frame is the identity),
+            // and its uv is the object-space (x, z).
+            let local = p;
+            let f = noise.blend(
+                &t,
+                Vec2::new(local.x as f32, local.z as f32),
+                local.as_vec3(),
+            );
+            let expected = material.diffuse.lerp(t.color, f);
+            let got = Vec3::from_array(image[(y * SIZE + x) as usize]);
+            if (got - expected).abs().max_element() > 0.02 {
+                wrong += 1;
+            }
+            if (got - material.diffuse).abs().max_element() > 0.05 {
+                varied += 1;
+            }
+        }
+    }
+    let n = (SIZE * SIZE) as f64;
+    Some((wrong as f64 / n, varied as f64 / n))
+}
+
+#[test]
+fn procedural_textures_match_their_cpu_twin() {
+    let cases = [
+        "type = \"checker\"\ncolor = [0.1, 0.1, 0.1]\nrepeat = [2, 2]",
+        "type = \"stripes\"\ncolor = [0.1, 0.2, 0.9]\nrepeat = [3, 1]",
+        "type = \"brick\"\ncolor = [0.8, 0.8, 0.8]\nrepeat = [0.5, 0.5]",
+        "type = \"wood\"\ncolor = [0.3, 0.1, 0.0]\nfrequency = 1.5\nnoise_frequency = 2\nnoise_amplitude = 0.5",
+        "type = \"marble\"\ncolor = [0.1, 0.1, 0.2]\nnoise_frequency = 1.5\nnoise_amplitude = 3\noctaves = 4",
+        "type = \"noise\"\ncolor = [0.0, 0.5, 0.0]\nfrequency = 0.5\nnoise_frequency = 2\nnoise_amplitude = 2\nfade = \"quintic\"\nseed = 3",
+    ];
+    for texture in cases {
+        let Some((wrong, varied)) = compare(texture) else {
+            return;
+        };
+        eprintln!(
+            "{}: {:.2}% of pixels differ from the CPU pattern, {:.0}% textured",
+            texture.lines().next().unwrap(),
+            100.0 * wrong,
+            100.0 * varied
+        );
+        // Only pixels on a pattern edge, where f32 and the CPU's rounding may pick
+        // different sides, may differ.
+        assert!(wrong <= 0.01, "{texture}: {wrong}");
+        assert!(
+            varied > 0.1,
+            "{texture}: the pattern does not show ({varied})"
+        );
+    }
+}
