@@ -36,6 +36,15 @@ struct RayCounts {
     max_weight_sum: u32,
 }
 
+// The surface as shading sees it: with bump mapping, a tilted shading normal.
+fn shading_surface(ray: Ray, hit: Hit) -> Surface {
+//#if bumps
+    return bumped(surface_at(ray, hit));
+//#else
+    return surface_at(ray, hit);
+//#endif
+}
+
 fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
 //#if textures
     let m = textured(materials[s.material], s);
@@ -196,7 +205,7 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
             weight_sum += max3(w);
             continue;
         }
-        let s = surface_at(r.ray, hit);
+        let s = shading_surface(r.ray, hit);
         let m = materials[s.material];
         let local = direct_light(s, r.ray, rng, counts);
         if r.depth >= scene_info.max_depth {
@@ -271,7 +280,7 @@ fn radiance(ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>)
     if hit.prim == NONE {
         return scene_info.background;
     }
-    return direct_light(surface_at(ray, hit), ray, rng, counts);
+    return direct_light(shading_surface(ray, hit), ray, rng, counts);
 }
 //#endif
 

@@ -55,6 +55,35 @@ fn texture_blend(t: Texture, uv: vec2f, p: vec3f) -> f32 {
 //#endif
 }
 
+//#if bumps
+// Bumps (amplitude > 0) or dents (< 0): the shading normal tilted by the gradient of fBm
+// noise at the world-space point (forward differences). Only shading changes; the
+// geometric normal, the hit and the silhouette stay.
+fn bumped(s: Surface) -> Surface {
+    let m = materials[s.material];
+    if m.bump == NONE {
+        return s;
+    }
+    let b = textures[m.bump];
+    let quintic = b.fade == 1u;
+    let p = (s.p + b.world_from_render) * b.noise_frequency;
+    let h = 1e-3;
+    let f0 = noise_octaves(p, b.octaves, b.seed, quintic, false);
+    let g = vec3f(
+        noise_octaves(p + vec3f(h, 0.0, 0.0), b.octaves, b.seed, quintic, false) - f0,
+        noise_octaves(p + vec3f(0.0, h, 0.0), b.octaves, b.seed, quintic, false) - f0,
+        noise_octaves(p + vec3f(0.0, 0.0, h), b.octaves, b.seed, quintic, false) - f0,
+    ) * (b.noise_frequency / h);
+    let tangential = g - dot(g, s.ns) * s.ns;
+    var out = s;
+    let tilted = s.ns - b.noise_amplitude / b.noise_frequency * tangential;
+    if dot(tilted, tilted) > 0.0 {
+        out.ns = normalize(tilted);
+    }
+    return out;
+}
+//#endif
+
 // The material with its texture applied: the pattern's colour becomes diffuse and ambient.
 fn textured(m: Material, s: Surface) -> Material {
     var out = m;

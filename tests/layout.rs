@@ -57,7 +57,9 @@ fn expected() -> Vec<Expected> {
                 transmission,
                 flags,
                 absorption,
-                texture
+                texture,
+                bump,
+                _pad
             ]
         ),
         fields!(

@@ -17,9 +17,20 @@ fn covering_set() -> Vec<Features> {
             need = r.requires();
         }
         sets.push(alone);
+        // Leaving f out leaves out everything that builds on it, however indirectly.
+        let builds_on_f = |g: Feature| {
+            let mut need = Some(g);
+            while let Some(r) = need {
+                if r == f {
+                    return true;
+                }
+                need = r.requires();
+            }
+            false
+        };
         let without: Features = Feature::ALL
             .into_iter()
-            .filter(|g| *g != f && g.requires() != Some(f))
+            .filter(|g| !builds_on_f(*g))
             .collect();
         sets.push(without);
     }

@@ -16,6 +16,9 @@ struct Material {
     absorption: vec3f,
     // Index into `textures`, or NONE.
     texture: u32,
+    // Index of the bump record in `textures`, or NONE.
+    bump: u32,
+    _pad: array<u32, 3>,
 }
 
 @group(1) @binding(5) var<storage, read> materials: array<Material>;

@@ -41,11 +41,13 @@ pub enum Feature {
     Textures,
     /// Perlin noise for the 3D textures (the permutation buffer and noise.wgsl).
     Noise,
+    /// Bump mapping: shading normals tilted by the noise gradient.
+    Bumps,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 26] = [
+    pub const ALL: [Feature; 27] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -72,6 +74,7 @@ impl Feature {
         Feature::TransmissiveShadows,
         Feature::Textures,
         Feature::Noise,
+        Feature::Bumps,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -103,6 +106,7 @@ impl Feature {
             Feature::TransmissiveShadows => "transmissive_shadows",
             Feature::Textures => "textures",
             Feature::Noise => "noise",
+            Feature::Bumps => "bumps",
         }
     }
 
@@ -115,6 +119,7 @@ impl Feature {
             }
             Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
             Feature::Noise => Some(Feature::Textures),
+            Feature::Bumps => Some(Feature::Noise),
             _ => None,
         }
     }

@@ -4,7 +4,8 @@ use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
-    FadeKind, FilterKind, FresnelKind, Light, SamplerKind, Scene, ShapeKind, Texture, TextureKind,
+    Bump, FadeKind, FilterKind, FresnelKind, Light, SamplerKind, Scene, ShapeKind, Texture,
+    TextureKind,
 };
 use glam::{DAffine3, DVec3, Vec3};
 
@@ -151,6 +152,11 @@ pub fn scene_features(scene: &Scene) -> Features {
         f.insert(Feature::DepthOfField);
     }
     for m in &scene.materials {
+        if m.bump.is_some() {
+            f.insert(Feature::Bumps);
+            f.insert(Feature::Noise);
+            f.insert(Feature::Textures);
+        }
         if let Some(t) = &m.texture {
             f.insert(Feature::Textures);
             if matches!(
@@ -328,6 +334,14 @@ pub fn flatten(scene: &Scene) -> GpuScene {
                 0
             },
             absorption: m.absorption.to_array(),
+            bump: match &m.bump {
+                None => NONE,
+                Some(b) => {
+                    textures.push(gpu_bump(b, scene.render_origin));
+                    textures.len() as u32 - 1
+                }
+            },
+            _pad: [0; 3],
         })
         .collect();
     let noise_permutation = if features.contains(Feature::Noise) {
@@ -373,6 +387,23 @@ fn gpu_texture(t: &Texture, render_origin: DVec3) -> GpuTexture {
         repeat: t.repeat,
         noise_frequency: t.noise_frequency,
         noise_amplitude: t.noise_amplitude,
+        world_from_render: render_origin.as_vec3().to_array(),
+        _pad: 0,
+    }
+}
+
+/// A bump record: a texture of kind BUMP whose noise fields carry the bump's.
+fn gpu_bump(b: &Bump, render_origin: DVec3) -> GpuTexture {
+    GpuTexture {
+        kind: code(&TEXTURE_CODES, "BUMP"),
+        octaves: b.octaves,
+        fade: (b.fade == FadeKind::Quintic) as u32,
+        seed: b.seed,
+        color: [0.0; 3],
+        frequency: 0.0,
+        repeat: [1.0, 1.0],
+        noise_frequency: b.frequency,
+        noise_amplitude: b.amplitude,
         world_from_render: render_origin.as_vec3().to_array(),
         _pad: 0,
     }

@@ -92,6 +92,9 @@ pub struct GpuMaterial {
     pub absorption: [f32; 3], // 80
     /// Index into the texture buffer, or [`NONE`].
     pub texture: u32, // 92
+    /// Index of the bump record (a `GpuTexture` of kind BUMP), or [`NONE`].
+    pub bump: u32, // 96
+    pub _pad: [u32; 3],         // 100
 }
 
 /// `Texture` in textures.wgsl: a procedural pattern (see `scene::Texture`).
@@ -115,13 +118,14 @@ pub struct GpuTexture {
 }
 
 /// Texture kind codes (`GpuTexture::kind`), mirrored as `TEXTURE_*` in the shader.
-pub const TEXTURE_CODES: [(&str, u32); 6] = [
+pub const TEXTURE_CODES: [(&str, u32); 7] = [
     ("CHECKER", 0),
     ("STRIPES", 1),
     ("BRICK", 2),
     ("WOOD", 3),
     ("MARBLE", 4),
     ("NOISE", 5),
+    ("BUMP", 6),
 ];
 
 /// Material flag: shadow rays pass through, filtered by the transmission.

@@ -136,6 +136,21 @@ pub struct MaterialDesc {
     pub transmissive_shadows: Option<bool>,
     /// A pattern that replaces the diffuse (and ambient) colour.
     pub texture: Option<Spanned<TextureDesc>>,
+    /// Procedural bumps or dents that tilt the shading normal.
+    pub bump: Option<Spanned<BumpDesc>>,
+}
+
+/// `[materials.NAME.bump]`: the shading normal tilted by the gradient of fBm noise.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BumpDesc {
+    /// Noise lattice cells per world unit.
+    pub frequency: Option<Spanned<f64>>,
+    /// Tilt strength; positive raises bumps, negative presses dents.
+    pub amplitude: Option<Spanned<f64>>,
+    pub octaves: Option<Spanned<u32>>,
+    pub fade: Option<FadeKind>,
+    pub seed: Option<u32>,
 }
 
 /// The kinds of procedural texture.

@@ -1,13 +1,14 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    AnimationDesc, CameraDesc, FadeKind, FilterKind, FresnelKind, LightDesc, LightKind,
+    AnimationDesc, BumpDesc, CameraDesc, FadeKind, FilterKind, FresnelKind, LightDesc, LightKind,
     MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile,
     TextureDesc, Vec3Desc,
 };
 use super::mesh::load_obj;
 use super::{
-    Animation, Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot, Texture,
+    Animation, Bump, Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot,
+    Texture,
 };
 use crate::error::{Error, Result};
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
@@ -466,7 +467,52 @@ impl Ctx<'_> {
                     Some(self.texture(t.get_ref(), &what("texture"))?)
                 }
             },
+            bump: match &m.bump {
+                None => None,
+                Some(b) => Some(self.bump(b.get_ref(), &what("bump"))?),
+            },
         })
+    }
+
+    fn bump(&self, b: &BumpDesc, what: &str) -> Result<Bump> {
+        let frequency = self.number_or(
+            &b.frequency,
+            &format!("{what}.frequency"),
+            1.0,
+            |x| x > 0.0,
+            "a number > 0",
+        )? as f32;
+        let amplitude = self.number_or(
+            &b.amplitude,
+            &format!("{what}.amplitude"),
+            0.5,
+            |_| true,
+            "",
+        )? as f32;
+        Ok(Bump {
+            frequency,
+            amplitude,
+            octaves: self.octaves(&b.octaves, what)?,
+            fade: b.fade.unwrap_or(FadeKind::Cubic),
+            seed: b.seed.unwrap_or(0),
+        })
+    }
+
+    fn octaves(&self, octaves: &Option<Spanned<u32>>, what: &str) -> Result<u32> {
+        match octaves {
+            None => Ok(4),
+            Some(o) => {
+                let n = *o.get_ref();
+                if (1..=MAX_OCTAVES).contains(&n) {
+                    Ok(n)
+                } else {
+                    Err(self.error(
+                        o.span(),
+                        format!("{what}.octaves: expected 1 to {MAX_OCTAVES}, got {n}"),
+                    ))
+                }
+            }
+        }
     }
 
     fn texture(&self, t: &TextureDesc, what: &str) -> Result<Texture> {
@@ -492,19 +538,7 @@ impl Ctx<'_> {
                 [u as f32, v as f32]
             }
         };
-        let octaves = match &t.octaves {
-            None => 4,
-            Some(o) => {
-                let n = *o.get_ref();
-                if !(1..=MAX_OCTAVES).contains(&n) {
-                    return Err(self.error(
-                        o.span(),
-                        format!("{what}.octaves: expected 1 to {MAX_OCTAVES}, got {n}"),
-                    ));
-                }
-                n
-            }
-        };
+        let octaves = self.octaves(&t.octaves, what)?;
         Ok(Texture {
             kind: t.kind,
             color: self.colour_or(&t.color, &format!("{what}.color"), Vec3::ONE)?,

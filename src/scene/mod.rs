@@ -82,6 +82,20 @@ pub struct Material {
     pub transmissive_shadows: bool,
     /// A procedural pattern for the diffuse and ambient colour.
     pub texture: Option<Texture>,
+    /// Procedural bumps: shading only, geometry and silhouette stay.
+    pub bump: Option<Bump>,
+}
+
+/// Bumps (amplitude > 0) or dents (< 0): the shading normal n becomes
+/// normalize(n − amplitude · (∇f − (∇f·n) n)) for f the fBm noise of frequency · P, with P
+/// the world-space point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bump {
+    pub frequency: f32,
+    pub amplitude: f32,
+    pub octaves: u32,
+    pub fade: FadeKind,
+    pub seed: u32,
 }
 
 /// A procedural texture: a blend factor f from (u, v) or from the 3D point, and the colour
@@ -123,6 +137,7 @@ impl Default for Material {
             fresnel: FresnelKind::None,
             transmissive_shadows: false,
             texture: None,
+            bump: None,
         }
     }
 }

@@ -115,3 +115,78 @@ fn procedural_textures_match_their_cpu_twin() {
         );
     }
 }
+
+fn bump_scene(bump: &str, lights: &str) -> prism::scene::Scene {
+    let text = format!(
+        r#"
+        [camera]
+        position = [0, 1.5, 4]
+        look_at = [0, 0.6, 0]
+        fov_deg = 40
+        [render]
+        background = [0, 0, 1]
+        [materials.floor]
+        diffuse = [0.3, 0.5, 0.3]
+        [materials.m]
+        diffuse = [0.8, 0.8, 0.8]
+        {bump}
+        [[objects]]
+        type = "sphere"
+        center = [0, 0.7, 0]
+        radius = 0.7
+        material = "m"
+        [[objects]]
+        type = "plane"
+        material = "floor"
+        {lights}
+        "#
+    );
+    let dir = std::env::temp_dir();
+    prism::scene::parse_str(&text, &dir.join("bump.toml"), &dir).unwrap()
+}
+
+/// Bumps change the shading only: lit, the bumpy image differs clearly from the flat one;
+/// under ambient light alone (which ignores normals) the two are bit-identical — sphere,
+/// floor and background each in its own colour — so every silhouette is unchanged.
+#[test]
+fn bumps_change_shading_but_not_geometry() {
+    let Some(gpu) = gpu() else { return };
+    let bump = "[materials.m.bump]\nfrequency = 6\namplitude = 0.4\noctaves = 2";
+    let lit = "[[lights]]\ntype = \"point\"\nposition = [2, 4, 3]";
+    let ambient = "[[lights]]\ntype = \"ambient\"";
+    let render = |scene: prism::scene::Scene| {
+        let prepared = Prepared::new(scene.clone());
+        let options = RenderOptions {
+            width: SIZE,
+            height: SIZE,
+            spp: 1,
+            sampler: prism::scene::SamplerKind::Center,
+            ..RenderOptions::from_scene(&scene)
+        };
+        prepared
+            .render(gpu, &options, &mut |_, _| {})
+            .unwrap()
+            .mean()
+    };
+    let flat_lit = render(bump_scene("", lit));
+    let bumpy_lit = render(bump_scene(bump, lit));
+    let rmse = prism::metrics::rmse(&flat_lit, &bumpy_lit);
+    let changed = prism::metrics::fraction_differing(&flat_lit, &bumpy_lit, 0.02);
+    let flat_ambient = render(bump_scene("", ambient));
+    let bumpy_ambient = render(bump_scene(bump, ambient));
+    let sphere = flat_ambient
+        .iter()
+        .filter(|c| **c == [0.8, 0.8, 0.8])
+        .count() as f64
+        / flat_ambient.len() as f64;
+    eprintln!(
+        "bumps: lit RMSE {rmse:.4}, {:.0}% of pixels changed, the sphere covers {:.0}%",
+        100.0 * changed,
+        100.0 * sphere
+    );
+    assert!(sphere > 0.1, "the sphere is not in view");
+    assert!(changed > 0.5 * sphere, "bumps barely show: {changed}");
+    assert!(rmse > 0.02, "bumps barely show: RMSE {rmse}");
+    assert_eq!(flat_ambient, bumpy_ambient, "bumps moved geometry");
+    assert!(bumpy_lit.iter().flatten().all(|v| v.is_finite()));
+}
