@@ -80,7 +80,7 @@ fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<funct
         if max3(visible) <= 0.0 {
             continue;
         }
-        c += light.radiance * visible * (light_attenuation(light, distance) * spot) * phong_reflectance(m, ns, l, v);
+        c += light.radiance * visible * (light_attenuation(light, distance) * spot) * phong_reflectance(m, ns, l, v, s.tangent);
     }
 //#endif
     return c;

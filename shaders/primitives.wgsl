@@ -26,6 +26,9 @@ struct Surface {
     // triangles (a texture adds the render origin to make it world space).
     solid_point: vec3f,
     solid_in_render_space: bool,
+    // A unit tangent (the direction of increasing u where the shape has one): orients
+    // anisotropic highlights.
+    tangent: vec3f,
 }
 
 // Ray constants computed once per traversal.

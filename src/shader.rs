@@ -53,6 +53,10 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/shapes/torus.wgsl"),
     ),
     ("noise.wgsl", include_str!("../shaders/noise.wgsl")),
+    (
+        "materials/ward.wgsl",
+        include_str!("../shaders/materials/ward.wgsl"),
+    ),
     ("textures.wgsl", include_str!("../shaders/textures.wgsl")),
     (
         "shapes/triangle.wgsl",
@@ -111,6 +115,9 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
                 list.push("lights.wgsl");
             }
             list.push("materials/phong.wgsl");
+            if has(Feature::Anisotropic) {
+                list.push("materials/ward.wgsl");
+            }
             if has(Feature::Noise) {
                 list.push("noise.wgsl");
             }

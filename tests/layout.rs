@@ -59,7 +59,8 @@ fn expected() -> Vec<Expected> {
                 absorption,
                 texture,
                 bump,
-                _pad
+                _pad,
+                anisotropy
             ]
         ),
         fields!(

@@ -18,14 +18,22 @@ struct Material {
     texture: u32,
     // Index of the bump record in `textures`, or NONE.
     bump: u32,
-    _pad: array<u32, 3>,
+    _pad: u32,
+    // Ward roughness (along, across the tangent); (0, 0) keeps the Phong lobe.
+    anisotropy: vec2f,
 }
 
 @group(1) @binding(5) var<storage, read> materials: array<Material>;
 
 // kd (N.L) + ks (R.V)^n for unit vectors towards the light (l) and the viewer (v), with
-// N.L > 0 already checked by the caller.
-fn phong_reflectance(m: Material, n: vec3f, l: vec3f, v: vec3f) -> vec3f {
+// N.L > 0 already checked by the caller; an anisotropic material swaps the Phong lobe for
+// Ward's, oriented by the surface tangent t.
+fn phong_reflectance(m: Material, n: vec3f, l: vec3f, v: vec3f, t: vec3f) -> vec3f {
+//#if anisotropic
+    if m.anisotropy.x > 0.0 {
+        return m.diffuse * dot(n, l) + m.specular * ward_lobe(m.anisotropy, n, t, l, v);
+    }
+//#endif
     let r = reflect(-l, n);
     let rv = max(dot(r, v), 0.0);
     // pow(0, 0) is undefined in WGSL; shininess 0 means a constant specular term.

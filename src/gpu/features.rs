@@ -43,11 +43,13 @@ pub enum Feature {
     Noise,
     /// Bump mapping: shading normals tilted by the noise gradient.
     Bumps,
+    /// Ward's anisotropic specular lobe (materials/ward.wgsl) and surface tangents.
+    Anisotropic,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 27] = [
+    pub const ALL: [Feature; 28] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -75,6 +77,7 @@ impl Feature {
         Feature::Textures,
         Feature::Noise,
         Feature::Bumps,
+        Feature::Anisotropic,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -107,6 +110,7 @@ impl Feature {
             Feature::Textures => "textures",
             Feature::Noise => "noise",
             Feature::Bumps => "bumps",
+            Feature::Anisotropic => "anisotropic",
         }
     }
 

@@ -152,6 +152,9 @@ pub fn scene_features(scene: &Scene) -> Features {
         f.insert(Feature::DepthOfField);
     }
     for m in &scene.materials {
+        if m.anisotropy.is_some() {
+            f.insert(Feature::Anisotropic);
+        }
         if m.bump.is_some() {
             f.insert(Feature::Bumps);
             f.insert(Feature::Noise);
@@ -341,7 +344,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
                     textures.len() as u32 - 1
                 }
             },
-            _pad: [0; 3],
+            anisotropy: m.anisotropy.unwrap_or([0.0, 0.0]),
+            _pad: 0,
         })
         .collect();
     let noise_permutation = if features.contains(Feature::Noise) {

@@ -94,7 +94,9 @@ pub struct GpuMaterial {
     pub texture: u32, // 92
     /// Index of the bump record (a `GpuTexture` of kind BUMP), or [`NONE`].
     pub bump: u32, // 96
-    pub _pad: [u32; 3],         // 100
+    pub _pad: u32,              // 100
+    /// Ward roughness along and across the tangent; 0 keeps the Phong lobe.
+    pub anisotropy: [f32; 2], // 104
 }
 
 /// `Texture` in textures.wgsl: a procedural pattern (see `scene::Texture`).

@@ -138,6 +138,8 @@ pub struct MaterialDesc {
     pub texture: Option<Spanned<TextureDesc>>,
     /// Procedural bumps or dents that tilt the shading normal.
     pub bump: Option<Spanned<BumpDesc>>,
+    /// Ward anisotropic specular roughness [along the tangent, across it].
+    pub anisotropy: Option<Spanned<[f64; 2]>>,
 }
 
 /// `[materials.NAME.bump]`: the shading normal tilted by the gradient of fBm noise.

@@ -471,6 +471,29 @@ impl Ctx<'_> {
                 None => None,
                 Some(b) => Some(self.bump(b.get_ref(), &what("bump"))?),
             },
+            anisotropy: match &m.anisotropy {
+                None => None,
+                Some(a) => {
+                    if let Some(s) = &m.shininess {
+                        return Err(self.error(
+                            s.span(),
+                            format!("{}: an anisotropic (Ward) material has no Phong exponent; remove `shininess`", what("shininess")),
+                        ));
+                    }
+                    let [x, y] = *a.get_ref();
+                    let ok = |v: f64| v.is_finite() && (1e-3..=1.0).contains(&v);
+                    if !(ok(x) && ok(y)) {
+                        return Err(self.error(
+                            a.span(),
+                            format!(
+                                "{}: expected two roughnesses in [0.001, 1], got [{x}, {y}]",
+                                what("anisotropy")
+                            ),
+                        ));
+                    }
+                    Some([x as f32, y as f32])
+                }
+            },
         })
     }
 

@@ -84,6 +84,9 @@ pub struct Material {
     pub texture: Option<Texture>,
     /// Procedural bumps: shading only, geometry and silhouette stay.
     pub bump: Option<Bump>,
+    /// Ward anisotropic specular roughness (αx along the surface tangent, αy across),
+    /// replacing the Phong lobe; None keeps Phong.
+    pub anisotropy: Option<[f32; 2]>,
 }
 
 /// Bumps (amplitude > 0) or dents (< 0): the shading normal n becomes
@@ -138,6 +141,7 @@ impl Default for Material {
             transmissive_shadows: false,
             texture: None,
             bump: None,
+            anisotropy: None,
         }
     }
 }

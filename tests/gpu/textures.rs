@@ -190,3 +190,85 @@ fn bumps_change_shading_but_not_geometry() {
     assert_eq!(flat_ambient, bumpy_ambient, "bumps moved geometry");
     assert!(bumpy_lit.iter().flatten().all(|v| v.is_finite()));
 }
+
+/// Ward's anisotropic lobe on a plane seen from above, light at the camera, against the
+/// formula of materials/ward.wgsl evaluated on the CPU in f64 per pixel. The roughness is
+/// 4× larger across the tangent (the plane's u axis, world x) than along it, so a tangent
+/// turned by 90° would fail.
+#[test]
+fn ward_highlight_matches_the_formula_and_follows_the_tangent() {
+    let Some(gpu) = gpu() else { return };
+    let (ax, ay) = (0.1f64, 0.4f64);
+    let text = format!(
+        r#"
+        [camera]
+        position = [0, 2, 0]
+        look_at = [0, 0, 0]
+        up = [0, 0, -1]
+        fov_deg = 70
+        [materials.brushed]
+        diffuse = [0.1, 0.1, 0.1]
+        specular = [0.8, 0.8, 0.8]
+        anisotropy = [{ax}, {ay}]
+        [[objects]]
+        type = "plane"
+        material = "brushed"
+        [[lights]]
+        type = "point"
+        position = [0, 2, 0]
+        "#
+    );
+    let dir = std::env::temp_dir();
+    let scene = prism::scene::parse_str(&text, &dir.join("ward.toml"), &dir).unwrap();
+    let prepared = Prepared::new(scene.clone());
+    let options = RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        spp: 1,
+        sampler: prism::scene::SamplerKind::Center,
+        ..RenderOptions::from_scene(&scene)
+    };
+    let image = prepared
+        .render(gpu, &options, &mut |_, _| {})
+        .unwrap()
+        .mean();
+    let (right, up, forward) = scene.camera.basis();
+    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
+    let eye = glam::DVec3::new(0.0, 2.0, 0.0);
+    let mut worst = 0.0f64;
+    let (mut along, mut across) = (0.0, 0.0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let sx = (2.0 * (x as f64 + 0.5) / SIZE as f64 - 1.0) * tan;
+            let sy = (1.0 - 2.0 * (y as f64 + 0.5) / SIZE as f64) * tan;
+            let d = (forward + sx * right + sy * up).normalize();
+            let p = eye + d * (-eye.y / d.y);
+            let l = (eye - p).normalize();
+            let n = glam::DVec3::Y;
+            let nl = n.dot(l);
+            // h = l = v here; t = x, b = n × t = -z.
+            let (hn, ht, hb) = (nl, l.x / ax, -l.z / ay);
+            let e = (-(ht * ht + hb * hb) / (hn * hn)).exp();
+            let ward = e * nl / (4.0 * ax * ay * hn.powi(4));
+            let expected = 0.1 * nl + 0.8 * ward;
+            let got = image[(y * SIZE + x) as usize][0] as f64;
+            worst = worst.max((got - expected).abs() / expected.max(0.05));
+            // Brightness 0.25 of the way out along x (the tangent) and along z.
+            if y == SIZE / 2 && x == SIZE * 3 / 4 {
+                along = got;
+            }
+            if x == SIZE / 2 && y == SIZE * 3 / 4 {
+                across = got;
+            }
+        }
+    }
+    eprintln!(
+        "ward: worst relative error {worst:.2e}; along the tangent {along:.4}, across {across:.4}"
+    );
+    assert!(worst < 1e-3, "Ward lobe off by {worst}");
+    // The narrow roughness is along the tangent, so the highlight stretches across it.
+    assert!(
+        across > 2.0 * along,
+        "highlight not stretched across the tangent"
+    );
+}
