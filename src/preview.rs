@@ -94,7 +94,6 @@ struct Progress {
     row: u32,
     /// Rows per band, adapted to the frame-time target.
     band_rows: u32,
-    rays: u64,
 }
 
 struct Display {
@@ -202,7 +201,6 @@ impl App {
         let acc = self.prepared.render(&self.gpu, &o, &mut |_, _| {})?;
         self.count(acc.rays.total(), start.elapsed().as_secs_f64());
         self.progress.low = acc.mean();
-        self.progress.rays += acc.rays.total();
         Ok(())
     }
 
@@ -243,7 +241,6 @@ impl App {
                 p.sum_sq[i][c] += acc.sum_sq[i][c];
             }
         }
-        p.rays += acc.rays.total();
         self.mrays_per_s = acc.rays.total() as f64 / seconds.max(1e-9) / 1e6;
         // Aim the next band at the target (halving or doubling at most).
         let scale = (self.options.target_frame_seconds / seconds.max(1e-4)).clamp(0.5, 2.0);
@@ -715,7 +712,6 @@ impl Progress {
             sample: 0,
             row: 0,
             band_rows: 16,
-            rays: 0,
         }
     }
 }
