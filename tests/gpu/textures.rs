@@ -272,3 +272,98 @@ fn ward_highlight_matches_the_formula_and_follows_the_tangent() {
         "highlight not stretched across the tangent"
     );
 }
+
+/// The shader's uv at known points of each shape (shapes/*.wgsl) against the formulas of
+/// docs/scene-format.md: rays aimed along the normal at points built from (u, v), seams
+/// (u = 0 ≡ 1) and poles (u undefined) included.
+#[test]
+fn uv_mapping_matches_the_formulas_at_known_points() {
+    use prism::gpu::layout::GpuRay;
+    use std::f64::consts::{PI, TAU};
+    let Some(gpu) = gpu() else { return };
+    let text = r#"
+        [[objects]]
+        type = "sphere"
+        [[objects]]
+        type = "box"
+        translate = [4, 0, 0]
+        [[objects]]
+        type = "torus"
+        center = [8, 0, 0]
+        minor_radius = 0.3
+        [[objects]]
+        type = "plane"
+        point = [0, -5, 0]
+    "#;
+    let dir = std::env::temp_dir();
+    let scene = prism::scene::parse_str(text, &dir.join("uv.toml"), &dir).unwrap();
+    let prepared = Prepared::new(scene);
+    // (shape id, point, outward normal, expected uv; None where u is undefined).
+    let mut cases: Vec<(u32, glam::DVec3, glam::DVec3, (Option<f64>, f64))> = Vec::new();
+    let grid = [0.0, 0.125, 0.25, 0.5, 0.7, 0.999];
+    for &u in &grid {
+        for &v in &[0.0, 0.1, 0.3, 0.5, 0.8, 1.0] {
+            // Sphere: u = 0.5 + atan2(z, x)/2π, v = 0.5 − asin(y)/π.
+            let (phi, lat) = ((u - 0.5) * TAU, (0.5 - v) * PI);
+            let n = glam::DVec3::new(lat.cos() * phi.cos(), lat.sin(), lat.cos() * phi.sin());
+            let pole = v == 0.0 || v == 1.0;
+            cases.push((0, n, n, (if pole { None } else { Some(u) }, v)));
+            // Torus (R = 1, r = 0.3): u around the ring, v = 0.5 + atan2(y, ρ − 1)/2π.
+            let psi = (v - 0.5) * TAU;
+            let ring = glam::DVec3::new(phi.cos(), 0.0, phi.sin());
+            let tube = ring * psi.cos() + glam::DVec3::Y * psi.sin();
+            let p = glam::DVec3::new(8.0, 0.0, 0.0) + ring + tube * 0.3;
+            // v = 0 and 1 are the same circle (the seam of the tube).
+            cases.push((2, p, tube, (Some(u), v)));
+        }
+        // Box face +x: ((z + 1)/2, (y + 1)/2); face +y: ((x + 1)/2, (z + 1)/2).
+        let (a, b) = (2.0 * u - 1.0, 2.0 * (1.0 - u) - 1.0);
+        let px = glam::DVec3::new(5.0, b.clamp(-0.99, 0.99), a.clamp(-0.99, 0.99));
+        cases.push((
+            1,
+            px,
+            glam::DVec3::X,
+            (Some((px.z + 1.0) / 2.0), (px.y + 1.0) / 2.0),
+        ));
+        let py = glam::DVec3::new(4.0 + a.clamp(-0.99, 0.99), 1.0, b.clamp(-0.99, 0.99));
+        cases.push((
+            1,
+            py,
+            glam::DVec3::Y,
+            (Some((py.x - 4.0 + 1.0) / 2.0), (py.z + 1.0) / 2.0),
+        ));
+        // Plane: object-space (x, z).
+        let pp = glam::DVec3::new(20.0 * u - 7.0, -5.0, 3.0 * u + 1.5);
+        cases.push((3, pp, glam::DVec3::Y, (Some(pp.x), pp.z)));
+    }
+    let rays: Vec<GpuRay> = cases
+        .iter()
+        .map(|(_, p, n, _)| GpuRay {
+            origin: (*p + *n * 0.05).as_vec3().to_array(),
+            t_min: 0.0,
+            direction: (-*n).as_vec3().to_array(),
+            t_max: 1.0,
+        })
+        .collect();
+    let hits = prepared.trace(gpu, &rays, false).unwrap();
+    let mut worst = 0.0f64;
+    for ((id, p, _, (u, v)), h) in cases.iter().zip(&hits) {
+        assert_eq!(h.prim, *id, "missed shape {id} at {p:?}");
+        let (gu, gv) = (h.uv[0] as f64, h.uv[1] as f64);
+        // Seams: u (and the torus's v) wrap, so 0 and 1 are the same place.
+        let wrapped = |a: f64, b: f64, wraps: bool| {
+            let d = (a - b).abs();
+            if wraps { d.min(1.0 - d) } else { d }
+        };
+        let du = u.map_or(0.0, |u| wrapped(gu, u, *id == 0 || *id == 2));
+        let dv = wrapped(gv, *v, *id == 2);
+        worst = worst.max(du).max(dv);
+        // Measured up to 1.2e-4, near the poles where asin is steep; 1e-3 of the texture
+        // (a texel of a 1024-wide image) is the bound.
+        assert!(
+            du < 1e-3 && dv < 1e-3,
+            "shape {id} at {p:?}: uv ({gu}, {gv}), expected ({u:?}, {v})"
+        );
+    }
+    eprintln!("uv: {} points, largest error {worst:.2e}", cases.len());
+}
