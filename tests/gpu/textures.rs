@@ -299,7 +299,8 @@ fn uv_mapping_matches_the_formulas_at_known_points() {
     let scene = prism::scene::parse_str(text, &dir.join("uv.toml"), &dir).unwrap();
     let prepared = Prepared::new(scene);
     // (shape id, point, outward normal, expected uv; None where u is undefined).
-    let mut cases: Vec<(u32, glam::DVec3, glam::DVec3, (Option<f64>, f64))> = Vec::new();
+    type Case = (u32, glam::DVec3, glam::DVec3, (Option<f64>, f64));
+    let mut cases: Vec<Case> = Vec::new();
     let grid = [0.0, 0.125, 0.25, 0.5, 0.7, 0.999];
     for &u in &grid {
         for &v in &[0.0, 0.1, 0.3, 0.5, 0.8, 1.0] {
