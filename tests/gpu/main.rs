@@ -37,3 +37,22 @@ pub fn gpu() -> Option<&'static Gpu> {
     })
     .as_ref()
 }
+
+/// One sample per pixel through the pixel centre: every pixel is exactly the radiance of
+/// one known ray, so tests can compare pixels with formulas and with each other.
+pub fn render_exact(scene: &prism::scene::Scene, size: u32) -> Option<prism::render::Accumulation> {
+    let gpu = gpu()?;
+    let prepared = prism::Prepared::new(scene.clone());
+    let options = prism::render::RenderOptions {
+        width: size,
+        height: size,
+        spp: 1,
+        sampler: prism::scene::SamplerKind::Center,
+        ..prism::render::RenderOptions::from_scene(&prepared.scene)
+    };
+    Some(
+        prepared
+            .render(gpu, &options, &mut |_, _| {})
+            .expect("render"),
+    )
+}

@@ -3,11 +3,11 @@
 //! scenes of scenes/stress/ rendering without a NaN.
 
 use crate::common::*;
-use crate::gpu;
+use crate::{gpu, render_exact};
 use glam::DVec3;
 use prism::Prepared;
 use prism::gpu::layout::{GpuRay, NONE};
-use prism::render::{Accumulation, RenderOptions};
+use prism::render::RenderOptions;
 use std::path::Path;
 
 /// A scene placement: every position multiplied by `scale` and moved by `offset`, every
@@ -69,23 +69,6 @@ const PLACEMENTS: [Placement; 9] = [
         offset: DVec3::new(1e2, 0.0, 0.0),
     },
 ];
-
-fn render_exact(scene: &prism::scene::Scene, size: u32) -> Option<Accumulation> {
-    let gpu = gpu()?;
-    let prepared = Prepared::new(scene.clone());
-    let options = RenderOptions {
-        width: size,
-        height: size,
-        spp: 1,
-        sampler: prism::scene::SamplerKind::Center,
-        ..RenderOptions::from_scene(&prepared.scene)
-    };
-    Some(
-        prepared
-            .render(gpu, &options, &mut |_, _| {})
-            .expect("render"),
-    )
-}
 
 /// An icosphere-like UV sphere as OBJ text, already placed (so the mesh itself lies far
 /// off the origin when the placement does).

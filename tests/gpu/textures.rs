@@ -2,10 +2,9 @@
 //! straight from above under ambient light 1 shows exactly its texture colour, so each
 //! pixel can be checked against the CPU pattern at the pixel's hit point.
 
-use crate::gpu;
+use crate::{gpu, render_exact};
 use glam::{Vec2, Vec3};
 use prism::Prepared;
-use prism::render::RenderOptions;
 
 const SIZE: u32 = 64;
 
@@ -37,22 +36,10 @@ fn plane_scene(texture: &str) -> prism::scene::Scene {
 /// Fraction of pixels whose colour differs from the CPU pattern by more than 0.02, and the
 /// fraction that are not uniform (so the pattern is really exercised).
 fn compare(texture: &str) -> Option<(f64, f64)> {
-    let gpu = gpu()?;
     let scene = plane_scene(texture);
     let material = scene.materials[1].clone();
     let t = material.texture.clone().unwrap();
-    let prepared = Prepared::new(scene.clone());
-    let options = RenderOptions {
-        width: SIZE,
-        height: SIZE,
-        spp: 1,
-        sampler: prism::scene::SamplerKind::Center,
-        ..RenderOptions::from_scene(&scene)
-    };
-    let image = prepared
-        .render(gpu, &options, &mut |_, _| {})
-        .unwrap()
-        .mean();
+    let image = render_exact(&scene, SIZE)?.mean();
     let noise = prism::noise::Noise::default();
     let (right, up, forward) = scene.camera.basis();
     let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
@@ -150,24 +137,13 @@ fn bump_scene(bump: &str, lights: &str) -> prism::scene::Scene {
 /// floor and background each in its own colour — so every silhouette is unchanged.
 #[test]
 fn bumps_change_shading_but_not_geometry() {
-    let Some(gpu) = gpu() else { return };
+    if gpu().is_none() {
+        return;
+    }
     let bump = "[materials.m.bump]\nfrequency = 6\namplitude = 0.4\noctaves = 2";
     let lit = "[[lights]]\ntype = \"point\"\nposition = [2, 4, 3]";
     let ambient = "[[lights]]\ntype = \"ambient\"";
-    let render = |scene: prism::scene::Scene| {
-        let prepared = Prepared::new(scene.clone());
-        let options = RenderOptions {
-            width: SIZE,
-            height: SIZE,
-            spp: 1,
-            sampler: prism::scene::SamplerKind::Center,
-            ..RenderOptions::from_scene(&scene)
-        };
-        prepared
-            .render(gpu, &options, &mut |_, _| {})
-            .unwrap()
-            .mean()
-    };
+    let render = |scene: prism::scene::Scene| render_exact(&scene, SIZE).unwrap().mean();
     let flat_lit = render(bump_scene("", lit));
     let bumpy_lit = render(bump_scene(bump, lit));
     let rmse = prism::metrics::rmse(&flat_lit, &bumpy_lit);
@@ -197,7 +173,9 @@ fn bumps_change_shading_but_not_geometry() {
 /// turned by 90° would fail.
 #[test]
 fn ward_highlight_matches_the_formula_and_follows_the_tangent() {
-    let Some(gpu) = gpu() else { return };
+    if gpu().is_none() {
+        return;
+    }
     let (ax, ay) = (0.1f64, 0.4f64);
     let text = format!(
         r#"
@@ -220,18 +198,7 @@ fn ward_highlight_matches_the_formula_and_follows_the_tangent() {
     );
     let dir = std::env::temp_dir();
     let scene = prism::scene::parse_str(&text, &dir.join("ward.toml"), &dir).unwrap();
-    let prepared = Prepared::new(scene.clone());
-    let options = RenderOptions {
-        width: SIZE,
-        height: SIZE,
-        spp: 1,
-        sampler: prism::scene::SamplerKind::Center,
-        ..RenderOptions::from_scene(&scene)
-    };
-    let image = prepared
-        .render(gpu, &options, &mut |_, _| {})
-        .unwrap()
-        .mean();
+    let image = render_exact(&scene, SIZE).unwrap().mean();
     let (right, up, forward) = scene.camera.basis();
     let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
     let eye = glam::DVec3::new(0.0, 2.0, 0.0);
