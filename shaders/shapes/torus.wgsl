@@ -51,59 +51,61 @@ fn torus_cubic_slope(c: vec4f, u: f32) -> f32 {
     return (3.0 * u + 1.5 * c.w) * u + 0.5 * c.z;
 }
 
-// A root of the cubic in [a, b], given a sign change there (Newton with bisection).
-fn torus_cubic_root(c: vec4f, a_in: f32, b_in: f32) -> f32 {
-    var a = a_in;
-    var b = b_in;
-    let fa_negative = torus_cubic(c, a) < 0.0;
-    var u = 0.5 * (a + b);
-    for (var i = 0; i < 40; i++) {
-        let f = torus_cubic(c, u);
-        if (f < 0.0) == fa_negative {
-            a = u;
-        } else {
-            b = u;
-        }
-        let slope = torus_cubic_slope(c, u);
-        var next = u - f / slope;
-        if !(next > a && next < b) {
-            next = 0.5 * (a + b);
-        }
-        if next == u || b - a <= 1e-7 * max(abs(u), 1.0) {
-            return next;
-        }
-        u = next;
+// A bracket [a, b] around one root, the current estimate u, and the sign of the
+// function at a.
+struct RootBracket {
+    a: f32,
+    b: f32,
+    u: f32,
+    fa_negative: bool,
+}
+
+fn root_bracket(a: f32, b: f32, fa: f32) -> RootBracket {
+    return RootBracket(a, b, 0.5 * (a + b), fa < 0.0);
+}
+
+// One Newton step safeguarded by bisection, given f and its slope at u: the bracket
+// shrinks to the side of u holding the root, and a step that leaves it is replaced by
+// the midpoint. True once u has converged.
+fn newton_bisection_step(r: ptr<function, RootBracket>, f: f32, slope: f32) -> bool {
+    if f == 0.0 {
+        return true;
     }
-    return u;
+    if (f < 0.0) == (*r).fa_negative {
+        (*r).a = (*r).u;
+    } else {
+        (*r).b = (*r).u;
+    }
+    var next = (*r).u - f / slope;
+    if !(next > (*r).a && next < (*r).b) {
+        next = 0.5 * ((*r).a + (*r).b);
+    }
+    let done = next == (*r).u || (*r).b - (*r).a <= 1e-7 * max(abs((*r).u), 1.0);
+    (*r).u = next;
+    return done;
+}
+
+// A root of the cubic in [a, b], given a sign change there.
+fn torus_cubic_root(c: vec4f, a: f32, b: f32) -> f32 {
+    var r = root_bracket(a, b, torus_cubic(c, a));
+    for (var i = 0; i < 40; i++) {
+        if newton_bisection_step(&r, torus_cubic(c, r.u), torus_cubic_slope(c, r.u)) {
+            break;
+        }
+    }
+    return r.u;
 }
 
 // The root of torus_implicit along p + u d in [a, b], given a sign change there.
-fn torus_root(p: vec3f, d: vec3f, k: f32, a_in: f32, b_in: f32) -> f32 {
-    var a = a_in;
-    var b = b_in;
-    let fa_negative = torus_implicit(p + a * d, k) < 0.0;
-    var u = 0.5 * (a + b);
+fn torus_root(p: vec3f, d: vec3f, k: f32, a: f32, b: f32) -> f32 {
+    var r = root_bracket(a, b, torus_implicit(p + a * d, k));
     for (var i = 0; i < 40; i++) {
-        let q = p + u * d;
-        let f = torus_implicit(q, k);
-        if f == 0.0 {
-            return u;
+        let q = p + r.u * d;
+        if newton_bisection_step(&r, torus_implicit(q, k), torus_implicit_slope(q, d)) {
+            break;
         }
-        if (f < 0.0) == fa_negative {
-            a = u;
-        } else {
-            b = u;
-        }
-        var next = u - f / torus_implicit_slope(q, d);
-        if !(next > a && next < b) {
-            next = 0.5 * (a + b);
-        }
-        if next == u || b - a <= 1e-7 * max(abs(u), 1.0) {
-            return next;
-        }
-        u = next;
     }
-    return u;
+    return r.u;
 }
 
 // Nearest t in (t_min, t_max) where o + t d meets the torus of minor radius k, or -1.

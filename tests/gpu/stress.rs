@@ -182,28 +182,51 @@ fn acne_scene(dir: &Path, p: &Placement) -> prism::scene::Scene {
     )
 }
 
+/// The blue background of the acne and leak scenes: pixels that hit nothing.
+const BACKGROUND: [f32; 3] = [0.0, 0.0, 1.0];
+
+/// Renders `scene_at` at every placement and counts the object pixels `bad` flags; the
+/// scene must fill at least half the view, so an empty image cannot pass. Returns the
+/// placements with bad pixels.
+fn bad_pixels_at_every_placement(
+    what: &str,
+    size: u32,
+    scene_at: impl Fn(&Placement) -> prism::scene::Scene,
+    bad: impl Fn(&[f32; 3]) -> bool,
+) -> Vec<(Placement, usize)> {
+    let mut failures = Vec::new();
+    for p in PLACEMENTS {
+        let image = render_exact(&scene_at(&p), size).unwrap().mean();
+        let objects: Vec<&[f32; 3]> = image.iter().filter(|c| **c != BACKGROUND).collect();
+        let count = objects.iter().filter(|c| bad(c)).count();
+        eprintln!(
+            "{what} at {p:?}: {count} of {} object pixels",
+            objects.len()
+        );
+        assert!(
+            objects.len() > image.len() / 2,
+            "the scene must fill the view: {}",
+            objects.len()
+        );
+        if count > 0 {
+            failures.push((p, count));
+        }
+    }
+    failures
+}
+
 #[test]
 fn no_self_shadowing_at_any_scale_or_offset() {
     if gpu().is_none() {
         return;
     }
     let dir = temp_dir("acne");
-    let mut failures = Vec::new();
-    for p in PLACEMENTS {
-        let acc = render_exact(&acne_scene(&dir, &p), 96).unwrap();
-        let image = acc.mean();
-        let objects = image.iter().filter(|c| *c != &[0.0, 0.0, 1.0]).count();
-        let black = image.iter().filter(|c| *c == &[0.0, 0.0, 0.0]).count();
-        eprintln!("acne at {p:?}: {black} black of {objects} object pixels");
-
-        assert!(
-            objects > image.len() / 2,
-            "the scene must fill the view: {objects}"
-        );
-        if black > 0 {
-            failures.push((p, black));
-        }
-    }
+    let failures = bad_pixels_at_every_placement(
+        "black (acne)",
+        96,
+        |p| acne_scene(&dir, p),
+        |c| *c == [0.0, 0.0, 0.0],
+    );
     std::fs::remove_dir_all(dir).ok();
     assert!(failures.is_empty(), "self-shadowed pixels: {failures:?}");
 }
@@ -264,25 +287,12 @@ fn no_light_leaks_at_any_scale_or_offset() {
         return;
     }
     let dir = repo_path("scenes");
-    let mut failures = Vec::new();
-    for p in PLACEMENTS {
-        let acc = render_exact(&parse_in(&dir, &leak_scene(&p)), 64).unwrap();
-        let image = acc.mean();
-        let objects = image.iter().filter(|c| *c != &[0.0, 0.0, 1.0]).count();
-        let lit = image
-            .iter()
-            .filter(|c| *c != &[0.0, 0.0, 1.0] && c.iter().any(|&v| v != 0.0))
-            .count();
-        eprintln!("leaks at {p:?}: {lit} lit of {objects} object pixels");
-        assert!(
-            objects > image.len() / 2,
-            "the scene must fill the view: {objects}"
-        );
-
-        if lit > 0 {
-            failures.push((p, lit));
-        }
-    }
+    let failures = bad_pixels_at_every_placement(
+        "lit (leak)",
+        64,
+        |p| parse_in(&dir, &leak_scene(p)),
+        |c| c.iter().any(|&v| v != 0.0),
+    );
     assert!(failures.is_empty(), "light leaked: {failures:?}");
 }
 

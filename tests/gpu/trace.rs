@@ -16,6 +16,18 @@ struct Agreement {
     min_normal_dot: f64,
 }
 
+/// Rays over the whole line ahead: t in (0, f32::MAX).
+fn unbounded(rays: &[(DVec3, DVec3)]) -> Vec<GpuRay> {
+    rays.iter()
+        .map(|(o, d)| GpuRay {
+            origin: o.as_vec3().to_array(),
+            t_min: 0.0,
+            direction: d.as_vec3().to_array(),
+            t_max: f32::MAX,
+        })
+        .collect()
+}
+
 fn compare(
     scene: prism::scene::Scene,
     center: DVec3,
@@ -28,15 +40,7 @@ fn compare(
     let prepared = Prepared::new(scene);
     let mut rng = TestRng::new(seed);
     let rays = random_rays(&mut rng, center, radius, n);
-    let gpu_rays: Vec<GpuRay> = rays
-        .iter()
-        .map(|(o, d)| GpuRay {
-            origin: o.as_vec3().to_array(),
-            t_min: 0.0,
-            direction: d.as_vec3().to_array(),
-            t_max: f32::MAX,
-        })
-        .collect();
+    let gpu_rays = unbounded(&rays);
     let hits = prepared.trace(gpu, &gpu_rays, false).expect("trace");
     let mut a = Agreement {
         rays: n,
@@ -221,15 +225,7 @@ fn torus_matches_the_f64_oracle_on_grazing_and_axial_rays() {
     ] {
         rays.extend(torus_rays(&mut rng, c, r, 25_000));
     }
-    let gpu_rays: Vec<GpuRay> = rays
-        .iter()
-        .map(|(o, d)| GpuRay {
-            origin: o.as_vec3().to_array(),
-            t_min: 0.0,
-            direction: d.as_vec3().to_array(),
-            t_max: f32::MAX,
-        })
-        .collect();
+    let gpu_rays = unbounded(&rays);
     let hits = prepared.trace(gpu, &gpu_rays, false).expect("trace");
     let (mut agree, mut both, mut oracle_hits, mut worst_t) = (0, 0, 0, 0.0f64);
     let mut first_disagreement = None;
