@@ -8,6 +8,12 @@ use prism::Prepared;
 
 const SIZE: u32 = 64;
 
+/// A scene from text, with no asset files (paths would resolve in the temp folder).
+fn parse(text: &str) -> prism::scene::Scene {
+    let dir = std::env::temp_dir();
+    prism::scene::parse_str(text, &dir.join("textures.toml"), &dir).unwrap()
+}
+
 fn plane_scene(texture: &str) -> prism::scene::Scene {
     let text = format!(
         r#"
@@ -29,8 +35,7 @@ fn plane_scene(texture: &str) -> prism::scene::Scene {
         type = "ambient"
         "#
     );
-    let dir = std::env::temp_dir();
-    prism::scene::parse_str(&text, &dir.join("texture.toml"), &dir).unwrap()
+    parse(&text)
 }
 
 /// Fraction of pixels whose colour differs from the CPU pattern by more than 0.02, and the
@@ -128,8 +133,7 @@ fn bump_scene(bump: &str, lights: &str) -> prism::scene::Scene {
         {lights}
         "#
     );
-    let dir = std::env::temp_dir();
-    prism::scene::parse_str(&text, &dir.join("bump.toml"), &dir).unwrap()
+    parse(&text)
 }
 
 /// Bumps change the shading only: lit, the bumpy image differs clearly from the flat one;
@@ -196,8 +200,7 @@ fn ward_highlight_matches_the_formula_and_follows_the_tangent() {
         position = [0, 2, 0]
         "#
     );
-    let dir = std::env::temp_dir();
-    let scene = prism::scene::parse_str(&text, &dir.join("ward.toml"), &dir).unwrap();
+    let scene = parse(&text);
     let image = render_exact(&scene, SIZE).unwrap().mean();
     let (right, up, forward) = scene.camera.basis();
     let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
@@ -262,8 +265,7 @@ fn uv_mapping_matches_the_formulas_at_known_points() {
         type = "plane"
         point = [0, -5, 0]
     "#;
-    let dir = std::env::temp_dir();
-    let scene = prism::scene::parse_str(text, &dir.join("uv.toml"), &dir).unwrap();
+    let scene = parse(text);
     let prepared = Prepared::new(scene);
     // (shape id, point, outward normal, expected uv; None where u is undefined).
     type Case = (u32, glam::DVec3, glam::DVec3, (Option<f64>, f64));
