@@ -27,7 +27,7 @@ struct Surface {
     solid_point: vec3f,
     solid_in_render_space: bool,
     // A unit tangent (the direction of increasing u where the shape has one): orients
-    // anisotropic highlights.
+    // anisotropic highlights; computed only in shaders with the anisotropic feature.
     tangent: vec3f,
 }
 

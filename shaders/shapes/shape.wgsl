@@ -91,6 +91,7 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     s.error = affine_point_error(shape.world_from_object, p);
     s.solid_point = p;
     s.solid_in_render_space = false;
+//#if anisotropic
     // dp/du: around the y axis for sphere and torus, the face's u axis for box and plane.
     var dp_du = vec3f(-p.z, 0.0, p.x);
     if shape.kind == SHAPE_BOX || shape.kind == SHAPE_PLANE {
@@ -100,6 +101,7 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
         dp_du = vec3f(1.0, 0.0, 0.0);
     }
     s.tangent = normalize(affine_vector(shape.world_from_object, dp_du));
+//#endif
     s.ng = affine_normal(shape.object_from_world, n);
     s.ns = s.ng;
     s.uv = uv;
