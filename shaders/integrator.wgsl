@@ -36,13 +36,42 @@ struct RayCounts {
     max_weight_sum: u32,
 }
 
-// The surface as shading sees it: with bump mapping, a tilted shading normal.
-fn shading_surface(ray: Ray, hit: Hit) -> Surface {
-//#if bumps
-    return bumped(surface_at(ray, hit));
-//#else
-    return surface_at(ray, hit);
+// A ray cone (Akenine-Moller et al., "Texture Level of Detail Strategies for Real-Time
+// Ray Tracing", Ray Tracing Gems, 2019): its width where the ray starts and its spread
+// angle. Camera rays start at width 0 with the spread of one pixel; image textures read the
+// mip level of the cone's footprint.
+struct Cone {
+    width: f32,
+    spread: f32,
+}
+
+fn camera_cone() -> Cone {
+    return Cone(0.0, 2.0 * scene_info.tan_half_fov_y / f32(scene_info.height));
+}
+
+// The cone after a hit at distance t: a mirror keeps the width there and widens the spread
+// by twice the angle the normal turns across it (convex surfaces spread, concave ones
+// focus); a refracted ray keeps the spread (the lens effect of curved glass is left out).
+fn cone_after(c: Cone, t: f32, s: Surface, front: bool, mirror: bool) -> Cone {
+    let width = c.width + c.spread * t;
+    var spread = c.spread;
+    if mirror {
+        spread += 2.0 * abs(width) * select(-s.curvature, s.curvature, front);
+    }
+    return Cone(width, spread);
+}
+
+// The surface as shading sees it: with bump or normal mapping, a tilted shading normal;
+// with image textures, the footprint of a cone of `cone_width` at the hit.
+fn shading_surface(ray: Ray, hit: Hit, cone_width: f32) -> Surface {
+    var s = surface_at(ray, hit);
+//#if image_textures
+    s.duv = uv_footprint(s, ray.direction, abs(cone_width));
 //#endif
+//#if bumps || normal_maps
+    s = bumped(s);
+//#endif
+    return s;
 }
 
 fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
@@ -134,6 +163,7 @@ struct PendingRay {
     weight: vec3f,
     depth: u32,
     media: Media,
+    cone: Cone,
 }
 
 // Pushes `r` unless it is lighter than `min_weight` (pruned). On a full stack the lightest
@@ -177,7 +207,7 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
         start.ids.x = scene_info.camera_medium;
         start.count = 1u;
     }
-    stack[0] = PendingRay(camera, vec3f(1.0), 0u, start);
+    stack[0] = PendingRay(camera, vec3f(1.0), 0u, start, camera_cone());
     var sp = 1u;
     var color = vec3f(0.0);
     // Sum of the weights with which light reaches the camera: pruned and dropped branches
@@ -205,7 +235,7 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
             weight_sum += max3(w);
             continue;
         }
-        let s = shading_surface(r.ray, hit);
+        let s = shading_surface(r.ray, hit, r.cone.width + r.cone.spread * hit.t);
         let m = materials[s.material];
         let local = direct_light(s, r.ray, rng, counts);
         if r.depth >= scene_info.max_depth {
@@ -265,8 +295,8 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
         if dot(r_dir, ng) <= 0.0 {
             r_dir = reflect(d, ng);
         }
-        let reflected = PendingRay(Ray(offset_ray_origin(s.p, s.error, ng), r_dir), w_reflect, r.depth + 1u, r.media);
-        let transmitted = PendingRay(Ray(offset_ray_origin(s.p, s.error, -ng), t_dir), w_transmit, r.depth + 1u, t_media);
+        let reflected = PendingRay(Ray(offset_ray_origin(s.p, s.error, ng), r_dir), w_reflect, r.depth + 1u, r.media, cone_after(r.cone, hit.t, s, front, true));
+        let transmitted = PendingRay(Ray(offset_ray_origin(s.p, s.error, -ng), t_dir), w_transmit, r.depth + 1u, t_media, cone_after(r.cone, hit.t, s, front, false));
         push_branch(&stack, &sp, reflected, counts);
         push_branch(&stack, &sp, transmitted, counts);
     }
@@ -280,7 +310,7 @@ fn radiance(ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>)
     if hit.prim == NONE {
         return scene_info.background;
     }
-    return direct_light(shading_surface(ray, hit), ray, rng, counts);
+    return direct_light(shading_surface(ray, hit, camera_cone().spread * hit.t), ray, rng, counts);
 }
 //#endif
 

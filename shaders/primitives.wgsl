@@ -29,6 +29,15 @@ struct Surface {
     // A unit tangent (the direction of increasing u where the shape has one): orients
     // anisotropic highlights; computed only in shaders with the anisotropic feature.
     tangent: vec3f,
+    // World-space derivatives of the point along u and v (unnormalised): the frame of
+    // normal maps and, with the ray cone, the texture footprint. Image textures only.
+    dp_du: vec3f,
+    dp_dv: vec3f,
+    // Signed curvature (1/radius) the ray cone's spread changes by at a reflection.
+    curvature: f32,
+    // How (u, v) changes across the ray cone's footprint, one column per axis of the
+    // ellipse it cuts from the surface (set by shading_surface).
+    duv: mat2x2f,
 }
 
 // Ray constants computed once per traversal.

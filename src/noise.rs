@@ -167,10 +167,9 @@ impl Noise {
     }
 
     /// The texture's blend factor f in [0, 1] at surface coordinates `uv` and 3D point `p`
-    /// (shaders/textures.wgsl, `texture_blend`).
+    /// (shaders/textures.wgsl, `texture_blend`); images are not procedural and give 0.
     pub fn blend(&self, t: &Texture, uv: Vec2, p: Vec3) -> f32 {
-        let uu = uv.x * t.repeat[0];
-        let vv = uv.y * t.repeat[1];
+        let Vec2 { x: uu, y: vv } = t.apply_uv(uv);
         let tau = std::f32::consts::TAU;
         match t.kind {
             TextureKind::Checker => ((uu.floor() + vv.floor()).rem_euclid(2.0) > 0.5) as u8 as f32,
@@ -189,6 +188,7 @@ impl Noise {
                 let n = self.fbm3(p * t.noise_frequency, t.octaves, t.seed, t.fade);
                 0.5 + 0.5 * (tau * t.frequency * p.x + t.noise_amplitude * n).sin()
             }
+            TextureKind::Image => 0.0,
         }
     }
 }

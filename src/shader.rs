@@ -158,8 +158,9 @@ fn header(features: Features, kernel: Kernel) -> String {
 /// Sampler, filter and light-flag codes, from their Rust tables.
 fn shared_codes() -> String {
     use crate::gpu::layout::{
-        COUNTER_WORDS, FILTER_CODES, FRESNEL_CODES, LIGHT_HARD_CONE, LIGHT_SPOT,
-        MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES, TEXTURE_CODES,
+        COUNTER_WORDS, FILTER_CODES, FRESNEL_CODES, IMAGE_FILTER_CODES, LIGHT_HARD_CONE,
+        LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES,
+        TEXTURE_CODES,
     };
     let mut out = String::new();
     let tables = [
@@ -167,6 +168,7 @@ fn shared_codes() -> String {
         ("FILTER", &FILTER_CODES[..]),
         ("FRESNEL", &FRESNEL_CODES[..]),
         ("TEXTURE", &TEXTURE_CODES[..]),
+        ("IMAGE_FILTER", &IMAGE_FILTER_CODES[..]),
     ];
     for (prefix, table) in tables {
         for (name, value) in table {

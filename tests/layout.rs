@@ -26,9 +26,10 @@ fn expected() -> Vec<Expected> {
         fields!(
             GpuTriangle,
             "Triangle",
-            [p0, material, p1, normals, p2, _pad]
+            [p0, material, p1, normals, p2, uvs]
         ),
         fields!(GpuTriangleNormals, "TriangleNormals", [n0, n1, n2]),
+        fields!(GpuTriangleUvs, "TriangleUvs", [uv0, uv1, uv2]),
         fields!(GpuAffine, "Affine", [r0, r1, r2]),
         fields!(
             GpuShape,
@@ -59,7 +60,7 @@ fn expected() -> Vec<Expected> {
                 absorption,
                 texture,
                 bump,
-                _pad,
+                specular_map,
                 anisotropy
             ]
         ),
@@ -73,10 +74,17 @@ fn expected() -> Vec<Expected> {
                 seed,
                 color,
                 frequency,
-                repeat,
+                uv_u,
                 noise_frequency,
+                uv_v,
                 noise_amplitude,
                 world_from_render,
+                image_filter,
+                image_size,
+                image_levels,
+                image_offset,
+                image_srgb,
+                strength,
                 _pad
             ]
         ),

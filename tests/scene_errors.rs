@@ -84,6 +84,55 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "missing image file",
+        scene: "[materials.m.texture]\ntype = \"image\"\nfile = \"nope.png\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:8",
+            "materials.m.texture.file: cannot read",
+            "nope.png",
+        ],
+    },
+    Case {
+        name: "image that is not an image",
+        scene: "[materials.m.texture]\ntype = \"image\"\nfile = \"bad.png\"\n",
+        files: &[("bad.png", "hello")],
+        expect: &["scene.toml:3:8", "bad.png: not a readable PNG/JPEG image"],
+    },
+    Case {
+        name: "image texture without a file",
+        scene: "[materials.m.texture]\ntype = \"image\"\n",
+        files: &[],
+        expect: &["scene.toml:1:1", "an image texture needs `file`"],
+    },
+    Case {
+        name: "file on a procedural texture",
+        scene: "[materials.m.texture]\ntype = \"checker\"\nfile = \"a.png\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:8",
+            "only image textures (type = \"image\") read files",
+        ],
+    },
+    Case {
+        name: "procedural normal map",
+        scene: "[materials.m.normal_map]\ntype = \"checker\"\n",
+        files: &[],
+        expect: &["scene.toml:1:1", "a normal map is an image"],
+    },
+    Case {
+        name: "strength on a colour texture",
+        scene: "[materials.m.texture]\ntype = \"checker\"\nstrength = 2\n",
+        files: &[],
+        expect: &["scene.toml:3:12", "only normal maps have a strength"],
+    },
+    Case {
+        name: "bumps and a normal map",
+        scene: "[materials.m.bump]\nfrequency = 2\n[materials.m.normal_map]\ntype = \"image\"\nfile = \"n.png\"\n",
+        files: &[],
+        expect: &["scene.toml:3:1", "either bumps or a normal map, not both"],
+    },
+    Case {
         name: "negative radius",
         scene: "[[objects]]\ntype = \"sphere\"\nradius = -1.5\n",
         files: &[],

@@ -18,7 +18,8 @@ struct Material {
     texture: u32,
     // Index of the bump record in `textures`, or NONE.
     bump: u32,
-    _pad: u32,
+    // Index of the specular-colour texture, or NONE.
+    specular_map: u32,
     // Ward roughness (along, across the tangent); (0, 0) keeps the Phong lobe.
     anisotropy: vec2f,
 }

@@ -91,16 +91,29 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     s.error = affine_point_error(shape.world_from_object, p);
     s.solid_point = p;
     s.solid_in_render_space = false;
+//#if anisotropic || image_textures
+    let dp = unit_shape_dp_duv(shape.kind, p, n);
+//#endif
 //#if anisotropic
-    // dp/du: around the y axis for sphere and torus, the face's u axis for box and plane.
-    var dp_du = vec3f(-p.z, 0.0, p.x);
-    if shape.kind == SHAPE_BOX || shape.kind == SHAPE_PLANE {
-        dp_du = select(vec3f(1.0, 0.0, 0.0), vec3f(0.0, 0.0, 1.0), abs(n.x) > 0.5);
-    }
+    var dp_du = dp[0];
     if dot(dp_du, dp_du) == 0.0 {
         dp_du = vec3f(1.0, 0.0, 0.0);
     }
     s.tangent = normalize(affine_vector(shape.world_from_object, dp_du));
+//#endif
+//#if image_textures
+    s.dp_du = affine_vector(shape.world_from_object, dp[0]);
+    s.dp_dv = affine_vector(shape.world_from_object, dp[1]);
+    // The ray cone's spread changes by the curvature where it reflects: 1/radius for
+    // spheres and the tube of a torus (their uniform scale), flat elsewhere.
+    let w = shape.world_from_object;
+    let scale = pow(abs(dot(w.r0.xyz, cross(w.r1.xyz, w.r2.xyz))), 1.0 / 3.0);
+    if shape.kind == SHAPE_SPHERE {
+        s.curvature = 1.0 / scale;
+    }
+    if shape.kind == SHAPE_TORUS {
+        s.curvature = 1.0 / (shape.param * scale);
+    }
 //#endif
     s.ng = affine_normal(shape.object_from_world, n);
     s.ns = s.ng;
@@ -108,3 +121,33 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     s.material = shape.material;
     return s;
 }
+
+//#if anisotropic || image_textures
+// Object-space dp/du and dp/dv of the uv maps above (the derivatives of the lecture's
+// formulas); zero where the map is singular (dp/du at the sphere's poles).
+fn unit_shape_dp_duv(kind: u32, p: vec3f, n: vec3f) -> array<vec3f, 2> {
+    let two_pi = 6.2831853;
+    let around = two_pi * vec3f(-p.z, 0.0, p.x);
+    let rho = length(p.xz);
+    let radial = select(vec3f(0.0), vec3f(p.x, 0.0, p.z) / rho, rho > 0.0);
+    if kind == SHAPE_SPHERE {
+        // v = 1/2 - asin(y)/pi: dp/dv = -pi dp/dtheta.
+        return array<vec3f, 2>(around, -3.14159265 * (vec3f(0.0, rho, 0.0) - p.y * radial));
+    }
+    if kind == SHAPE_TORUS {
+        // v = 1/2 + psi/2pi around the tube: dp/dpsi = (rho - 1) y-hat - y radial.
+        return array<vec3f, 2>(around, two_pi * (vec3f(0.0, rho - 1.0, 0.0) - p.y * radial));
+    }
+    if kind == SHAPE_PLANE {
+        return array<vec3f, 2>(vec3f(1.0, 0.0, 0.0), vec3f(0.0, 0.0, 1.0));
+    }
+    // Box faces: uv = (q.zy | q.xz | q.xy) with q = (p + 1) / 2.
+    if n.x != 0.0 {
+        return array<vec3f, 2>(vec3f(0.0, 0.0, 2.0), vec3f(0.0, 2.0, 0.0));
+    }
+    if n.y != 0.0 {
+        return array<vec3f, 2>(vec3f(2.0, 0.0, 0.0), vec3f(0.0, 0.0, 2.0));
+    }
+    return array<vec3f, 2>(vec3f(2.0, 0.0, 0.0), vec3f(0.0, 2.0, 0.0));
+}
+//#endif

@@ -8,7 +8,7 @@ struct Triangle {
     p1: vec3f,
     normals: u32,
     p2: vec3f,
-    _pad: u32,
+    uvs: u32,
 }
 
 @group(1) @binding(2) var<storage, read> triangles: array<Triangle>;
@@ -21,6 +21,16 @@ struct TriangleNormals {
 }
 
 @group(1) @binding(3) var<storage, read> triangle_normals: array<TriangleNormals>;
+//#endif
+
+//#if mesh_uvs
+struct TriangleUvs {
+    uv0: vec2f,
+    uv1: vec2f,
+    uv2: vec2f,
+}
+
+@group(1) @binding(10) var<storage, read> triangle_uvs: array<TriangleUvs>;
 //#endif
 
 // Per-ray constants of the watertight test.
@@ -126,6 +136,30 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
     }
 //#endif
     s.uv = b;
+//#if image_textures
+    // Without texture coordinates uv are the barycentrics (b1, b2): dp/du = p1 - p0, ...
+    s.dp_du = tri.p1 - tri.p0;
+    s.dp_dv = tri.p2 - tri.p0;
+//#endif
+//#if mesh_uvs
+    if tri.uvs != NONE {
+        let t = triangle_uvs[tri.uvs];
+        s.uv = b0 * t.uv0 + b.x * t.uv1 + b.y * t.uv2;
+//#if image_textures
+        // Solve [dp/du dp/dv] [duv1 duv2] = [e1 e2] for the derivatives (pbrt-v4's
+        // Triangle::InteractionFromIntersection); a degenerate uv map keeps barycentrics'.
+        let duv1 = t.uv1 - t.uv0;
+        let duv2 = t.uv2 - t.uv0;
+        let det = duv1.x * duv2.y - duv1.y * duv2.x;
+        if abs(det) > 1e-12 {
+            let e1 = tri.p1 - tri.p0;
+            let e2 = tri.p2 - tri.p0;
+            s.dp_du = (duv2.y * e1 - duv1.y * e2) / det;
+            s.dp_dv = (duv1.x * e2 - duv2.x * e1) / det;
+        }
+//#endif
+    }
+//#endif
     s.material = tri.material;
     return s;
 }

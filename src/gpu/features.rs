@@ -45,11 +45,17 @@ pub enum Feature {
     Bumps,
     /// Ward's anisotropic specular lobe (materials/ward.wgsl) and surface tangents.
     Anisotropic,
+    /// Image textures: the texel buffer, mip filtering and the ray-cone footprint.
+    ImageTextures,
+    /// Tangent-space normal maps (image textures in the bump slot).
+    NormalMaps,
+    /// Per-vertex texture coordinates of meshes (the triangle uv buffer).
+    MeshUvs,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 28] = [
+    pub const ALL: [Feature; 31] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -78,6 +84,9 @@ impl Feature {
         Feature::Noise,
         Feature::Bumps,
         Feature::Anisotropic,
+        Feature::ImageTextures,
+        Feature::NormalMaps,
+        Feature::MeshUvs,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -111,6 +120,9 @@ impl Feature {
             Feature::Noise => "noise",
             Feature::Bumps => "bumps",
             Feature::Anisotropic => "anisotropic",
+            Feature::ImageTextures => "image_textures",
+            Feature::NormalMaps => "normal_maps",
+            Feature::MeshUvs => "mesh_uvs",
         }
     }
 
@@ -124,6 +136,8 @@ impl Feature {
             Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
             Feature::Noise => Some(Feature::Textures),
             Feature::Bumps => Some(Feature::Noise),
+            Feature::ImageTextures | Feature::MeshUvs => Some(Feature::Textures),
+            Feature::NormalMaps => Some(Feature::ImageTextures),
             _ => None,
         }
     }
@@ -135,7 +149,7 @@ impl Feature {
 
 /// A set of [`Feature`]s, small and hashable so it can key the pipeline cache.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub struct Features(u32);
+pub struct Features(u64);
 
 impl Features {
     /// Every feature on: the "full shader" used for comparison and `--full-shader`.
@@ -144,7 +158,7 @@ impl Features {
     }
 
     pub fn contains(self, f: Feature) -> bool {
-        self.0 & (1 << f as u32) != 0
+        self.0 & (1 << f as u64) != 0
     }
 
     /// Any analytic shape: the shape buffer and shapes/shape.wgsl are needed. WGSL
@@ -161,7 +175,7 @@ impl Features {
     }
 
     pub fn insert(&mut self, f: Feature) {
-        self.0 |= 1 << f as u32;
+        self.0 |= 1 << f as u64;
     }
 
     pub fn union(self, other: Features) -> Features {

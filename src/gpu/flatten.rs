@@ -4,9 +4,10 @@ use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
-    Bump, FadeKind, FilterKind, FresnelKind, Light, SamplerKind, Scene, ShapeKind, Texture,
-    TextureKind,
+    Bump, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light, SamplerKind, Scene,
+    ShapeKind, Texture, TextureFilter, TextureKind,
 };
+use bytemuck::Zeroable;
 use glam::{DAffine3, DVec3, Vec3};
 
 /// The scene as the GPU sees it. Buffers that a scene's features do not need are empty and
@@ -18,6 +19,8 @@ pub struct GpuScene {
     pub prim_refs: Vec<u32>,
     pub triangles: Vec<GpuTriangle>,
     pub triangle_normals: Vec<GpuTriangleNormals>,
+    /// Corner texture coordinates of mesh triangles, when a textured scene's meshes have them.
+    pub triangle_uvs: Vec<GpuTriangleUvs>,
     /// Bounded shapes first (referenced from the BVH), then planes.
     pub shapes: Vec<GpuShape>,
     pub bounded_shape_count: u32,
@@ -28,6 +31,8 @@ pub struct GpuScene {
     pub textures: Vec<GpuTexture>,
     /// The noise permutation table (512 entries), when a texture uses noise.
     pub noise_permutation: Vec<u32>,
+    /// Every image's mip chain, RGBA8 packed in a u32 (red in the low byte).
+    pub texels: Vec<u32>,
     pub features: Features,
     pub bvh_stats: BvhStats,
     /// Primitives in the BVH (bounded shapes + triangles).
@@ -41,6 +46,8 @@ impl GpuScene {
             + std::mem::size_of_val(self.prim_refs.as_slice())
             + std::mem::size_of_val(self.triangles.as_slice())
             + std::mem::size_of_val(self.triangle_normals.as_slice())
+            + std::mem::size_of_val(self.triangle_uvs.as_slice())
+            + std::mem::size_of_val(self.texels.as_slice())
             + std::mem::size_of_val(self.shapes.as_slice())
             + std::mem::size_of_val(self.materials.as_slice())
             + std::mem::size_of_val(self.lights.as_slice())
@@ -160,13 +167,20 @@ pub fn scene_features(scene: &Scene) -> Features {
             f.insert(Feature::Noise);
             f.insert(Feature::Textures);
         }
-        if let Some(t) = &m.texture {
+        if let Some(n) = &m.normal_map {
+            f.insert(Feature::NormalMaps);
+            f.insert(Feature::ImageTextures);
             f.insert(Feature::Textures);
-            if matches!(
-                t.kind,
-                TextureKind::Wood | TextureKind::Marble | TextureKind::Noise
-            ) {
-                f.insert(Feature::Noise);
+            debug_assert_eq!(n.texture.kind, TextureKind::Image);
+        }
+        for t in m.texture.iter().chain(&m.specular_map) {
+            f.insert(Feature::Textures);
+            match t.kind {
+                TextureKind::Wood | TextureKind::Marble | TextureKind::Noise => {
+                    f.insert(Feature::Noise)
+                }
+                TextureKind::Image => f.insert(Feature::ImageTextures),
+                _ => {}
             }
         }
         if m.reflectivity.max_element() > 0.0 {
@@ -187,6 +201,9 @@ pub fn scene_features(scene: &Scene) -> Features {
                 f.insert(Feature::TransmissiveShadows);
             }
         }
+    }
+    if f.contains(Feature::Textures) && scene.meshes.iter().any(|m| m.uvs.is_some()) {
+        f.insert(Feature::MeshUvs);
     }
     if let Some(medium) = scene.camera.medium {
         let m = &scene.materials[medium as usize];
@@ -245,6 +262,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
 
     let mut triangles = Vec::with_capacity(scene.triangle_count());
     let mut triangle_normals = Vec::new();
+    let mut triangle_uvs = Vec::new();
+    let keep_uvs = features.contains(Feature::MeshUvs);
     for mesh in &scene.meshes {
         for (t, &material) in mesh.triangles.iter().zip(&mesh.materials) {
             let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize].to_array());
@@ -263,13 +282,21 @@ pub fn flatten(scene: &Scene) -> GpuScene {
                 }
                 None => NONE,
             };
+            let uvs = match (&mesh.uvs, keep_uvs) {
+                (Some(uv), true) => {
+                    let [uv0, uv1, uv2] = t.map(|i| uv[i as usize].to_array());
+                    triangle_uvs.push(GpuTriangleUvs { uv0, uv1, uv2 });
+                    triangle_uvs.len() as u32 - 1
+                }
+                _ => NONE,
+            };
             triangles.push(GpuTriangle {
                 p0,
                 material,
                 p1,
                 normals,
                 p2,
-                _pad: 0,
+                uvs,
             });
         }
     }
@@ -303,18 +330,21 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         })
         .collect();
 
+    let (texels, image_offsets) = pack_images(&scene.images);
     let mut textures = Vec::new();
+    let mut push_texture = |g: GpuTexture| {
+        textures.push(g);
+        textures.len() as u32 - 1
+    };
+    let image_texture = |t: &Texture| gpu_texture(t, scene, &image_offsets);
     let materials = scene
         .materials
         .iter()
         .map(|m| GpuMaterial {
-            texture: match &m.texture {
-                None => NONE,
-                Some(t) => {
-                    textures.push(gpu_texture(t, scene.render_origin));
-                    textures.len() as u32 - 1
-                }
-            },
+            texture: m
+                .texture
+                .as_ref()
+                .map_or(NONE, |t| push_texture(image_texture(t))),
             diffuse: m.diffuse.to_array(),
             shininess: m.shininess,
             specular: m.specular.to_array(),
@@ -337,15 +367,20 @@ pub fn flatten(scene: &Scene) -> GpuScene {
                 0
             },
             absorption: m.absorption.to_array(),
-            bump: match &m.bump {
-                None => NONE,
-                Some(b) => {
-                    textures.push(gpu_bump(b, scene.render_origin));
-                    textures.len() as u32 - 1
-                }
+            // The bump slot holds procedural bumps or a normal map (never both).
+            bump: match (&m.bump, &m.normal_map) {
+                (Some(b), _) => push_texture(gpu_bump(b, scene.render_origin)),
+                (None, Some(n)) => push_texture(GpuTexture {
+                    strength: n.strength,
+                    ..image_texture(&n.texture)
+                }),
+                (None, None) => NONE,
             },
+            specular_map: m
+                .specular_map
+                .as_ref()
+                .map_or(NONE, |t| push_texture(image_texture(t))),
             anisotropy: m.anisotropy.unwrap_or([0.0, 0.0]),
-            _pad: 0,
         })
         .collect();
     let noise_permutation = if features.contains(Feature::Noise) {
@@ -360,19 +395,34 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         prim_refs,
         triangles,
         triangle_normals,
+        triangle_uvs,
         shapes,
         bounded_shape_count: bounded.len() as u32,
         materials,
         lights,
         textures,
         noise_permutation,
+        texels,
         features,
         bvh_stats: bvh.stats,
         bvh_primitives: boxes.len(),
     }
 }
 
-fn gpu_texture(t: &Texture, render_origin: DVec3) -> GpuTexture {
+/// Every image's levels, one after another, and where each image starts.
+fn pack_images(images: &[Image]) -> (Vec<u32>, Vec<u32>) {
+    let mut texels = Vec::with_capacity(images.iter().map(Image::texel_count).sum());
+    let mut offsets = Vec::with_capacity(images.len());
+    for image in images {
+        offsets.push(texels.len() as u32);
+        for level in &image.levels {
+            texels.extend(level.texels.iter().map(|t| u32::from_le_bytes(*t)));
+        }
+    }
+    (texels, offsets)
+}
+
+fn gpu_texture(t: &Texture, scene: &Scene, image_offsets: &[u32]) -> GpuTexture {
     let kind = match t.kind {
         TextureKind::Checker => "CHECKER",
         TextureKind::Stripes => "STRIPES",
@@ -380,20 +430,39 @@ fn gpu_texture(t: &Texture, render_origin: DVec3) -> GpuTexture {
         TextureKind::Wood => "WOOD",
         TextureKind::Marble => "MARBLE",
         TextureKind::Noise => "NOISE",
+        TextureKind::Image => "IMAGE",
     };
-    GpuTexture {
+    let [uv_u, uv_v] = t.uv_transform;
+    let mut g = GpuTexture {
         kind: code(&TEXTURE_CODES, kind),
         octaves: t.octaves,
         fade: (t.fade == FadeKind::Quintic) as u32,
         seed: t.seed,
         color: t.color.to_array(),
         frequency: t.frequency,
-        repeat: t.repeat,
+        uv_u,
         noise_frequency: t.noise_frequency,
+        uv_v,
         noise_amplitude: t.noise_amplitude,
-        world_from_render: render_origin.as_vec3().to_array(),
-        _pad: 0,
+        world_from_render: scene.render_origin.as_vec3().to_array(),
+        ..GpuTexture::zeroed()
+    };
+    if let Some(s) = t.image {
+        let image = &scene.images[s.image];
+        g.image_filter = code(
+            &IMAGE_FILTER_CODES,
+            match s.filter {
+                TextureFilter::Nearest => "NEAREST",
+                TextureFilter::Bilinear => "BILINEAR",
+                TextureFilter::Trilinear => "TRILINEAR",
+            },
+        );
+        g.image_size = [image.levels[0].width, image.levels[0].height];
+        g.image_levels = image.levels.len() as u32;
+        g.image_offset = image_offsets[s.image];
+        g.image_srgb = (image.color_space == ColorSpace::Srgb) as u32;
     }
+    g
 }
 
 /// A bump record: a texture of kind BUMP whose noise fields carry the bump's.
@@ -403,13 +472,12 @@ fn gpu_bump(b: &Bump, render_origin: DVec3) -> GpuTexture {
         octaves: b.octaves,
         fade: (b.fade == FadeKind::Quintic) as u32,
         seed: b.seed,
-        color: [0.0; 3],
-        frequency: 0.0,
-        repeat: [1.0, 1.0],
+        uv_u: [1.0, 0.0, 0.0],
         noise_frequency: b.frequency,
+        uv_v: [0.0, 1.0, 0.0],
         noise_amplitude: b.amplitude,
         world_from_render: render_origin.as_vec3().to_array(),
-        _pad: 0,
+        ..GpuTexture::zeroed()
     }
 }
 

@@ -32,7 +32,17 @@ pub struct GpuTriangle {
     /// Index into the vertex-normal buffer, or [`NONE`].
     pub normals: u32, // 28
     pub p2: [f32; 3],  // 32
-    pub _pad: u32,     // 44
+    /// Index into the texture-coordinate buffer, or [`NONE`].
+    pub uvs: u32, // 44
+}
+
+/// `TriangleUvs` in shapes/triangle.wgsl: the texture coordinates of a triangle's corners.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuTriangleUvs {
+    pub uv0: [f32; 2], // 0
+    pub uv1: [f32; 2], // 8
+    pub uv2: [f32; 2], // 16
 }
 
 /// `TriangleNormals` in shapes/triangle.wgsl: the three shading normals of a smooth triangle.
@@ -94,12 +104,13 @@ pub struct GpuMaterial {
     pub texture: u32, // 92
     /// Index of the bump record (a `GpuTexture` of kind BUMP), or [`NONE`].
     pub bump: u32, // 96
-    pub _pad: u32,              // 100
+    /// Index of the specular-colour texture, or [`NONE`].
+    pub specular_map: u32, // 100
     /// Ward roughness along and across the tangent; 0 keeps the Phong lobe.
     pub anisotropy: [f32; 2], // 104
 }
 
-/// `Texture` in textures.wgsl: a procedural pattern (see `scene::Texture`).
+/// `Texture` in textures.wgsl: a procedural pattern or an image (see `scene::Texture`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuTexture {
@@ -111,16 +122,34 @@ pub struct GpuTexture {
     pub seed: u32,    // 12
     pub color: [f32; 3], // 16
     pub frequency: f32, // 28
-    pub repeat: [f32; 2], // 32
-    pub noise_frequency: f32, // 40
-    pub noise_amplitude: f32, // 44
+    /// The uv transform's rows: u' = uv_u · (u, v, 1), v' = uv_v · (u, v, 1).
+    pub uv_u: [f32; 3], // 32
+    pub noise_frequency: f32, // 44
+    pub uv_v: [f32; 3], // 48
+    pub noise_amplitude: f32, // 60
     /// The render origin: mesh points (render space) plus this are world points.
-    pub world_from_render: [f32; 3], // 48
-    pub _pad: u32,    // 60
+    pub world_from_render: [f32; 3], // 64
+    /// `IMAGE_FILTER_CODES` value.
+    pub image_filter: u32, // 76
+    /// Image: level-0 width and height in texels.
+    pub image_size: [u32; 2], // 80
+    pub image_levels: u32, // 88
+    /// Image: index of level 0's first texel in the texel buffer; the smaller levels
+    /// follow it, each row by row.
+    pub image_offset: u32, // 92
+    /// Image: 1 when texels are sRGB-encoded colour, 0 for linear data.
+    pub image_srgb: u32, // 96
+    /// Normal map: tilt strength.
+    pub strength: f32, // 100
+    pub _pad: [u32; 2], // 104
 }
 
+/// Image filter codes (`GpuTexture::filter`).
+pub const IMAGE_FILTER_CODES: [(&str, u32); 3] =
+    [("NEAREST", 0), ("BILINEAR", 1), ("TRILINEAR", 2)];
+
 /// Texture kind codes (`GpuTexture::kind`), mirrored as `TEXTURE_*` in the shader.
-pub const TEXTURE_CODES: [(&str, u32); 7] = [
+pub const TEXTURE_CODES: [(&str, u32); 8] = [
     ("CHECKER", 0),
     ("STRIPES", 1),
     ("BRICK", 2),
@@ -128,6 +157,7 @@ pub const TEXTURE_CODES: [(&str, u32); 7] = [
     ("MARBLE", 4),
     ("NOISE", 5),
     ("BUMP", 6),
+    ("IMAGE", 7),
 ];
 
 /// Material flag: shadow rays pass through, filtered by the transmission.

@@ -17,6 +17,8 @@ pub struct SceneBuffers {
     lights: Option<wgpu::Buffer>,
     textures: Option<wgpu::Buffer>,
     noise_permutation: Option<wgpu::Buffer>,
+    texels: Option<wgpu::Buffer>,
+    triangle_uvs: Option<wgpu::Buffer>,
 }
 
 /// A storage buffer of `data`, refused with the figures when the device cannot bind it.
@@ -30,7 +32,7 @@ pub fn storage<T: bytemuck::Pod>(
     let limit = gpu.device.limits().max_storage_buffer_binding_size;
     if bytes.len() as u64 > limit {
         return Err(Error::Usage(format!(
-            "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); use a smaller mesh or a GPU with larger limits",
+            "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); use smaller meshes or images (a texture's max_size) or a GPU with larger limits",
             bytes.len(),
             gpu.info.name
         )));
@@ -92,6 +94,18 @@ impl SceneBuffers {
                     shader.contains(Feature::VertexNormals),
                 )?,
                 shapes: optional(gpu, "shapes", &scene.shapes, has_shapes)?,
+                triangle_uvs: optional(
+                    gpu,
+                    "triangle uvs",
+                    &scene.triangle_uvs,
+                    shader.contains(Feature::MeshUvs),
+                )?,
+                texels: optional(
+                    gpu,
+                    "image texels",
+                    &scene.texels,
+                    shader.contains(Feature::ImageTextures),
+                )?,
                 materials: required(optional(gpu, "materials", &scene.materials, true)?),
                 lights: optional(
                     gpu,
@@ -137,6 +151,7 @@ impl SceneBuffers {
             (2, self.triangles.as_ref()),
             (3, self.triangle_normals.as_ref()),
             (4, self.shapes.as_ref()),
+            (10, self.triangle_uvs.as_ref()),
         ];
         entries.extend(
             optional
@@ -153,6 +168,9 @@ impl SceneBuffers {
             }
             if let Some(n) = &self.noise_permutation {
                 entries.push(entry(8, n));
+            }
+            if let Some(t) = &self.texels {
+                entries.push(entry(9, t));
             }
         }
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {

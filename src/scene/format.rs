@@ -138,6 +138,10 @@ pub struct MaterialDesc {
     pub texture: Option<Spanned<TextureDesc>>,
     /// Procedural bumps or dents that tilt the shading normal.
     pub bump: Option<Spanned<BumpDesc>>,
+    /// A tangent-space normal map (`type = "image"`, linear data).
+    pub normal_map: Option<Spanned<TextureDesc>>,
+    /// A pattern or image that replaces the specular colour.
+    pub specular_map: Option<Spanned<TextureDesc>>,
     /// Ward anisotropic specular roughness [along the tangent, across it].
     pub anisotropy: Option<Spanned<[f64; 2]>>,
 }
@@ -171,6 +175,29 @@ pub enum TextureKind {
     Marble,
     /// From the 3D point: fBm noise itself, for tuning.
     Noise,
+    /// From (u, v): a PNG/JPEG file, filtered.
+    Image,
+}
+
+/// How an image texture is read between and across texels.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureFilter {
+    /// The nearest texel of the full-resolution image: blocky up close, aliased far away.
+    Nearest,
+    /// The four nearest texels of the full-resolution image, weighted: smooth up close,
+    /// still aliased far away.
+    Bilinear,
+    /// Bilinear on the two mip levels that bracket the hit's footprint, blended: neither.
+    Trilinear,
+}
+
+/// How an image's stored values are read.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ColorSpaceDesc {
+    Srgb,
+    Linear,
 }
 
 /// Perlin's fade curve: the lecture's cubic 3t² − 2t³ or the improved quintic.
@@ -189,8 +216,22 @@ pub struct TextureDesc {
     pub kind: TextureKind,
     /// The second colour (mortar, late wood, veins); the first is the material's diffuse.
     pub color: Option<Spanned<Vec3Desc>>,
-    /// Pattern repeats along u and v.
+    /// Pattern repeats along u and v (the uv scale).
     pub repeat: Option<Spanned<[f64; 2]>>,
+    /// Added to (u, v) after `repeat` and `rotation`.
+    pub offset: Option<Spanned<[f64; 2]>>,
+    /// Turns (u, v) about the uv origin, degrees counter-clockwise, after `repeat`.
+    pub rotation: Option<Spanned<f64>>,
+    /// Image: the file, relative to the scene file.
+    pub file: Option<Spanned<String>>,
+    /// Image: `"srgb"` for colour pictures (default), `"linear"` for data.
+    pub color_space: Option<ColorSpaceDesc>,
+    /// Image: nearest, bilinear or trilinear (default).
+    pub filter: Option<TextureFilter>,
+    /// Image: drop mip levels larger than this many texels on a side.
+    pub max_size: Option<Spanned<u32>>,
+    /// Normal map: how strongly the map tilts the normal (1: as stored, 0: flat).
+    pub strength: Option<Spanned<f64>>,
     /// Texture frequency: rings or bands per unit of the 3D point.
     pub frequency: Option<Spanned<f64>>,
     pub noise_frequency: Option<Spanned<f64>>,

@@ -1,17 +1,19 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    AnimationDesc, BumpDesc, CameraDesc, FadeKind, FilterKind, FresnelKind, LightDesc, LightKind,
-    MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile,
-    TextureDesc, Vec3Desc,
+    AnimationDesc, BumpDesc, CameraDesc, ColorSpaceDesc, FadeKind, FilterKind, FresnelKind,
+    LightDesc, LightKind, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc,
+    SceneFile, TextureDesc, TextureFilter, TextureKind, Vec3Desc,
 };
+use super::image::{ColorSpace, Image};
 use super::mesh::load_obj;
 use super::{
-    Animation, Bump, Camera, Light, Material, RenderSettings, Scene, Shape, ShapeKind, Spot,
-    Texture,
+    Animation, Bump, Camera, ImageSampling, Light, Material, NormalMap, RenderSettings, Scene,
+    Shape, ShapeKind, Spot, Texture,
 };
 use crate::error::{Error, Result};
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::Path;
@@ -54,7 +56,12 @@ pub fn load(path: &Path) -> Result<Scene> {
 
 /// Validates scene text; `path` is only used in messages, `base_dir` to resolve assets.
 pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
-    let ctx = Ctx { path, source };
+    let ctx = Ctx {
+        path,
+        source,
+        base_dir,
+        images: RefCell::new(Vec::new()),
+    };
     let file: SceneFile = toml::from_str(source).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
         ctx.error(span, e.message().to_string())
@@ -62,10 +69,13 @@ pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
     ctx.scene(file, base_dir)
 }
 
-/// Source text and its path, to turn byte spans into `file:line:column` errors.
+/// Source text and its path, to turn byte spans into `file:line:column` errors; the images
+/// textures have loaded so far, each file decoded once.
 struct Ctx<'a> {
     path: &'a Path,
     source: &'a str,
+    base_dir: &'a Path,
+    images: RefCell<Vec<Image>>,
 }
 
 impl Ctx<'_> {
@@ -252,6 +262,7 @@ impl Ctx<'_> {
             shapes,
             meshes,
             lights,
+            images: self.images.take(),
             dropped_triangles,
             animation,
             render_origin: origin,
@@ -464,12 +475,31 @@ impl Ctx<'_> {
                             format!("{}: a textured material takes its ambient colour from the texture; remove `ambient`", what("ambient")),
                         ));
                     }
-                    Some(self.texture(t.get_ref(), &what("texture"))?)
+                    Some(self.texture(t, &what("texture"), false)?)
                 }
             },
             bump: match &m.bump {
                 None => None,
                 Some(b) => Some(self.bump(b.get_ref(), &what("bump"))?),
+            },
+            normal_map: match &m.normal_map {
+                None => None,
+                Some(n) => {
+                    if m.bump.is_some() {
+                        return Err(self.error(
+                            n.span(),
+                            format!(
+                                "{}: a material takes either bumps or a normal map, not both",
+                                what("normal_map")
+                            ),
+                        ));
+                    }
+                    Some(self.normal_map(n, &what("normal_map"))?)
+                }
+            },
+            specular_map: match &m.specular_map {
+                None => None,
+                Some(t) => Some(self.texture(t, &what("specular_map"), false)?),
             },
             anisotropy: match &m.anisotropy {
                 None => None,
@@ -538,7 +568,145 @@ impl Ctx<'_> {
         }
     }
 
-    fn texture(&self, t: &TextureDesc, what: &str) -> Result<Texture> {
+    fn normal_map(&self, n: &Spanned<TextureDesc>, what: &str) -> Result<NormalMap> {
+        let d = n.get_ref();
+        if d.kind != TextureKind::Image {
+            return Err(self.error(
+                n.span(),
+                format!("{what}: a normal map is an image; set type = \"image\" and `file`"),
+            ));
+        }
+        let strength = self.number_or(
+            &d.strength,
+            &format!("{what}.strength"),
+            1.0,
+            |x| (0.0..=10.0).contains(&x),
+            "a number in [0, 10]",
+        )? as f32;
+        Ok(NormalMap {
+            texture: self.texture(n, what, true)?,
+            strength,
+        })
+    }
+
+    /// An image texture's decoded mip chain, shared by every texture naming the same file
+    /// with the same colour space and size limit.
+    fn image(
+        &self,
+        file: &Spanned<String>,
+        color_space: ColorSpace,
+        max_size: Option<u32>,
+        what: &str,
+    ) -> Result<usize> {
+        let path = self.base_dir.join(file.get_ref());
+        let mut images = self.images.borrow_mut();
+        let limit_of = |img: &Image| img.levels[0].width.max(img.levels[0].height);
+        if let Some(i) = images.iter().position(|img| {
+            img.path == path
+                && img.color_space == color_space
+                && max_size.is_none_or(|m| limit_of(img) <= m)
+        }) {
+            return Ok(i);
+        }
+        let image = Image::load(&path, color_space, max_size).map_err(|e| match e {
+            Error::Io { source, .. } => self.error(
+                file.span(),
+                format!("{what}.file: cannot read {}: {source}", path.display()),
+            ),
+            Error::Asset { message, .. } => self.error(
+                file.span(),
+                format!("{what}.file: {}: {message}", path.display()),
+            ),
+            other => other,
+        })?;
+        images.push(image);
+        Ok(images.len() - 1)
+    }
+
+    fn pair(
+        &self,
+        v: &Option<Spanned<[f64; 2]>>,
+        what: &str,
+        default: [f64; 2],
+        ok: fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<[f32; 2]> {
+        match v {
+            None => Ok(default.map(|x| x as f32)),
+            Some(r) => {
+                let [u, w] = *r.get_ref();
+                if !(ok(u) && ok(w)) {
+                    return Err(self.error(
+                        r.span(),
+                        format!("{what}: expected two {expected}, got [{u}, {w}]"),
+                    ));
+                }
+                Ok([u as f32, w as f32])
+            }
+        }
+    }
+
+    /// A texture; `data` marks a normal map (linear values, `strength` allowed).
+    fn texture(&self, spanned: &Spanned<TextureDesc>, what: &str, data: bool) -> Result<Texture> {
+        let t = spanned.get_ref();
+        let is_image = t.kind == TextureKind::Image;
+        let image_only = [
+            ("file", t.file.as_ref().map(Spanned::span)),
+            ("max_size", t.max_size.as_ref().map(Spanned::span)),
+        ];
+        if !is_image {
+            if let Some((name, Some(span))) = image_only.iter().find(|(_, s)| s.is_some()) {
+                return Err(self.error(
+                    span.clone(),
+                    format!("{what}.{name}: only image textures (type = \"image\") read files"),
+                ));
+            }
+            if t.filter.is_some() || t.color_space.is_some() {
+                return Err(self.error(
+                    spanned.span(),
+                    format!("{what}: `filter` and `color_space` apply to image textures only"),
+                ));
+            }
+        }
+        if let (false, Some(s)) = (data, &t.strength) {
+            return Err(self.error(
+                s.span(),
+                format!("{what}.strength: only normal maps have a strength"),
+            ));
+        }
+        let image = if is_image {
+            let file = t.file.as_ref().ok_or_else(|| {
+                self.error(
+                    spanned.span(),
+                    format!("{what}: an image texture needs `file`"),
+                )
+            })?;
+            let color_space = match (t.color_space, data) {
+                (Some(ColorSpaceDesc::Linear), _) | (None, true) => ColorSpace::Linear,
+                (Some(ColorSpaceDesc::Srgb), true) => {
+                    return Err(self.error(
+                        spanned.span(),
+                        format!("{what}.color_space: a normal map holds vectors, not colours: it is read as linear"),
+                    ));
+                }
+                _ => ColorSpace::Srgb,
+            };
+            let max_size = match &t.max_size {
+                None => None,
+                Some(m) if *m.get_ref() >= 1 => Some(*m.get_ref()),
+                Some(m) => {
+                    return Err(
+                        self.error(m.span(), format!("{what}.max_size: expected at least 1"))
+                    );
+                }
+            };
+            Some(ImageSampling {
+                image: self.image(file, color_space, max_size, what)?,
+                filter: t.filter.unwrap_or(TextureFilter::Trilinear),
+            })
+        } else {
+            None
+        };
         let positive = |v: &Option<Spanned<f64>>, name: &str, default: f64| {
             self.number_or(
                 v,
@@ -548,24 +716,29 @@ impl Ctx<'_> {
                 "a number > 0",
             )
         };
-        let repeat = match &t.repeat {
-            None => [1.0, 1.0],
-            Some(r) => {
-                let [u, v] = *r.get_ref();
-                if !(u.is_finite() && v.is_finite() && u > 0.0 && v > 0.0) {
-                    return Err(self.error(
-                        r.span(),
-                        format!("{what}.repeat: expected two numbers > 0, got [{u}, {v}]"),
-                    ));
-                }
-                [u as f32, v as f32]
-            }
+        let repeat = self.pair(
+            &t.repeat,
+            &format!("{what}.repeat"),
+            [1.0, 1.0],
+            |x| x.is_finite() && x > 0.0,
+            "numbers > 0",
+        )?;
+        let offset = self.pair(
+            &t.offset,
+            &format!("{what}.offset"),
+            [0.0, 0.0],
+            f64::is_finite,
+            "finite numbers",
+        )?;
+        let rotation = match &t.rotation {
+            None => 0.0,
+            Some(r) => self.finite(r, &format!("{what}.rotation"))? as f32,
         };
         let octaves = self.octaves(&t.octaves, what)?;
         Ok(Texture {
             kind: t.kind,
             color: self.colour_or(&t.color, &format!("{what}.color"), Vec3::ONE)?,
-            repeat,
+            uv_transform: Texture::uv_transform(repeat, rotation, offset),
             frequency: positive(&t.frequency, "frequency", 1.0)? as f32,
             noise_frequency: positive(&t.noise_frequency, "noise_frequency", 1.0)? as f32,
             noise_amplitude: self.number_or(
@@ -578,6 +751,7 @@ impl Ctx<'_> {
             octaves,
             fade: t.fade.unwrap_or(FadeKind::Cubic),
             seed: t.seed.unwrap_or(0),
+            image,
         })
     }
 

@@ -60,6 +60,8 @@ pub fn load_obj(
     let mut mesh = Mesh::default();
     let mut normals = Vec::new();
     let mut all_have_normals = smooth;
+    let mut uvs = Vec::new();
+    let mut all_have_uvs = true;
     let mut dropped = 0;
     for model in &models {
         let m = &model.mesh;
@@ -88,6 +90,21 @@ pub fn load_obj(
         } else {
             all_have_normals = false;
             normals.resize(mesh.positions.len(), Vec3::ZERO);
+        }
+        if m.texcoords.len() / 2 == vertex_count {
+            for t in m.texcoords.chunks_exact(2) {
+                // Non-finite coordinates would reach the shader as NaN uv: refuse them here.
+                if !(t[0].is_finite() && t[1].is_finite()) {
+                    return Err(asset_error(format!(
+                        "a texture coordinate is not finite ({} {}): fix or remove it",
+                        t[0], t[1]
+                    )));
+                }
+                uvs.push(glam::Vec2::new(t[0] as f32, 1.0 - t[1] as f32));
+            }
+        } else {
+            all_have_uvs = false;
+            uvs.resize(mesh.positions.len(), glam::Vec2::ZERO);
         }
         let material = override_material
             .or_else(|| m.material_id.and_then(|id| mtl_ids.get(id).copied()))
@@ -125,6 +142,9 @@ pub fn load_obj(
             .all(|&i| normals[i as usize].length_squared() > 0.5);
     if normals_usable {
         mesh.normals = Some(normals);
+    }
+    if all_have_uvs {
+        mesh.uvs = Some(uvs);
     }
     Ok(LoadedMesh { mesh, dropped })
 }

@@ -2,10 +2,12 @@
 //! checked. Nothing here knows about the GPU; `gpu::flatten` turns it into buffers.
 
 pub mod format;
+pub mod image;
 mod load;
 mod mesh;
 
-pub use format::{FadeKind, FilterKind, FresnelKind, SamplerKind, TextureKind};
+pub use format::{FadeKind, FilterKind, FresnelKind, SamplerKind, TextureFilter, TextureKind};
+pub use image::{ColorSpace, Image};
 pub use load::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str};
 
 use glam::{DAffine3, DVec3, Vec3};
@@ -84,6 +86,10 @@ pub struct Material {
     pub texture: Option<Texture>,
     /// Procedural bumps: shading only, geometry and silhouette stay.
     pub bump: Option<Bump>,
+    /// A tangent-space normal map (an image texture): shading only, like bumps.
+    pub normal_map: Option<NormalMap>,
+    /// A pattern or image for the specular colour.
+    pub specular_map: Option<Texture>,
     /// Ward anisotropic specular roughness (αx along the surface tangent, αy across),
     /// replacing the Phong lobe; None keeps Phong.
     pub anisotropy: Option<[f32; 2]>,
@@ -101,20 +107,61 @@ pub struct Bump {
     pub seed: u32,
 }
 
-/// A procedural texture: a blend factor f from (u, v) or from the 3D point, and the colour
-/// diffuse + f · (color − diffuse). 3D textures use the object's own space for analytic
-/// shapes (the pattern moves with the object) and world space for meshes.
+/// A texture. Procedural ones give a blend factor f from (u, v) or from the 3D point, and
+/// the colour base + f · (color − base); image ones give the texel colour itself. 3D
+/// textures use the object's own space for analytic shapes (the pattern moves with the
+/// object) and world space for meshes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Texture {
     pub kind: TextureKind,
     pub color: Vec3,
-    pub repeat: [f32; 2],
+    /// The (u, v) a 2D texture reads: `uv_transform · (u, v, 1)`, rows for u and v
+    /// (repeat, then rotation, then offset).
+    pub uv_transform: [[f32; 3]; 2],
     pub frequency: f32,
     pub noise_frequency: f32,
     pub noise_amplitude: f32,
     pub octaves: u32,
     pub fade: FadeKind,
     pub seed: u32,
+    /// Image textures: which of [`Scene::images`], and how it is read.
+    pub image: Option<ImageSampling>,
+}
+
+/// An image texture's image and filter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImageSampling {
+    pub image: usize,
+    pub filter: TextureFilter,
+}
+
+/// A tangent-space normal map: the texel (r, g, b) ↦ 2·(r, g, b) − 1 is the normal in the
+/// frame (dp/du, dp/dv, n), its tilt scaled by `strength`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NormalMap {
+    pub texture: Texture,
+    pub strength: f32,
+}
+
+impl Texture {
+    /// The uv transform of a 2D texture: scale by `repeat`, turn by `rotation_deg`, shift by
+    /// `offset` (the order of glTF's KHR_texture_transform).
+    pub fn uv_transform(repeat: [f32; 2], rotation_deg: f32, offset: [f32; 2]) -> [[f32; 3]; 2] {
+        let (s, c) = rotation_deg.to_radians().sin_cos();
+        [
+            [c * repeat[0], -s * repeat[1], offset[0]],
+            [s * repeat[0], c * repeat[1], offset[1]],
+        ]
+    }
+
+    /// The transformed (u, v).
+    pub fn apply_uv(&self, uv: glam::Vec2) -> glam::Vec2 {
+        let [a, b] = self.uv_transform;
+        glam::Vec2::new(
+            a[0] * uv.x + a[1] * uv.y + a[2],
+            b[0] * uv.x + b[1] * uv.y + b[2],
+        )
+    }
 }
 
 impl Material {
@@ -141,6 +188,8 @@ impl Default for Material {
             transmissive_shadows: false,
             texture: None,
             bump: None,
+            normal_map: None,
+            specular_map: None,
             anisotropy: None,
         }
     }
@@ -175,6 +224,9 @@ pub struct Mesh {
     pub positions: Vec<Vec3>,
     /// Per-vertex shading normals, when the file has them and smoothing is on.
     pub normals: Option<Vec<Vec3>>,
+    /// Per-vertex texture coordinates, when the file has them: (u, 1 − v) of the OBJ's
+    /// `vt`, so v grows downwards through an image as on every other shape.
+    pub uvs: Option<Vec<glam::Vec2>>,
     pub triangles: Vec<[u32; 3]>,
     /// Material index per triangle.
     pub materials: Vec<u32>,
@@ -225,6 +277,8 @@ pub struct Scene {
     pub shapes: Vec<Shape>,
     pub meshes: Vec<Mesh>,
     pub lights: Vec<Light>,
+    /// Decoded image textures (each file once per colour space and size limit).
+    pub images: Vec<Image>,
     /// Degenerate (zero-area or non-finite) triangles dropped while loading meshes.
     pub dropped_triangles: usize,
     /// Frames and camera keyframes, when the scene is animated.

@@ -7,6 +7,7 @@ mod common;
 mod cli;
 mod convergence;
 mod golden;
+mod images;
 mod preview;
 mod ray;
 mod reliability;

@@ -1,0 +1,378 @@
+//! Image textures: texels where the uv maps put them (sRGB decoded, analytic shapes and
+//! OBJ texture coordinates), mip filtering from the ray cone against a supersampled
+//! reference, and normal maps that change shading but never geometry.
+
+use crate::{gpu, render_exact};
+use glam::{DVec3, Vec2, Vec3};
+use prism::Prepared;
+use prism::gpu::layout::GpuRay;
+use prism::scene::image::srgb_to_linear;
+use std::path::PathBuf;
+
+const SIZE: u32 = 64;
+
+/// A fresh folder for a test's generated files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("prism-images-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn parse_in(dir: &std::path::Path, text: &str) -> prism::scene::Scene {
+    prism::scene::parse_str(text, &dir.join("scene.toml"), dir).unwrap()
+}
+
+/// A 16×8 image of distinct colours (a hash of the texel position), written as PNG.
+fn write_test_image(path: &std::path::Path) -> image::RgbImage {
+    let img = image::RgbImage::from_fn(16, 8, |x, y| {
+        let h = (x * 73 + y * 151 + 17).wrapping_mul(2_654_435_761);
+        image::Rgb([(h >> 24) as u8, (h >> 16) as u8, (h >> 8) as u8])
+    });
+    img.save(path).unwrap();
+    img
+}
+
+/// Looks straight down at y = 0 under ambient light 1: each pixel is its texel's colour.
+fn top_down(material: &str, object: &str) -> String {
+    format!(
+        r#"
+        [camera]
+        position = [0.1, 3, 0.05]
+        look_at = [0.1, 0, 0.05]
+        up = [0, 0, -1]
+        fov_deg = 60
+        [render]
+        background = [0, 0, 1]
+        [materials.t]
+        {material}
+        {object}
+        [[lights]]
+        type = "ambient"
+        "#
+    )
+}
+
+/// The world point under pixel (x, y) of `top_down`'s camera, in f64.
+fn ground_point(scene: &prism::scene::Scene, x: u32, y: u32) -> DVec3 {
+    let (right, up, forward) = scene.camera.basis();
+    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
+    let eye = scene.camera.position + scene.render_origin;
+    let sx = (2.0 * (x as f64 + 0.5) / SIZE as f64 - 1.0) * tan;
+    let sy = (1.0 - 2.0 * (y as f64 + 0.5) / SIZE as f64) * tan;
+    let d = (forward + sx * right + sy * up).normalize();
+    eye + d * (-eye.y / d.y)
+}
+
+/// Fractions of pixels off the expected texel colour, and of pixels at least 0.2 texel from
+/// a texel edge (where f32 and f64 may round to different texels, a pixel is skipped).
+fn texel_mismatch(
+    scene: &prism::scene::Scene,
+    img: &image::RgbImage,
+    uv_of: impl Fn(DVec3) -> Option<Vec2>,
+) -> Option<(f64, f64)> {
+    let t = scene.materials[1].texture.clone().unwrap();
+    let image = render_exact(scene, SIZE)?.mean();
+    let (w, h) = img.dimensions();
+    let (mut wrong, mut checked) = (0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let Some(uv) = uv_of(ground_point(scene, x, y)) else {
+                continue;
+            };
+            let st = t.apply_uv(uv);
+            let texel = (st - st.floor()) * Vec2::new(w as f32, h as f32);
+            let f = texel - texel.floor();
+            if f.min_element() < 0.2 || f.max_element() > 0.8 {
+                continue;
+            }
+            checked += 1;
+            let p = img.get_pixel(texel.x as u32 % w, texel.y as u32 % h).0;
+            let expected = Vec3::from_array(p.map(|c| srgb_to_linear(c as f32 / 255.0)));
+            let got = Vec3::from_array(image[(y * SIZE + x) as usize]);
+            if (got - expected).abs().max_element() > 0.01 {
+                wrong += 1;
+            }
+        }
+    }
+    let n = (SIZE * SIZE) as f64;
+    Some((wrong as f64 / checked.max(1) as f64, checked as f64 / n))
+}
+
+#[test]
+fn image_texels_land_where_the_plane_uv_map_puts_them() {
+    let dir = scratch("plane");
+    let img = write_test_image(&dir.join("colours.png"));
+    let scene = parse_in(
+        &dir,
+        &top_down(
+            r#"[materials.t.texture]
+            type = "image"
+            file = "colours.png"
+            filter = "nearest"
+            repeat = [0.6, 0.9]
+            rotation = 25
+            offset = [0.3, -0.2]"#,
+            "[[objects]]\ntype = \"plane\"\nmaterial = \"t\"",
+        ),
+    );
+    // The plane's uv is its object-space (x, z) = world (x, z).
+    let Some((wrong, checked)) =
+        texel_mismatch(&scene, &img, |p| Some(Vec2::new(p.x as f32, p.z as f32)))
+    else {
+        return;
+    };
+    assert!(checked > 0.3, "only {checked:.2} of the pixels checked");
+    assert!(
+        wrong < 0.005,
+        "{:.2} % of pixels off their texel",
+        100.0 * wrong
+    );
+}
+
+#[test]
+fn obj_texture_coordinates_map_the_image() {
+    let dir = scratch("obj");
+    let img = write_test_image(&dir.join("colours.png"));
+    // A quad over [-1, 1]² in (x, z) whose vt runs (x+1)/2, (z+1)/2; prism reads (u, 1 − v).
+    std::fs::write(
+        dir.join("quad.obj"),
+        "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 3/3 2/2\nf 1/1 4/4 3/3\n",
+    )
+    .unwrap();
+    let scene = parse_in(
+        &dir,
+        &top_down(
+            "[materials.t.texture]\ntype = \"image\"\nfile = \"colours.png\"\nfilter = \"nearest\"",
+            "[[objects]]\ntype = \"mesh\"\nfile = \"quad.obj\"\nmaterial = \"t\"",
+        ),
+    );
+    let Some((wrong, checked)) = texel_mismatch(&scene, &img, |p| {
+        (p.x.abs() < 0.98 && p.z.abs() < 0.98)
+            .then(|| Vec2::new(((p.x + 1.0) / 2.0) as f32, 1.0 - ((p.z + 1.0) / 2.0) as f32))
+    }) else {
+        return;
+    };
+    assert!(checked > 0.1, "only {checked:.2} of the pixels checked");
+    assert!(
+        wrong < 0.005,
+        "{:.2} % of pixels off their texel",
+        100.0 * wrong
+    );
+}
+
+/// A checker plane running to the horizon, seen directly (`mirror = false`) or only in a
+/// mirror (the ray cone goes through the reflection), with `filter`.
+fn far_checker(dir: &std::path::Path, filter: &str, mirror: bool) -> prism::scene::Scene {
+    let camera = if mirror {
+        // Looking down at a mirror plane tilted so it reflects the checker towards the horizon.
+        "position = [0, 3, 0]\nlook_at = [0, 0, -0.6]\n"
+    } else {
+        "position = [0, 0.6, 0]\nlook_at = [0, 0.35, -4]\n"
+    };
+    let mirror_object = if mirror {
+        "[[objects]]\ntype = \"plane\"\npoint = [0, 2.0, 0]\nnormal = [0, -0.25, 1]\nmaterial = \"mirror\""
+    } else {
+        ""
+    };
+    parse_in(
+        dir,
+        &format!(
+            r#"
+            [camera]
+            {camera}
+            fov_deg = 50
+            [render]
+            max_depth = 1
+            background = [0.5, 0.5, 0.5]
+            [materials.floor.texture]
+            type = "image"
+            file = "checker.png"
+            repeat = [0.5, 0.5]
+            filter = "{filter}"
+            [materials.mirror]
+            diffuse = [0, 0, 0]
+            reflectivity = [1, 1, 1]
+            [[objects]]
+            type = "plane"
+            material = "floor"
+            {mirror_object}
+            [[lights]]
+            type = "ambient"
+            "#
+        ),
+    )
+}
+
+/// RMSE against a 256-spp box-filtered reference of one centre sample per pixel with each
+/// filter, for the checker seen directly or in a mirror.
+fn filter_errors(mirror: bool) -> Option<[f64; 3]> {
+    let gpu = gpu()?;
+    let dir = scratch(if mirror { "mirror" } else { "far" });
+    image::RgbImage::from_fn(64, 64, |x, y| {
+        image::Rgb([if (x / 8 + y / 8) % 2 == 0 { 255 } else { 0 }; 3])
+    })
+    .save(dir.join("checker.png"))
+    .unwrap();
+    let reference = {
+        let prepared = Prepared::new(far_checker(&dir, "nearest", mirror));
+        let options = prism::render::RenderOptions {
+            width: SIZE,
+            height: SIZE,
+            spp: 256,
+            sampler: prism::scene::SamplerKind::Jittered,
+            ..prism::render::RenderOptions::from_scene(&prepared.scene)
+        };
+        prepared
+            .render(gpu, &options, &mut |_, _| {})
+            .unwrap()
+            .mean()
+    };
+    let errors = ["nearest", "bilinear", "trilinear"].map(|filter| {
+        let image = render_exact(&far_checker(&dir, filter, mirror), SIZE)
+            .unwrap()
+            .mean();
+        prism::metrics::rmse(&image, &reference)
+    });
+    eprintln!(
+        "far checker{}: RMSE nearest {:.4}, bilinear {:.4}, trilinear {:.4}",
+        if mirror { " in a mirror" } else { "" },
+        errors[0],
+        errors[1],
+        errors[2]
+    );
+    Some(errors)
+}
+
+#[test]
+fn far_checker_trilinear_has_lower_error_than_nearest() {
+    let Some([nearest, _, trilinear]) = filter_errors(false) else {
+        return;
+    };
+    // One sample per pixel aliases the far checker; the mip level of the pixel's cone
+    // filters it. Demand that filtering at least halves the error.
+    assert!(
+        trilinear < 0.5 * nearest,
+        "trilinear {trilinear:.4} vs nearest {nearest:.4}"
+    );
+}
+
+#[test]
+fn ray_cones_filter_a_checker_seen_in_a_mirror() {
+    let Some([nearest, bilinear, trilinear]) = filter_errors(true) else {
+        return;
+    };
+    assert!(
+        trilinear < 0.5 * nearest,
+        "trilinear {trilinear:.4} vs nearest {nearest:.4}"
+    );
+    // Bilinear is trilinear at level 0: a cone lost at the mirror would make them equal.
+    assert!(
+        trilinear < 0.8 * bilinear,
+        "trilinear {trilinear:.4} vs bilinear {bilinear:.4}"
+    );
+}
+
+/// scenes/normal_map.toml with or without its normal maps.
+fn tiles(with_map: bool) -> prism::scene::Scene {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut scene = prism::scene::load(&root.join("normal_map.toml")).unwrap();
+    if !with_map {
+        for m in &mut scene.materials {
+            m.normal_map = None;
+        }
+    }
+    scene
+}
+
+#[test]
+fn normal_map_changes_shading_but_not_geometry() {
+    let Some(gpu) = gpu() else { return };
+    let (mapped, flat) = (tiles(true), tiles(false));
+    let a = render_exact(&mapped, SIZE).unwrap().mean();
+    let b = render_exact(&flat, SIZE).unwrap().mean();
+    let changed = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| {
+            (Vec3::from_array(**x) - Vec3::from_array(**y))
+                .abs()
+                .max_element()
+                > 0.02
+        })
+        .count();
+    assert!(
+        changed as f64 > 0.2 * (SIZE * SIZE) as f64,
+        "only {changed} pixels shade differently"
+    );
+    // Same rays, same hits: depth and silhouette are the geometry's alone.
+    let (right, up, forward) = mapped.camera.basis();
+    let tan = (mapped.camera.fov_y_deg.to_radians() / 2.0).tan();
+    let eye = mapped.camera.position + mapped.render_origin;
+    let rays: Vec<GpuRay> = (0..SIZE * SIZE)
+        .map(|i| {
+            let (x, y) = ((i % SIZE) as f64, (i / SIZE) as f64);
+            let sx = (2.0 * (x + 0.5) / SIZE as f64 - 1.0) * tan;
+            let sy = (1.0 - 2.0 * (y + 0.5) / SIZE as f64) * tan;
+            GpuRay {
+                origin: eye.as_vec3().to_array(),
+                t_min: 0.0,
+                direction: (forward + sx * right + sy * up)
+                    .normalize()
+                    .as_vec3()
+                    .to_array(),
+                t_max: f32::MAX,
+            }
+        })
+        .collect();
+    let hits_mapped = Prepared::new(mapped).trace(gpu, &rays, false).unwrap();
+    let hits_flat = Prepared::new(flat).trace(gpu, &rays, false).unwrap();
+    let hit_count = hits_flat
+        .iter()
+        .filter(|h| h.t.is_finite() && h.t > 0.0)
+        .count();
+    assert!(hit_count > rays.len() / 2, "the floor should fill the view");
+    for (m, f) in hits_mapped.iter().zip(&hits_flat) {
+        assert_eq!((m.t.to_bits(), m.prim), (f.t.to_bits(), f.prim));
+        assert_eq!(m.normal, f.normal);
+    }
+}
+
+/// A constant normal map tilted towards +u: on the plane (dp/du = +x) it turns the normal
+/// towards +x, so a grazing light from +x lights it more than the same light from −x.
+#[test]
+fn normal_map_tilts_towards_its_tangent() {
+    let dir = scratch("tilt");
+    // (0.5, 0, 0.87) encoded: red 191, green 128 (no tilt along v), blue 238.
+    image::RgbImage::from_pixel(4, 4, image::Rgb([191, 128, 238]))
+        .save(dir.join("tilt.png"))
+        .unwrap();
+    let lit_from = |x: f64| {
+        let text = format!(
+            r#"
+            [camera]
+            position = [0, 3, 0]
+            look_at = [0, 0, 0]
+            up = [0, 0, -1]
+            fov_deg = 10
+            [materials.t]
+            diffuse = [1, 1, 1]
+            [materials.t.normal_map]
+            type = "image"
+            file = "tilt.png"
+            [[objects]]
+            type = "plane"
+            material = "t"
+            [[lights]]
+            type = "point"
+            position = [{x}, 1, 0]
+            "#
+        );
+        let image = render_exact(&parse_in(&dir, &text), 8)?.mean();
+        Some(image.iter().map(|c| c[0] as f64).sum::<f64>() / image.len() as f64)
+    };
+    let (Some(plus), Some(minus)) = (lit_from(4.0), lit_from(-4.0)) else {
+        return;
+    };
+    // Flat: both cos = 0.24. Tilted 30° towards +x: 0.66 from +x, about 0 from -x.
+    assert!(plus > 2.0 * minus + 0.1, "+x {plus:.3}, -x {minus:.3}");
+}
