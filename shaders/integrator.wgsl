@@ -158,12 +158,35 @@ fn media_toggle(media: Media, id: u32) -> Media {
 }
 
 // A secondary ray waiting on the stack, with the weight its radiance counts with.
+// Only shaders with image textures carry the cone (nothing else reads it).
 struct PendingRay {
     ray: Ray,
     weight: vec3f,
     depth: u32,
     media: Media,
+//#if image_textures
     cone: Cone,
+//#endif
+}
+
+fn pending_ray(ray: Ray, weight: vec3f, depth: u32, media: Media, cone: Cone) -> PendingRay {
+    var p: PendingRay;
+    p.ray = ray;
+    p.weight = weight;
+    p.depth = depth;
+    p.media = media;
+//#if image_textures
+    p.cone = cone;
+//#endif
+    return p;
+}
+
+fn pending_cone(p: PendingRay) -> Cone {
+//#if image_textures
+    return p.cone;
+//#else
+    return Cone(0.0, 0.0);
+//#endif
 }
 
 // Pushes `r` unless it is lighter than `min_weight` (pruned). On a full stack the lightest
@@ -207,7 +230,7 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
         start.ids.x = scene_info.camera_medium;
         start.count = 1u;
     }
-    stack[0] = PendingRay(camera, vec3f(1.0), 0u, start, camera_cone());
+    stack[0] = pending_ray(camera, vec3f(1.0), 0u, start, camera_cone());
     var sp = 1u;
     var color = vec3f(0.0);
     // Sum of the weights with which light reaches the camera: pruned and dropped branches
@@ -235,7 +258,8 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
             weight_sum += max3(w);
             continue;
         }
-        let s = shading_surface(r.ray, hit, r.cone.width + r.cone.spread * hit.t);
+        let cone = pending_cone(r);
+        let s = shading_surface(r.ray, hit, cone.width + cone.spread * hit.t);
         let m = materials[s.material];
         let local = direct_light(s, r.ray, rng, counts);
         if r.depth >= scene_info.max_depth {
@@ -295,8 +319,8 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
         if dot(r_dir, ng) <= 0.0 {
             r_dir = reflect(d, ng);
         }
-        let reflected = PendingRay(Ray(offset_ray_origin(s.p, s.error, ng), r_dir), w_reflect, r.depth + 1u, r.media, cone_after(r.cone, hit.t, s, front, true));
-        let transmitted = PendingRay(Ray(offset_ray_origin(s.p, s.error, -ng), t_dir), w_transmit, r.depth + 1u, t_media, cone_after(r.cone, hit.t, s, front, false));
+        let reflected = pending_ray(Ray(offset_ray_origin(s.p, s.error, ng), r_dir), w_reflect, r.depth + 1u, r.media, cone_after(cone, hit.t, s, front, true));
+        let transmitted = pending_ray(Ray(offset_ray_origin(s.p, s.error, -ng), t_dir), w_transmit, r.depth + 1u, t_media, cone_after(cone, hit.t, s, front, false));
         push_branch(&stack, &sp, reflected, counts);
         push_branch(&stack, &sp, transmitted, counts);
     }
