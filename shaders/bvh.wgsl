@@ -25,9 +25,111 @@ fn node_entry(node: BvhNode, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32
     return select(F32_MAX, t_near, t_near <= t_far);
 }
 
+// One step at an interior node: the nearer child that the ray enters is next, the farther
+// one (if entered too) is pushed; neither: the next node is popped (NONE: done).
+fn interior_step(index: u32, node: BvhNode, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
+    let left = index + 1u;
+    let right = node.left_or_first;
+    let t_left = node_entry(bvh_nodes[left], origin, inv_d, t_min, t_max);
+    let t_right = node_entry(bvh_nodes[right], origin, inv_d, t_min, t_max);
+    if t_left == F32_MAX && t_right == F32_MAX {
+        return pop_node(stack, sp);
+    }
+    if t_right == F32_MAX {
+        return left;
+    }
+    if t_left == F32_MAX {
+        return right;
+    }
+    let left_first = t_left <= t_right;
+    (*stack)[*sp] = select(left, right, left_first);
+    *sp += 1u;
+    return select(right, left, left_first);
+}
+
+fn pop_node(stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
+    if *sp == 0u {
+        return NONE;
+    }
+    *sp -= 1u;
+    return (*stack)[*sp];
+}
+
+//#if instances
+struct Instance {
+    object_from_world: Affine,
+    world_from_object: Affine,
+    root: u32,
+}
+
+@group(1) @binding(11) var<storage, read> instances: array<Instance>;
+
+// Tests the triangles of instance `index` through its BLAS, with the ray in the mesh's
+// object space (direction not renormalised, so t is the same in both spaces).
+fn intersect_instance(index: u32, world_ray: Ray, t_min: f32, hit: ptr<function, Hit>, any_hit: bool) -> bool {
+    let inst = instances[index];
+    let ray = Ray(affine_point(inst.object_from_world, world_ray.origin), affine_vector(inst.object_from_world, world_ray.direction));
+    let inv_d = safe_inverse(ray.direction);
+    let tri_ray = triangle_ray(ray);
+    if node_entry(bvh_nodes[inst.root], ray.origin, inv_d, t_min, (*hit).t) == F32_MAX {
+        return false;
+    }
+    var found = false;
+    var stack: array<u32, BVH_STACK_SIZE>;
+    var sp = 0u;
+    var node_index = inst.root;
+    loop {
+        let node = bvh_nodes[node_index];
+        if node.count > 0u {
+            for (var i = node.left_or_first; i < node.left_or_first + node.count; i++) {
+                if intersect_triangle(prim_refs[i], tri_ray, t_min, hit) {
+                    (*hit).instance = index;
+                    found = true;
+                    if any_hit {
+                        return true;
+                    }
+                }
+            }
+            node_index = pop_node(&stack, &sp);
+        } else {
+            node_index = interior_step(node_index, node, ray.origin, inv_d, t_min, (*hit).t, &stack, &sp);
+        }
+        if node_index == NONE {
+            break;
+        }
+    }
+    return found;
+}
+
+// A triangle's surface, computed in its mesh's object space, moved to the instance's place.
+// 3D textures see the object-space point, so they move with the instance.
+fn instanced_surface(object: Surface, inst: Instance) -> Surface {
+    var s = object;
+    let m = inst.world_from_object;
+    s.p = affine_point(m, object.p);
+    // The object-space error, scaled by the map's largest row sum, plus the map's own.
+    let gain = max(max(dot(abs(m.r0.xyz), vec3f(1.0)), dot(abs(m.r1.xyz), vec3f(1.0))), dot(abs(m.r2.xyz), vec3f(1.0)));
+    s.error = affine_point_error(m, object.p) + gain * object.error;
+    // The winding's normal, as if the vertices had been moved: a mirroring map turns it.
+    let det = dot(m.r0.xyz, cross(m.r1.xyz, m.r2.xyz));
+    s.ng = sign(det) * affine_normal(inst.object_from_world, object.ng);
+    s.ns = affine_normal(inst.object_from_world, object.ns);
+    s.solid_in_render_space = false;
+//#if anisotropic
+    let around = cross(vec3f(0.0, 1.0, 0.0), s.ng);
+    s.tangent = select(vec3f(1.0, 0.0, 0.0), normalize(around), dot(around, around) > 1e-12);
+//#endif
+//#if image_textures
+    s.dp_du = affine_vector(m, object.dp_du);
+    s.dp_dv = affine_vector(m, object.dp_dv);
+//#endif
+    return s;
+}
+//#endif
+
 // Closest hit in (t_min, t_max), or with `any_hit` the first one found (shadow rays).
 fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
-    var hit = Hit(t_max, NONE, vec2f(0.0));
+    var hit = Hit(t_max, NONE, vec2f(0.0), NONE);
 //#if planes
     for (var i = 0u; i < scene_info.plane_count; i++) {
         if intersect_shape(scene_info.bounded_shape_count + i, ray, t_min, &hit) && any_hit {
@@ -49,36 +151,16 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
         let node = bvh_nodes[index];
         if node.count > 0u {
             for (var i = node.left_or_first; i < node.left_or_first + node.count; i++) {
-                if intersect_ref(prim_refs[i], ray, pre, t_min, &hit) && any_hit {
+                if intersect_ref(prim_refs[i], ray, pre, t_min, &hit, any_hit) && any_hit {
                     return hit;
                 }
             }
-            if sp == 0u {
-                break;
-            }
-            sp -= 1u;
-            index = stack[sp];
-            continue;
-        }
-        let left = index + 1u;
-        let right = node.left_or_first;
-        let t_left = node_entry(bvh_nodes[left], ray.origin, pre.inv_direction, t_min, hit.t);
-        let t_right = node_entry(bvh_nodes[right], ray.origin, pre.inv_direction, t_min, hit.t);
-        if t_left == F32_MAX && t_right == F32_MAX {
-            if sp == 0u {
-                break;
-            }
-            sp -= 1u;
-            index = stack[sp];
-        } else if t_right == F32_MAX {
-            index = left;
-        } else if t_left == F32_MAX {
-            index = right;
+            index = pop_node(&stack, &sp);
         } else {
-            let left_first = t_left <= t_right;
-            index = select(right, left, left_first);
-            stack[sp] = select(left, right, left_first);
-            sp += 1u;
+            index = interior_step(index, node, ray.origin, pre.inv_direction, t_min, hit.t, &stack, &sp);
+        }
+        if index == NONE {
+            break;
         }
     }
     return hit;

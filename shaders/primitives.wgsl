@@ -8,6 +8,8 @@ struct Hit {
     prim: u32,
     // Triangle barycentrics (b1, b2).
     uv: vec2f,
+    // The mesh instance a triangle was hit through, or NONE.
+    instance: u32,
 }
 
 // What shading needs to know about a hit point.
@@ -57,15 +59,23 @@ fn prepare_ray(ray: Ray) -> PreparedRay {
     return p;
 }
 
-fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<function, Hit>) -> bool {
+fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<function, Hit>, any_hit: bool) -> bool {
     var found = false;
     if (prim & SHAPE_REF_BIT) != 0u {
 //#if spheres || boxes || tori
         found = intersect_shape(prim & ~SHAPE_REF_BIT, ray, t_min, hit);
 //#endif
     } else {
+//#if instances
+        if (prim & INSTANCE_REF_BIT) != 0u {
+            return intersect_instance(prim & ~INSTANCE_REF_BIT, ray, t_min, hit, any_hit);
+        }
+//#endif
 //#if triangles
         found = intersect_triangle(prim, pre.tri, t_min, hit);
+        if found {
+            (*hit).instance = NONE;
+        }
 //#endif
     }
     return found;
@@ -81,6 +91,11 @@ fn surface_at(ray: Ray, hit: Hit) -> Surface {
 //#if triangles
     if (hit.prim & SHAPE_REF_BIT) == 0u {
         s = triangle_surface(hit.prim, hit.uv);
+//#if instances
+        if hit.instance != NONE {
+            s = instanced_surface(s, instances[hit.instance]);
+        }
+//#endif
     }
 //#endif
     return s;

@@ -1,9 +1,10 @@
 //! A double-precision CPU ray caster over the same scene: the oracle the tests hold the GPU
 //! traversal to, and a brute-force check of the BVH. Primitive ids match the GPU's: shapes
-//! in scene order, then triangles in mesh order.
+//! in scene order, then triangles in mesh order; then every instance's triangles, moved to
+//! their place (the GPU names those by the mesh's own triangle, shared by its instances).
 
 use crate::gpu::GpuScene;
-use crate::gpu::layout::SHAPE_REF_BIT;
+use crate::gpu::layout::{INSTANCE_REF_BIT, SHAPE_REF_BIT};
 use crate::scene::{Scene, ShapeKind};
 use glam::{DAffine3, DVec3};
 
@@ -27,6 +28,10 @@ pub struct Oracle {
     origin: DVec3,
     shapes: Vec<RefShape>,
     triangles: Vec<[DVec3; 3]>,
+    /// Instance k's triangles are `triangles[instance_ranges[k]]`.
+    instance_ranges: Vec<std::ops::Range<usize>>,
+    /// The GPU's id of each triangle (its index in the triangle buffer).
+    gpu_triangle_ids: Vec<u32>,
 }
 
 impl Oracle {
@@ -39,7 +44,7 @@ impl Oracle {
                 object_from_world: s.world_from_object.inverse(),
             })
             .collect();
-        let triangles = scene
+        let mut triangles: Vec<[DVec3; 3]> = scene
             .meshes
             .iter()
             .flat_map(|m| {
@@ -48,10 +53,42 @@ impl Oracle {
                     .map(|t| t.map(|i| m.positions[i as usize].as_dvec3()))
             })
             .collect();
+        let mut gpu_triangle_ids: Vec<u32> = (0..triangles.len() as u32).collect();
+        let mut mesh_starts = Vec::new();
+        let mut next = triangles.len() as u32;
+        for m in &scene.instanced_meshes {
+            mesh_starts.push(next);
+            next += m.triangles.len() as u32;
+        }
+        let mut instance_ranges = Vec::new();
+        for inst in &scene.mesh_instances {
+            let m = &scene.instanced_meshes[inst.mesh as usize];
+            let start = triangles.len();
+            let first = mesh_starts[inst.mesh as usize];
+            gpu_triangle_ids.extend(first..first + m.triangles.len() as u32);
+            triangles.extend(m.triangles.iter().map(|t| {
+                t.map(|i| {
+                    inst.world_from_object
+                        .transform_point3(m.positions[i as usize].as_dvec3())
+                })
+            }));
+            instance_ranges.push(start..triangles.len());
+        }
         Oracle {
             origin: scene.render_origin,
             shapes,
             triangles,
+            instance_ranges,
+            gpu_triangle_ids,
+        }
+    }
+
+    /// The id the GPU's trace API reports for oracle primitive `prim`: the same, except
+    /// that all instances of a mesh triangle share the mesh triangle's id.
+    pub fn gpu_prim(&self, prim: u32) -> u32 {
+        match (prim as usize).checked_sub(self.shapes.len()) {
+            Some(t) => self.shapes.len() as u32 + self.gpu_triangle_ids[t],
+            None => prim,
         }
     }
 
@@ -149,6 +186,7 @@ impl Oracle {
                 self.shapes.len() as u32 + r
             }
         };
+        let first_triangle = self.shapes.len();
         for plane in &gpu.shapes[gpu.bounded_shape_count as usize..] {
             consider(plane.id, &mut best);
         }
@@ -170,7 +208,17 @@ impl Oracle {
             }
             if n.count > 0 {
                 for slot in n.left_or_first..n.left_or_first + n.count {
-                    consider(id_of(gpu.prim_refs[slot as usize]), &mut best);
+                    let r = gpu.prim_refs[slot as usize];
+                    if r & SHAPE_REF_BIT == 0 && r & INSTANCE_REF_BIT != 0 {
+                        // The instance's BLAS is checked by the brute-force test; here
+                        // every one of its triangles is.
+                        let range = &self.instance_ranges[(r & !INSTANCE_REF_BIT) as usize];
+                        for t in range.clone() {
+                            consider((first_triangle + t) as u32, &mut best);
+                        }
+                    } else {
+                        consider(id_of(r), &mut best);
+                    }
                 }
             } else {
                 stack.push(n.left_or_first as usize);

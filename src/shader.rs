@@ -5,7 +5,7 @@
 
 use crate::bvh;
 use crate::error::{Error, Result};
-use crate::gpu::layout::{NONE, SHAPE_REF_BIT};
+use crate::gpu::layout::{INSTANCE_REF_BIT, NONE, SHAPE_REF_BIT};
 use crate::gpu::{Feature, Features};
 use crate::scene::ShapeKind;
 
@@ -141,6 +141,7 @@ fn header(features: Features, kernel: Kernel) -> String {
         "// prism assembled shader: kernel {kernel:?}, features [{}]\n\
          const NONE: u32 = {NONE}u;\n\
          const SHAPE_REF_BIT: u32 = {SHAPE_REF_BIT}u;\n\
+         const INSTANCE_REF_BIT: u32 = {INSTANCE_REF_BIT}u;\n\
          const BVH_STACK_SIZE: u32 = {}u;\n\
          const SHAPE_SPHERE: u32 = {}u;\n\
          const SHAPE_BOX: u32 = {}u;\n\

@@ -30,6 +30,11 @@ fn expected() -> Vec<Expected> {
         ),
         fields!(GpuTriangleNormals, "TriangleNormals", [n0, n1, n2]),
         fields!(GpuTriangleUvs, "TriangleUvs", [uv0, uv1, uv2]),
+        fields!(
+            GpuInstance,
+            "Instance",
+            [object_from_world, world_from_object, root, _pad]
+        ),
         fields!(GpuAffine, "Affine", [r0, r1, r2]),
         fields!(
             GpuShape,

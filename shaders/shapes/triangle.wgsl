@@ -119,12 +119,12 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
     s.error = HIT_ERROR * max(max(m.x, m.y), m.z);
     s.solid_point = s.p;
     s.solid_in_render_space = true;
+    s.ng = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
 //#if anisotropic
-    // Meshes have no uv here: tangents run around the world y axis, as on a lathe.
+    // Ward's tangents on meshes run around the world y axis, as on a lathe.
     let around = cross(vec3f(0.0, 1.0, 0.0), s.ng);
     s.tangent = select(vec3f(1.0, 0.0, 0.0), normalize(around), dot(around, around) > 1e-12);
 //#endif
-    s.ng = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
     s.ns = s.ng;
 //#if vertex_normals
     if tri.normals != NONE {

@@ -51,11 +51,13 @@ pub enum Feature {
     NormalMaps,
     /// Per-vertex texture coordinates of meshes (the triangle uv buffer).
     MeshUvs,
+    /// Mesh instances: a top-level BVH whose leaves may hold a mesh's own BVH (a BLAS).
+    Instances,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 31] = [
+    pub const ALL: [Feature; 32] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -87,6 +89,7 @@ impl Feature {
         Feature::ImageTextures,
         Feature::NormalMaps,
         Feature::MeshUvs,
+        Feature::Instances,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -123,13 +126,14 @@ impl Feature {
             Feature::ImageTextures => "image_textures",
             Feature::NormalMaps => "normal_maps",
             Feature::MeshUvs => "mesh_uvs",
+            Feature::Instances => "instances",
         }
     }
 
     /// Features that only make sense together with another one.
     pub fn requires(self) -> Option<Feature> {
         match self {
-            Feature::VertexNormals => Some(Feature::Triangles),
+            Feature::VertexNormals | Feature::Instances => Some(Feature::Triangles),
             Feature::SoftShadows | Feature::SpotLights | Feature::TransmissiveShadows => {
                 Some(Feature::PointLights)
             }

@@ -21,6 +21,8 @@ pub struct GpuScene {
     pub triangle_normals: Vec<GpuTriangleNormals>,
     /// Corner texture coordinates of mesh triangles, when a textured scene's meshes have them.
     pub triangle_uvs: Vec<GpuTriangleUvs>,
+    /// Placements of instanced meshes (their BLAS roots are in `nodes`).
+    pub instances: Vec<GpuInstance>,
     /// Bounded shapes first (referenced from the BVH), then planes.
     pub shapes: Vec<GpuShape>,
     pub bounded_shape_count: u32,
@@ -49,6 +51,7 @@ impl GpuScene {
             + std::mem::size_of_val(self.triangle_uvs.as_slice())
             + std::mem::size_of_val(self.texels.as_slice())
             + std::mem::size_of_val(self.shapes.as_slice())
+            + std::mem::size_of_val(self.instances.as_slice())
             + std::mem::size_of_val(self.materials.as_slice())
             + std::mem::size_of_val(self.lights.as_slice())
             + std::mem::size_of_val(self.textures.as_slice())
@@ -85,14 +88,30 @@ pub fn shape_bounds(kind: ShapeKind, world_from_object: &DAffine3) -> Aabb {
         }
         _ => DVec3::ONE,
     };
+    transformed_bounds(-half, half, world_from_object)
+}
+
+/// Appends a BVH's nodes to `out`, its child links shifted by `node_base` and its leaves'
+/// first primitive ref by `ref_base` (where its refs will sit in the shared ref buffer).
+fn append_nodes(out: &mut Vec<GpuBvhNode>, bvh: &Bvh, node_base: u32, ref_base: u32) {
+    out.extend(bvh.nodes.iter().map(|n| GpuBvhNode {
+        bounds_min: n.bounds.min.to_array(),
+        left_or_first: n.left_or_first + if n.count > 0 { ref_base } else { node_base },
+        bounds_max: n.bounds.max.to_array(),
+        count: n.count,
+    }));
+}
+
+/// World bounds of the object-space box [lo, hi] under `world_from_object`, rounded outward
+/// by a few f32 ulps so the shader's rounding never culls a hit.
+fn transformed_bounds(lo_object: DVec3, hi_object: DVec3, world_from_object: &DAffine3) -> Aabb {
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for i in 0..8 {
-        let corner = half
-            * DVec3::new(
-                if i & 1 == 0 { -1.0 } else { 1.0 },
-                if i & 2 == 0 { -1.0 } else { 1.0 },
-                if i & 4 == 0 { -1.0 } else { 1.0 },
-            );
+        let corner = DVec3::new(
+            if i & 1 == 0 { lo_object.x } else { hi_object.x },
+            if i & 2 == 0 { lo_object.y } else { hi_object.y },
+            if i & 4 == 0 { lo_object.z } else { hi_object.z },
+        );
         let p = world_from_object.transform_point3(corner);
         lo = lo.min(p);
         hi = hi.max(p);
@@ -129,8 +148,11 @@ pub fn scene_features(scene: &Scene) -> Features {
     if scene.triangle_count() > 0 {
         f.insert(Feature::Triangles);
     }
-    if scene.meshes.iter().any(|m| m.normals.is_some()) {
+    if scene.all_meshes().any(|m| m.normals.is_some()) {
         f.insert(Feature::VertexNormals);
+    }
+    if !scene.mesh_instances.is_empty() {
+        f.insert(Feature::Instances);
     }
     for s in &scene.shapes {
         f.insert(match s.kind {
@@ -202,7 +224,7 @@ pub fn scene_features(scene: &Scene) -> Features {
             }
         }
     }
-    if f.contains(Feature::Textures) && scene.meshes.iter().any(|m| m.uvs.is_some()) {
+    if f.contains(Feature::Textures) && scene.all_meshes().any(|m| m.uvs.is_some()) {
         f.insert(Feature::MeshUvs);
     }
     if let Some(medium) = scene.camera.medium {
@@ -260,11 +282,17 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         })
         .collect();
 
-    let mut triangles = Vec::with_capacity(scene.triangle_count());
+    let mut triangles = Vec::with_capacity(scene.all_meshes().map(|m| m.triangles.len()).sum());
     let mut triangle_normals = Vec::new();
     let mut triangle_uvs = Vec::new();
     let keep_uvs = features.contains(Feature::MeshUvs);
-    for mesh in &scene.meshes {
+    // Meshes placed once (render space), then the instanced ones (object space): the
+    // triangles of instanced mesh k are `instanced_ranges[k]`.
+    let mut instanced_ranges = Vec::new();
+    for (k, mesh) in scene.all_meshes().enumerate() {
+        if k >= scene.meshes.len() {
+            instanced_ranges.push(triangles.len()..triangles.len() + mesh.triangles.len());
+        }
         for (t, &material) in mesh.triangles.iter().zip(&mesh.materials) {
             let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize].to_array());
             let normals = match &mesh.normals {
@@ -301,7 +329,14 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         }
     }
 
-    // Primitive list for the BVH: bounded shapes, then triangles.
+    // The top-level BVH over bounded shapes, the triangles of meshes placed once and the
+    // instances; then one BLAS per instanced mesh, after it in the same buffers.
+    let triangle_box = |t: &GpuTriangle| {
+        Aabb::EMPTY
+            .grow(Vec3::from_array(t.p0))
+            .grow(Vec3::from_array(t.p1))
+            .grow(Vec3::from_array(t.p2))
+    };
     let mut boxes: Vec<Aabb> = bounded
         .iter()
         .map(|(_, s)| shape_bounds(s.kind, &s.world_from_object))
@@ -309,24 +344,49 @@ pub fn flatten(scene: &Scene) -> GpuScene {
     let mut refs: Vec<u32> = (0..bounded.len() as u32)
         .map(|i| SHAPE_REF_BIT | i)
         .collect();
-    for (i, t) in triangles.iter().enumerate() {
-        let b = Aabb::EMPTY
-            .grow(Vec3::from_array(t.p0))
-            .grow(Vec3::from_array(t.p1))
-            .grow(Vec3::from_array(t.p2));
-        boxes.push(b);
+    let placed_once = instanced_ranges
+        .first()
+        .map_or(triangles.len(), |r| r.start);
+    for (i, t) in triangles[..placed_once].iter().enumerate() {
+        boxes.push(triangle_box(t));
         refs.push(i as u32);
     }
-    let bvh: Bvh = bvh::build(&boxes);
-    let prim_refs = bvh.order.iter().map(|&i| refs[i as usize]).collect();
-    let nodes = bvh
-        .nodes
+    let mesh_boxes: Vec<Vec<Aabb>> = instanced_ranges
         .iter()
-        .map(|n| GpuBvhNode {
-            bounds_min: n.bounds.min.to_array(),
-            left_or_first: n.left_or_first,
-            bounds_max: n.bounds.max.to_array(),
-            count: n.count,
+        .map(|r| triangles[r.clone()].iter().map(triangle_box).collect())
+        .collect();
+    for (i, inst) in scene.mesh_instances.iter().enumerate() {
+        let object = mesh_boxes[inst.mesh as usize]
+            .iter()
+            .fold(Aabb::EMPTY, |a, b| a.union(*b));
+        boxes.push(transformed_bounds(
+            object.min.as_dvec3(),
+            object.max.as_dvec3(),
+            &inst.world_from_object,
+        ));
+        refs.push(INSTANCE_REF_BIT | i as u32);
+    }
+    let bvh: Bvh = bvh::build(&boxes);
+    let mut prim_refs: Vec<u32> = bvh.order.iter().map(|&i| refs[i as usize]).collect();
+    let mut nodes: Vec<GpuBvhNode> = Vec::with_capacity(bvh.nodes.len());
+    append_nodes(&mut nodes, &bvh, 0, 0);
+    let mut blas_roots = Vec::new();
+    for (range, boxes) in instanced_ranges.iter().zip(&mesh_boxes) {
+        let blas = bvh::build(boxes);
+        let node_base = nodes.len() as u32;
+        blas_roots.push(node_base);
+        let ref_base = prim_refs.len() as u32;
+        append_nodes(&mut nodes, &blas, node_base, ref_base);
+        prim_refs.extend(blas.order.iter().map(|&i| range.start as u32 + i));
+    }
+    let instances = scene
+        .mesh_instances
+        .iter()
+        .map(|inst| GpuInstance {
+            object_from_world: affine(&inst.world_from_object.inverse()),
+            world_from_object: affine(&inst.world_from_object),
+            root: blas_roots[inst.mesh as usize],
+            _pad: [0; 3],
         })
         .collect();
 
@@ -396,6 +456,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         triangles,
         triangle_normals,
         triangle_uvs,
+        instances,
         shapes,
         bounded_shape_count: bounded.len() as u32,
         materials,

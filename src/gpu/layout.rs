@@ -6,6 +6,8 @@ use bytemuck::{Pod, Zeroable};
 
 /// Marks a primitive reference as an analytic shape (else it is a triangle index).
 pub const SHAPE_REF_BIT: u32 = 0x8000_0000;
+/// Marks a top-level primitive reference as a mesh instance (index into the instances).
+pub const INSTANCE_REF_BIT: u32 = 0x4000_0000;
 /// "No index": a triangle without vertex normals, a ray that hit nothing.
 pub const NONE: u32 = u32::MAX;
 
@@ -55,6 +57,17 @@ pub struct GpuTriangleNormals {
     pub _pad1: f32,   // 28
     pub n2: [f32; 3], // 32
     pub _pad2: f32,   // 44
+}
+
+/// `Instance` in bvh.wgsl: one placement of an instanced mesh, whose BVH (a BLAS over its
+/// object-space triangles) starts at node `root` of the shared node buffer.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuInstance {
+    pub object_from_world: GpuAffine, // 0
+    pub world_from_object: GpuAffine, // 48
+    pub root: u32,                    // 96
+    pub _pad: [u32; 3],               // 100
 }
 
 /// `Affine` in common.wgsl: a 3×4 row-major affine map, `p' = (r·(p, 1))` per row.

@@ -19,6 +19,7 @@ pub struct SceneBuffers {
     noise_permutation: Option<wgpu::Buffer>,
     texels: Option<wgpu::Buffer>,
     triangle_uvs: Option<wgpu::Buffer>,
+    instances: Option<wgpu::Buffer>,
 }
 
 /// A storage buffer of `data`, refused with the figures when the device cannot bind it.
@@ -94,6 +95,12 @@ impl SceneBuffers {
                     shader.contains(Feature::VertexNormals),
                 )?,
                 shapes: optional(gpu, "shapes", &scene.shapes, has_shapes)?,
+                instances: optional(
+                    gpu,
+                    "mesh instances",
+                    &scene.instances,
+                    shader.contains(Feature::Instances),
+                )?,
                 triangle_uvs: optional(
                     gpu,
                     "triangle uvs",
@@ -152,6 +159,7 @@ impl SceneBuffers {
             (3, self.triangle_normals.as_ref()),
             (4, self.shapes.as_ref()),
             (10, self.triangle_uvs.as_ref()),
+            (11, self.instances.as_ref()),
         ];
         entries.extend(
             optional

@@ -8,8 +8,8 @@ use super::format::{
 use super::image::{ColorSpace, Image};
 use super::mesh::load_obj;
 use super::{
-    Animation, Bump, Camera, ImageSampling, Light, Material, NormalMap, RenderSettings, Scene,
-    Shape, ShapeKind, Spot, Texture,
+    Animation, Bump, Camera, ImageSampling, Light, Material, MeshInstance, NormalMap,
+    RenderSettings, Scene, Shape, ShapeKind, Spot, Texture,
 };
 use crate::error::{Error, Result};
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
@@ -186,6 +186,24 @@ impl Ctx<'_> {
         camera.look_at -= origin;
         let mut shapes = Vec::new();
         let mut meshes = Vec::new();
+        let mut instanced_meshes = Vec::new();
+        let mut mesh_instances = Vec::new();
+        // A mesh file placed by more than one object (same file, smoothing and material)
+        // is loaded once in its own space and instanced; a mesh placed once is moved to
+        // render space here, in f64.
+        let mesh_key = |d: &ObjectDesc| {
+            let file = d.file.as_ref().map(|f| base_dir.join(f.get_ref()));
+            let smooth = d.smooth.as_ref().is_none_or(|s| *s.get_ref());
+            let material = d.material.as_ref().map(|m| m.get_ref().clone());
+            (file, smooth, material)
+        };
+        let mut uses = HashMap::new();
+        for obj in file.objects.iter().map(Spanned::get_ref) {
+            if obj.kind == ObjectKind::Mesh && obj.file.is_some() {
+                *uses.entry(mesh_key(obj)).or_insert(0usize) += 1;
+            }
+        }
+        let mut instanced_ids = HashMap::new();
         let mut dropped_triangles = 0;
         for (i, obj) in file.objects.iter().enumerate() {
             let what = format!("objects[{i}] ({:?})", obj.get_ref().kind).to_lowercase();
@@ -216,10 +234,24 @@ impl Ctx<'_> {
                         self.error(obj.span(), format!("{what}: missing field `file`"))
                     })?;
                     let mesh_path = base_dir.join(file_field.get_ref());
+                    let key = mesh_key(desc);
+                    let instanced = uses.get(&key).is_some_and(|&n| n > 1);
+                    let render_from_object = render_from_world * world_from_object;
+                    if instanced && let Some(&id) = instanced_ids.get(&key) {
+                        mesh_instances.push(MeshInstance {
+                            mesh: id,
+                            world_from_object: render_from_object,
+                        });
+                        continue;
+                    }
                     let loaded = load_obj(
                         &mesh_path,
-                        &(render_from_world * world_from_object),
-                        desc.smooth.as_ref().is_none_or(|s| *s.get_ref()),
+                        &if instanced {
+                            DAffine3::IDENTITY
+                        } else {
+                            render_from_object
+                        },
+                        key.1,
                         material,
                         &mut materials,
                     )
@@ -231,7 +263,17 @@ impl Ctx<'_> {
                         other => other,
                     })?;
                     dropped_triangles += loaded.dropped;
-                    meshes.push(loaded.mesh);
+                    if instanced {
+                        let id = instanced_meshes.len() as u32;
+                        instanced_ids.insert(key, id);
+                        instanced_meshes.push(loaded.mesh);
+                        mesh_instances.push(MeshInstance {
+                            mesh: id,
+                            world_from_object: render_from_object,
+                        });
+                    } else {
+                        meshes.push(loaded.mesh);
+                    }
                 }
                 kind => {
                     let (kind, local) = self.shape_local(desc, kind, &what, obj.span())?;
@@ -261,6 +303,8 @@ impl Ctx<'_> {
             materials,
             shapes,
             meshes,
+            instanced_meshes,
+            mesh_instances,
             lights,
             images: self.images.take(),
             dropped_triangles,

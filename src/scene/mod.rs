@@ -232,6 +232,16 @@ pub struct Mesh {
     pub materials: Vec<u32>,
 }
 
+/// One placement of an instanced mesh: the GPU traces its one BVH (a BLAS) through this
+/// transform, so a mesh placed 100 times costs its triangles once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshInstance {
+    /// Index into [`Scene::instanced_meshes`].
+    pub mesh: u32,
+    /// Object space to render space; invertible.
+    pub world_from_object: DAffine3,
+}
+
 /// A light source.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Light {
@@ -275,7 +285,12 @@ pub struct Scene {
     pub render: RenderSettings,
     pub materials: Vec<Material>,
     pub shapes: Vec<Shape>,
+    /// Meshes placed once, already in render space.
     pub meshes: Vec<Mesh>,
+    /// Meshes placed more than once, each in its own object space, loaded once.
+    pub instanced_meshes: Vec<Mesh>,
+    /// The placements of `instanced_meshes`.
+    pub mesh_instances: Vec<MeshInstance>,
     pub lights: Vec<Light>,
     /// Decoded image textures (each file once per colour space and size limit).
     pub images: Vec<Image>,
@@ -323,9 +338,19 @@ impl Scene {
 }
 
 impl Scene {
-    /// Number of triangles over all meshes.
+    /// Number of triangles in the image: every mesh, every instance counted.
     pub fn triangle_count(&self) -> usize {
-        self.meshes.iter().map(|m| m.triangles.len()).sum()
+        let instanced: usize = self
+            .mesh_instances
+            .iter()
+            .map(|i| self.instanced_meshes[i.mesh as usize].triangles.len())
+            .sum();
+        self.meshes.iter().map(|m| m.triangles.len()).sum::<usize>() + instanced
+    }
+
+    /// Every mesh, placed once or instanced.
+    pub fn all_meshes(&self) -> impl Iterator<Item = &Mesh> {
+        self.meshes.iter().chain(&self.instanced_meshes)
     }
 
     /// Total ambient radiance (sum of the ambient lights).

@@ -8,6 +8,7 @@ mod cli;
 mod convergence;
 mod golden;
 mod images;
+mod instances;
 mod preview;
 mod ray;
 mod reliability;

@@ -64,10 +64,11 @@ fn compare(
             let t_error = (g.t as f64 - r.t).abs() / scale;
             // Coincident surfaces (the showcase box stands exactly on the floor plane) tie:
             // either primitive is a right answer at the same distance.
-            if gpu_hit && (g.prim == r.prim || t_error < 1e-6) {
+            let same_prim = g.prim == oracle.gpu_prim(r.prim);
+            if gpu_hit && (same_prim || t_error < 1e-6) {
                 a.same_surface += 1;
             }
-            if gpu_hit && g.prim == r.prim {
+            if gpu_hit && same_prim {
                 a.max_rel_t_error = a.max_rel_t_error.max(t_error);
                 let n = DVec3::from_array(g.normal.map(f64::from));
                 a.min_normal_dot = a.min_normal_dot.min(n.dot(r.normal));
@@ -103,6 +104,35 @@ fn assert_agrees(a: &Agreement) {
 fn gpu_trace_matches_f64_oracle_on_showcase() {
     let scene = load_scene("scenes/showcase.toml");
     if let Some(a) = compare(scene, DVec3::new(0.0, 1.0, 0.0), 3.5, 11, 20_000) {
+        assert_agrees(&a);
+    }
+}
+
+/// The bunny placed three times (turned, mirrored and squashed, far off) plus once more in
+/// another material (placed once: baked), through the instance BLAS.
+#[test]
+fn instanced_meshes_match_the_f64_oracle() {
+    let bunny = repo_path("scenes/assets/bunny.obj");
+    let place = |t: &str, extra: &str| {
+        format!(
+            "[[objects]]\ntype = \"mesh\"\nfile = {:?}\nmaterial = \"a\"\n{t}\n{extra}\n",
+            bunny.display().to_string()
+        )
+    };
+    let text = format!(
+        "[camera]\nposition = [0, 5, 30]\n[materials.a]\n[materials.b]\n{}{}{}{}",
+        place("translate = [-8, 0, 0]", "rotate = [0, 40, 0]"),
+        place("translate = [8, 0, 0]", "scale = [-1, 0.5, 1.5]"),
+        place(
+            "translate = [0, 3, -10]",
+            "rotate = [20, 0, 10]\nscale = 1.3"
+        ),
+        place("translate = [0, 0, 6]", "").replace("\"a\"", "\"b\""),
+    );
+    let dir = std::env::temp_dir();
+    let scene = prism::scene::parse_str(&text, &dir.join("instances.toml"), &dir).unwrap();
+    assert_eq!((scene.mesh_instances.len(), scene.meshes.len()), (3, 1));
+    if let Some(a) = compare(scene, DVec3::new(0.0, 4.0, -2.0), 14.0, 13, 20_000) {
         assert_agrees(&a);
     }
 }

@@ -1,0 +1,70 @@
+//! Mesh instancing: a mesh placed many times is one BLAS under the top-level BVH, costs
+//! its triangles once, and renders as the same mesh placed copy by copy would.
+
+use crate::common::repo_path;
+use crate::render_exact;
+use prism::gpu::flatten;
+
+/// The teapot placed `n` times in a row; with `distinct` each placement gets its own
+/// (identical) material, so none is shared and every copy is baked into the top level.
+fn teapots(n: usize, distinct: bool) -> prism::scene::Scene {
+    let file = repo_path("scenes/assets/teapot.obj");
+    let mut text = String::from(
+        "[camera]\nposition = [0, 6, 14]\nlook_at = [0, 0, 0]\n[[lights]]\ntype = \"point\"\nposition = [5, 9, 6]\n[[lights]]\ntype = \"ambient\"\nintensity = 0.2\n",
+    );
+    for i in 0..n {
+        let material = if distinct { i } else { 0 };
+        text += &format!(
+            "[materials.m{i}]\ndiffuse = [0.8, 0.5, 0.3]\nspecular = [0.5, 0.5, 0.5]\n[[objects]]\ntype = \"mesh\"\nfile = {:?}\nmaterial = \"m{material}\"\ntranslate = [{}, 0, {}]\nrotate = [0, {}, 0]\nscale = 0.8\n",
+            file.display().to_string(),
+            ((i % 10) as f64 - (n.min(10) - 1) as f64 / 2.0) * 2.4,
+            -2.0 * (i / 10) as f64,
+            17 * i
+        );
+    }
+    let dir = std::env::temp_dir();
+    prism::scene::parse_str(&text, &dir.join("teapots.toml"), &dir).unwrap()
+}
+
+#[test]
+fn a_mesh_placed_100_times_costs_one_blas() {
+    let one = flatten(&teapots(1, false));
+    let shared = teapots(100, false);
+    assert_eq!(shared.mesh_instances.len(), 100);
+    let instanced = flatten(&shared);
+    let baked = flatten(&teapots(100, true));
+    assert_eq!(instanced.triangles.len(), one.triangles.len());
+    assert_eq!(baked.triangles.len(), 100 * one.triangles.len());
+    // A placement adds an instance record (112 bytes), a top-level leaf and its share of
+    // the tree: nothing that grows with the mesh, against a whole copy when baked.
+    let per_placement = (instanced.buffer_bytes() - one.buffer_bytes()) as f64 / 99.0;
+    let per_copy = (baked.buffer_bytes() - one.buffer_bytes()) as f64 / 99.0;
+    eprintln!(
+        "100 teapots: {} bytes instanced, {} baked ({:.0}x); {per_placement:.0} bytes per extra placement",
+        instanced.buffer_bytes(),
+        baked.buffer_bytes(),
+        baked.buffer_bytes() as f64 / instanced.buffer_bytes() as f64
+    );
+    assert!(
+        per_placement < 1e-3 * per_copy,
+        "{per_placement} bytes per placement, {per_copy} per copy"
+    );
+}
+
+#[test]
+fn instances_render_like_copies() {
+    let Some(a) = render_exact(&teapots(3, false), 96) else {
+        return;
+    };
+    let b = render_exact(&teapots(3, true), 96).unwrap();
+    let (a, b) = (a.mean(), b.mean());
+    let lit = a.iter().filter(|c| c[0] > 0.05).count();
+    assert!(
+        lit > 500,
+        "the teapots should fill part of the view ({lit} pixels)"
+    );
+    // Only f32 rounding differs (vertices moved on the GPU instead of in f64 on the host).
+    let rmse = prism::metrics::rmse(&a, &b);
+    eprintln!("instanced vs copies: RMSE {rmse:.2e}");
+    assert!(rmse < 2e-3, "RMSE {rmse}");
+}
