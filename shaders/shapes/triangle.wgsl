@@ -14,10 +14,20 @@ struct Triangle {
 @group(1) @binding(2) var<storage, read> triangles: array<Triangle>;
 
 //#if vertex_normals
+// Octahedron-encoded unit normals, two snorm16 each (layout.rs `encode_octahedral`).
 struct TriangleNormals {
-    n0: vec3f,
-    n1: vec3f,
-    n2: vec3f,
+    n0: u32,
+    n1: u32,
+    n2: u32,
+}
+
+fn decode_octahedral(code: u32) -> vec3f {
+    let v = unpack2x16snorm(code);
+    var n = vec3f(v, 1.0 - abs(v.x) - abs(v.y));
+    let t = max(-n.z, 0.0);
+    n.x -= select(-t, t, n.x >= 0.0);
+    n.y -= select(-t, t, n.y >= 0.0);
+    return normalize(n);
 }
 
 @group(1) @binding(3) var<storage, read> triangle_normals: array<TriangleNormals>;
@@ -129,7 +139,7 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
 //#if vertex_normals
     if tri.normals != NONE {
         let n = triangle_normals[tri.normals];
-        let ns = b0 * n.n0 + b.x * n.n1 + b.y * n.n2;
+        let ns = b0 * decode_octahedral(n.n0) + b.x * decode_octahedral(n.n1) + b.y * decode_octahedral(n.n2);
         if dot(ns, ns) > 0.0 {
             s.ns = normalize(ns);
         }

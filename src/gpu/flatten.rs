@@ -297,15 +297,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
             let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize].to_array());
             let normals = match &mesh.normals {
                 Some(n) => {
-                    let [n0, n1, n2] = t.map(|i| n[i as usize].to_array());
-                    triangle_normals.push(GpuTriangleNormals {
-                        n0,
-                        n1,
-                        n2,
-                        _pad0: 0.0,
-                        _pad1: 0.0,
-                        _pad2: 0.0,
-                    });
+                    let [n0, n1, n2] = t.map(|i| encode_octahedral(n[i as usize].as_dvec3()));
+                    triangle_normals.push(GpuTriangleNormals { n0, n1, n2 });
                     triangle_normals.len() as u32 - 1
                 }
                 None => NONE,
