@@ -28,7 +28,11 @@ struct TraceParams {
 @group(0) @binding(6) var<storage, read> trace_rays_in: array<TraceRay>;
 @group(0) @binding(7) var<storage, read_write> trace_hits: array<TraceHit>;
 
-@compute @workgroup_size(64, 1, 1)
+// Threads per workgroup: a pipeline constant so `prism bench trace --workgroups` can sweep
+// it without editing the shader; the host's 2D grid follows it (row_stride).
+override trace_workgroup_size: u32 = 64u;
+
+@compute @workgroup_size(trace_workgroup_size, 1, 1)
 fn trace_rays(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.y * trace_params.row_stride + gid.x;
     if i >= trace_params.ray_count {

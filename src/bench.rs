@@ -88,3 +88,8 @@ pub fn specialisation(
     }
     Ok(rows)
 }
+
+pub mod bigmesh;
+pub mod rays;
+pub mod suite;
+pub mod trace;

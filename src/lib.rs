@@ -68,16 +68,26 @@ impl Prepared {
     /// queries. Directions need not be unit length; t is in units of the given direction.
     /// Origins are in the scene file's world space; they move to render space in f64.
     pub fn trace(&self, gpu: &render::Gpu, rays: &[GpuRay], any_hit: bool) -> Result<Vec<GpuHit>> {
+        let in_render_space = self.to_render_space(rays);
+        render::trace(gpu, &self.scene, &self.gpu, &in_render_space, any_hit)
+    }
+
+    /// The scene uploaded once for many [`render::trace::Tracer::trace`] calls (whose rays
+    /// are in render space: see [`Prepared::to_render_space`]).
+    pub fn tracer<'a>(&self, gpu: &'a render::Gpu) -> Result<render::trace::Tracer<'a>> {
+        render::trace::Tracer::new(gpu, &self.scene, &self.gpu)
+    }
+
+    /// Rays with world-space origins moved to render space, in f64.
+    pub fn to_render_space(&self, rays: &[GpuRay]) -> Vec<GpuRay> {
         let origin = self.scene.render_origin;
-        let in_render_space: Vec<GpuRay> = rays
-            .iter()
+        rays.iter()
             .map(|r| GpuRay {
                 origin: (glam::Vec3::from_array(r.origin).as_dvec3() - origin)
                     .as_vec3()
                     .to_array(),
                 ..*r
             })
-            .collect();
-        render::trace(gpu, &self.scene, &self.gpu, &in_render_space, any_hit)
+            .collect()
     }
 }

@@ -1,5 +1,7 @@
 //! The `prism` command line: argument parsing and reporting only; the work is in the library.
 
+mod bench_cli;
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use prism::render::{Gpu, GpuOptions, RenderOptions};
@@ -179,8 +181,24 @@ enum Command {
         #[arg(long)]
         auto_orbit: bool,
     },
-    /// Benchmarks: specialised vs full shader (compile and render time).
+    /// Benchmarks (figures live here, never in timed tests): `suite` (the default), `trace`
+    /// and `specialisation`.
     Bench {
+        #[command(subcommand)]
+        what: Option<BenchCommand>,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// The scenes of scenes/bench/ (and the generated 1M-triangle mesh) at a fixed size
+    /// and spp: Mrays/s overall and per ray kind, BVH build, pipeline creation, memory.
+    Suite(bench_cli::SuiteArgs),
+    /// The documented camera's 2^20 rays (and shadow and bounce rays from its hits)
+    /// through the trace API against the bunny and the 1M-triangle mesh.
+    Trace(bench_cli::TraceArgs),
+    /// Specialised vs full shader: compile and render time.
+    Specialisation {
         /// Scenes to measure.
         #[arg(default_values = ["scenes/minimal.toml", "scenes/showcase.toml"])]
         scenes: Vec<PathBuf>,
@@ -298,20 +316,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 },
             )
         }
-        Command::Bench {
-            scenes,
-            size,
-            spp,
-            repeats,
-            json,
-        } => bench(
-            &scenes,
-            &gpu_options,
-            size,
-            spp,
-            repeats.max(1),
-            json.as_deref(),
-        ),
+        Command::Bench { what } => match what {
+            None => bench_cli::suite(&gpu_options, &Default::default()),
+            Some(BenchCommand::Suite(args)) => bench_cli::suite(&gpu_options, &args),
+            Some(BenchCommand::Trace(args)) => bench_cli::trace(&gpu_options, &args),
+            Some(BenchCommand::Specialisation {
+                scenes,
+                size,
+                spp,
+                repeats,
+                json,
+            }) => bench(
+                &scenes,
+                &gpu_options,
+                size,
+                spp,
+                repeats.max(1),
+                json.as_deref(),
+            ),
+        },
         Command::Shader { scene, trace } => {
             let scene = prism::scene::load(&scene)?;
             let features = prism::gpu::flatten::scene_features(&scene);

@@ -281,6 +281,18 @@ impl Gpu {
         kernel: Kernel,
         use_disk_cache: bool,
     ) -> Result<wgpu::ComputePipeline> {
+        self.compile_with(features, kernel, use_disk_cache, &[])
+    }
+
+    /// [`Gpu::compile`] with values for the shader's `override` constants (tunables such
+    /// as the trace kernel's workgroup size, swept by `prism bench trace`).
+    pub fn compile_with(
+        &self,
+        features: Features,
+        kernel: Kernel,
+        use_disk_cache: bool,
+        constants: &[(&str, f64)],
+    ) -> Result<wgpu::ComputePipeline> {
         let wgsl = shader::assemble(features, kernel);
         shader::validate(&wgsl)?;
         let cache = self
@@ -301,7 +313,10 @@ impl Gpu {
                     layout: None,
                     module: &module,
                     entry_point: Some(kernel.entry_point()),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        ..Default::default()
+                    },
                     cache,
                 })
         })?;

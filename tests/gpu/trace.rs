@@ -266,3 +266,27 @@ fn torus_matches_the_f64_oracle_on_grazing_and_axial_rays() {
     assert!(both as f64 >= 0.999 * oracle_hits as f64, "same torus");
     assert!(worst_t <= 1e-4, "t error {worst_t}");
 }
+
+/// The documented camera of our peers notes (the rays `prism bench trace` and the Embree
+/// peer trace) reproduces its check values on the bunny at 512²: 89,576 hits, sum of hit t
+/// 1,558,506.85 (Embree and a brute-force f64 test agree on them). A few rays may graze an
+/// edge differently in f32; the sum must agree to 1e-5.
+#[test]
+fn documented_camera_reproduces_the_peers_check_values_on_the_bunny() {
+    let Some(gpu) = gpu() else { return };
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/bunny.obj");
+    let prepared = Prepared::new(prism::bench::trace::mesh_scene(&path).expect("bunny"));
+    assert_eq!(prepared.scene.triangle_count(), 3674);
+    let (lo, hi) = prism::bench::trace::mesh_bounds(&prepared.scene);
+    let camera = prism::bench::rays::DocumentedCamera::new(lo, hi);
+    let rays = camera.rays(512);
+    let hits = prepared.trace(gpu, &rays, false).expect("trace");
+    let (count, sum_t) = prism::bench::rays::check_values(&hits);
+    eprintln!("documented camera on the bunny: {count} hits, sum t {sum_t:.2}");
+    assert!(count.abs_diff(89_576) <= 5, "{count} hits, expected 89,576");
+    let rel = (sum_t - 1_558_506.85).abs() / 1_558_506.85;
+    assert!(rel < 1e-5, "sum of t {sum_t}, relative error {rel:.2e}");
+    // Any-hit finds exactly the same rays blocked.
+    let any = prepared.trace(gpu, &rays, true).expect("trace any");
+    assert_eq!(prism::bench::rays::check_values(&any).0, count);
+}

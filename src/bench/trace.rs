@@ -1,0 +1,193 @@
+//! `prism bench trace`: the documented camera's rays (and shadow and bounce rays from its
+//! hits) through the `trace` API against whole meshes, in Mrays/s. The rays can be written
+//! out so a peer traces exactly the same ones (bench/peers/embree_rays.py).
+
+use super::median;
+use super::rays::{DocumentedCamera, bounce_rays, check_values, shadow_rays};
+use crate::Prepared;
+use crate::error::{Error, Result};
+use crate::gpu::layout::GpuRay;
+use crate::render::Gpu;
+use crate::render::trace::Tracer;
+use glam::DVec3;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One mesh to trace.
+#[derive(Debug, Clone)]
+pub struct TraceMesh {
+    pub name: String,
+    pub path: PathBuf,
+}
+
+/// A mesh's build figures.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MeshRow {
+    pub mesh: String,
+    pub triangles: usize,
+    pub bvh_build_seconds: f64,
+    pub sah_cost: f64,
+    pub bvh_nodes: usize,
+    pub bvh_depth: u32,
+    pub gpu_scene_bytes: usize,
+    pub bytes_per_triangle: f64,
+}
+
+/// One timed ray set.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TraceRow {
+    pub mesh: String,
+    /// `camera`, `shadow` or `bounce`.
+    pub rays: &'static str,
+    /// `closest` or `any` (any hit, as for occlusion).
+    pub query: &'static str,
+    pub workgroup_size: u32,
+    pub ray_count: usize,
+    /// Median over the repeats of one `trace` call: rays up, dispatch, hits back.
+    pub seconds: f64,
+    pub mrays_per_s: f64,
+    pub hits: usize,
+    /// Sum of hit t (closest-hit queries; any-hit t is whichever hit was found first).
+    pub sum_t: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TraceReport {
+    pub adapter: String,
+    pub image_size: u32,
+    pub repeats: usize,
+    pub meshes: Vec<MeshRow>,
+    pub rows: Vec<TraceRow>,
+}
+
+/// A scene holding just the mesh at `path`, in its own coordinates (the camera sits at the
+/// world origin, so render space is world space).
+pub fn mesh_scene(path: &Path) -> Result<crate::scene::Scene> {
+    let absolute = std::fs::canonicalize(path).map_err(|e| Error::io(path, e))?;
+    let file = absolute.to_string_lossy();
+    if file.contains('\'') {
+        return Err(Error::Usage(format!(
+            "{}: a mesh path with a ' cannot go into the benchmark scene",
+            absolute.display()
+        )));
+    }
+    let text = format!(
+        "[camera]\nposition = [0.0, 0.0, 0.0]\nlook_at = [0.0, 0.0, -1.0]\n\n\
+         [[objects]]\ntype = \"mesh\"\nfile = '{file}'\n"
+    );
+    crate::scene::parse_str(&text, Path::new("<bench>"), Path::new("/"))
+}
+
+/// The vertex bounding box of all meshes, in world space.
+pub fn mesh_bounds(scene: &crate::scene::Scene) -> (DVec3, DVec3) {
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for p in scene.meshes.iter().flat_map(|m| &m.positions) {
+        let p = p.as_dvec3() + scene.render_origin;
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    (lo, hi)
+}
+
+/// The ray sets of one mesh, in the order they are timed.
+const SETS: [(&str, &str); 4] = [
+    ("camera", "closest"),
+    ("camera", "any"),
+    ("shadow", "any"),
+    ("bounce", "closest"),
+];
+
+/// Traces every set `repeats` times (after one untimed call) for each workgroup size,
+/// interleaved so drift on a busy machine hits every variant alike. With `dump`, writes
+/// `NAME_SET.rays` (raw [`GpuRay`]s, little-endian) there for the peer scripts.
+pub fn run(
+    gpu: &Gpu,
+    meshes: &[TraceMesh],
+    size: u32,
+    repeats: usize,
+    workgroup_sizes: &[u32],
+    dump: Option<&Path>,
+) -> Result<TraceReport> {
+    let mut report = TraceReport {
+        adapter: gpu.adapter_name(),
+        image_size: size,
+        repeats,
+        meshes: Vec::new(),
+        rows: Vec::new(),
+    };
+    for mesh in meshes {
+        let prepared = Prepared::new(mesh_scene(&mesh.path)?);
+        let stats = prepared.gpu.bvh_stats;
+        let triangles = prepared.scene.triangle_count();
+        report.meshes.push(MeshRow {
+            mesh: mesh.name.clone(),
+            triangles,
+            bvh_build_seconds: stats.build_seconds,
+            sah_cost: stats.sah_cost,
+            bvh_nodes: stats.nodes,
+            bvh_depth: stats.depth,
+            gpu_scene_bytes: prepared.gpu.buffer_bytes(),
+            bytes_per_triangle: prepared.gpu.buffer_bytes() as f64 / triangles.max(1) as f64,
+        });
+        let (lo, hi) = mesh_bounds(&prepared.scene);
+        let camera = DocumentedCamera::new(lo, hi);
+        let tracers = workgroup_sizes
+            .iter()
+            .map(|&w| Tracer::with_workgroup_size(gpu, &prepared.scene, &prepared.gpu, w))
+            .collect::<Result<Vec<_>>>()?;
+
+        let camera_rays = camera.rays(size);
+        let world = |rays: &[GpuRay]| prepared.to_render_space(rays);
+        let camera_hits = tracers[0].trace(&world(&camera_rays), false)?;
+        let sets: Vec<Vec<GpuRay>> = vec![
+            camera_rays.clone(),
+            camera_rays.clone(),
+            shadow_rays(&camera, &camera_rays, &camera_hits),
+            bounce_rays(&camera, &camera_rays, &camera_hits),
+        ];
+        if let Some(dir) = dump {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            for (k, &(name, _)) in SETS.iter().enumerate().skip(1) {
+                let path = dir.join(format!("{}_{name}.rays", mesh.name));
+                std::fs::write(&path, bytemuck::cast_slice(&sets[k]))
+                    .map_err(|e| Error::io(&path, e))?;
+            }
+        }
+        let in_render_space: Vec<Vec<GpuRay>> = sets.iter().map(|s| world(s)).collect();
+
+        let mut times = vec![vec![Vec::new(); SETS.len()]; tracers.len()];
+        let mut answers = vec![(0, 0.0); SETS.len()];
+        for rep in 0..=repeats {
+            for (w, tracer) in tracers.iter().enumerate() {
+                for (k, &(_, query)) in SETS.iter().enumerate() {
+                    let start = Instant::now();
+                    let hits = tracer.trace(&in_render_space[k], query == "any")?;
+                    let seconds = start.elapsed().as_secs_f64();
+                    // The first round warms caches and is not timed.
+                    if rep > 0 {
+                        times[w][k].push(seconds);
+                    }
+                    answers[k] = check_values(&hits);
+                }
+            }
+        }
+        for (w, &workgroup_size) in workgroup_sizes.iter().enumerate() {
+            for (k, &(rays, query)) in SETS.iter().enumerate() {
+                let seconds = median(times[w][k].clone());
+                let ray_count = sets[k].len();
+                report.rows.push(TraceRow {
+                    mesh: mesh.name.clone(),
+                    rays,
+                    query,
+                    workgroup_size,
+                    ray_count,
+                    seconds,
+                    mrays_per_s: ray_count as f64 / seconds * 1e-6,
+                    hits: answers[k].0,
+                    sum_t: answers[k].1,
+                });
+            }
+        }
+    }
+    Ok(report)
+}

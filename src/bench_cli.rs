@@ -1,0 +1,210 @@
+//! `prism bench suite` and `prism bench trace`: arguments, tables and JSON. The measuring is
+//! in the library (`prism::bench`).
+
+use prism::bench::{bigmesh, suite, trace};
+use prism::render::{Gpu, GpuOptions};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Clone)]
+pub struct SuiteArgs {
+    /// Scenes to render (the generated 1M-triangle mesh is made first when missing).
+    #[arg(default_values = suite::SCENES)]
+    scenes: Vec<PathBuf>,
+    /// Image side, pixels.
+    #[arg(long, default_value_t = 256)]
+    size: u32,
+    #[arg(long, default_value_t = 4)]
+    spp: u32,
+    /// Repeats per variant (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Write the rows as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+impl Default for SuiteArgs {
+    fn default() -> SuiteArgs {
+        SuiteArgs {
+            scenes: suite::SCENES.iter().map(PathBuf::from).collect(),
+            size: 256,
+            spp: 4,
+            repeats: 3,
+            json: None,
+        }
+    }
+}
+
+#[derive(clap::Args, Clone)]
+pub struct TraceArgs {
+    /// Meshes as NAME=FILE.obj.
+    #[arg(long = "mesh", default_values = ["bunny=scenes/assets/bunny.obj", "bigmesh=scenes/bench/generated/bigmesh.obj"])]
+    meshes: Vec<String>,
+    /// Camera image side: 1024 gives 2^20 camera rays.
+    #[arg(long, default_value_t = 1024)]
+    size: u32,
+    /// Timed calls per ray set (after one untimed call; the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Trace-kernel workgroup sizes to compare, interleaved in one run.
+    #[arg(long, value_delimiter = ',', default_values_t = [64])]
+    workgroups: Vec<u32>,
+    /// Write the shadow and bounce rays (NAME_SET.rays) here for the peer scripts.
+    #[arg(long)]
+    dump_rays: Option<PathBuf>,
+    /// Write the report as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+/// A fresh device without the disk pipeline cache, so pipeline creation is measured.
+fn bench_gpu(gpu_options: &GpuOptions) -> prism::Result<Gpu> {
+    Gpu::new(&GpuOptions {
+        cache_dir: None,
+        ..gpu_options.clone()
+    })
+}
+
+fn ensure_bigmesh_for(paths: &[&Path]) -> prism::Result<()> {
+    let needed = paths.iter().any(|p| {
+        p.ends_with("bigmesh.toml") || p.ends_with(Path::new(suite::BIGMESH).file_name().unwrap())
+    });
+    if needed && !Path::new(suite::BIGMESH).is_file() {
+        eprintln!(
+            "generating {} ({} triangles)",
+            suite::BIGMESH,
+            bigmesh::TRIANGLES
+        );
+        bigmesh::ensure(Path::new(suite::BIGMESH))?;
+    }
+    Ok(())
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("–".into(), |x| format!("{x:.2}"))
+}
+
+pub fn suite(gpu_options: &GpuOptions, args: &SuiteArgs) -> anyhow::Result<()> {
+    let paths: Vec<&Path> = args.scenes.iter().map(PathBuf::as_path).collect();
+    ensure_bigmesh_for(&paths)?;
+    let gpu = bench_gpu(gpu_options)?;
+    eprintln!("adapter: {}", gpu.adapter_name());
+    let rows = suite::run(&gpu, &paths, args.size, args.spp, args.repeats.max(1))?;
+    println!(
+        "{}² pixels, {} spp (jittered), median of {}; adapter {}",
+        args.size,
+        args.spp,
+        args.repeats.max(1),
+        gpu.adapter_name()
+    );
+    println!(
+        "| scene | triangles | BVH build s | SAH cost | pipeline s | render s | Mrays/s | camera | shadow | secondary | rays c/s/2nd | GPU scene MB | B/triangle | peak host MB |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.3} | {:.1} | {:.2} | {:.3} | {:.2} | {} | {} | {} | {}/{}/{} | {:.1} | {} | {} |",
+            r.scene,
+            r.triangles,
+            r.bvh_build_seconds,
+            r.sah_cost,
+            r.pipeline_seconds,
+            r.render_seconds,
+            r.mrays_per_s,
+            opt(r.camera_mrays_per_s),
+            opt(r.shadow_mrays_per_s),
+            opt(r.secondary_mrays_per_s),
+            r.rays.camera,
+            r.rays.shadow,
+            r.rays.secondary,
+            r.gpu_scene_bytes as f64 / 1e6,
+            r.bytes_per_triangle
+                .map_or("–".into(), |b| format!("{b:.0}")),
+            r.peak_host_bytes
+                .map_or("–".into(), |b| format!("{:.0}", b as f64 / 1e6)),
+        );
+    }
+    if let Some(path) = &args.json {
+        write_json(path, &rows)?;
+    }
+    Ok(())
+}
+
+pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
+    let meshes = args
+        .meshes
+        .iter()
+        .map(|m| match m.split_once('=') {
+            Some((name, path)) if !name.is_empty() && !path.is_empty() => Ok(trace::TraceMesh {
+                name: name.into(),
+                path: path.into(),
+            }),
+            _ => Err(prism::Error::Usage(format!(
+                "--mesh {m:?}: expected NAME=FILE.obj"
+            ))),
+        })
+        .collect::<prism::Result<Vec<_>>>()?;
+    let paths: Vec<&Path> = meshes.iter().map(|m| m.path.as_path()).collect();
+    ensure_bigmesh_for(&paths)?;
+    let gpu = bench_gpu(gpu_options)?;
+    let report = trace::run(
+        &gpu,
+        &meshes,
+        args.size,
+        args.repeats.max(1),
+        &args.workgroups,
+        args.dump_rays.as_deref(),
+    )?;
+    println!("adapter {}, median of {}", report.adapter, report.repeats);
+    println!(
+        "| mesh | triangles | BVH build s | SAH cost | nodes | depth | GPU scene MB | B/triangle |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    for m in &report.meshes {
+        println!(
+            "| {} | {} | {:.3} | {:.1} | {} | {} | {:.1} | {:.1} |",
+            m.mesh,
+            m.triangles,
+            m.bvh_build_seconds,
+            m.sah_cost,
+            m.bvh_nodes,
+            m.bvh_depth,
+            m.gpu_scene_bytes as f64 / 1e6,
+            m.bytes_per_triangle
+        );
+    }
+    println!();
+    println!("| mesh | rays | query | workgroup | rays | s | Mrays/s | hits | sum t |");
+    println!("|---|---|---|---:|---:|---:|---:|---:|---:|");
+    for r in &report.rows {
+        println!(
+            "| {} | {} | {} | {} | {} | {:.4} | {:.2} | {} | {:.2} |",
+            r.mesh,
+            r.rays,
+            r.query,
+            r.workgroup_size,
+            r.ray_count,
+            r.seconds,
+            r.mrays_per_s,
+            r.hits,
+            r.sum_t
+        );
+    }
+    if let Some(path) = &args.json {
+        write_json(path, &report)?;
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> prism::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| prism::Error::Output {
+        path: path.to_path_buf(),
+        message: format!("encoding JSON: {e}"),
+    })?;
+    prism::output::write_atomically(path, |tmp| {
+        std::fs::write(tmp, &text).map_err(|e| prism::Error::Io {
+            path: tmp.to_path_buf(),
+            source: e,
+        })
+    })
+}
