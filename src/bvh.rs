@@ -3,7 +3,7 @@
 //! rayon and flattened depth first with the first child adjacent to its parent (pbrt-v4's
 //! `LinearBVHNode` layout). Pure CPU; knows nothing of the GPU.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use std::time::Instant;
 
 /// Bins per axis for the SAH sweep.
@@ -117,15 +117,69 @@ impl Tree {
     }
 }
 
+/// A primitive as the builder moves it: its box with its index in the caller's list, so
+/// each pass over a node reads one contiguous slice (no indirection through an index list).
+#[derive(Debug, Clone, Copy)]
+struct Prim {
+    min: Vec3,
+    index: u32,
+    max: Vec3,
+}
+
+impl Prim {
+    fn centroid(&self) -> Vec3 {
+        0.5 * (self.min + self.max)
+    }
+
+    fn bounds(&self) -> Aabb {
+        Aabb {
+            min: self.min,
+            max: self.max,
+        }
+    }
+}
+
+/// Bounds of a set of primitives and of their centroids, which a parent hands its children
+/// so no node has to scan its primitives just to learn them.
+#[derive(Debug, Clone, Copy)]
+struct Extent {
+    bounds: Aabb,
+    centroids: Aabb,
+}
+
+impl Extent {
+    const EMPTY: Extent = Extent {
+        bounds: Aabb::EMPTY,
+        centroids: Aabb::EMPTY,
+    };
+
+    fn grow(&mut self, p: &Prim) {
+        self.bounds = self.bounds.union(p.bounds());
+        self.centroids = self.centroids.grow(p.centroid());
+    }
+}
+
 /// Builds a BVH over `boxes` (non-empty boxes; callers drop empty ones).
 pub fn build(boxes: &[Aabb]) -> Bvh {
     let start = Instant::now();
     if boxes.is_empty() {
         return Bvh::default();
     }
-    let centroids: Vec<Vec3> = boxes.iter().map(Aabb::centroid).collect();
-    let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
-    let tree = build_node(boxes, &centroids, &mut order, 0, 0);
+    let mut prims: Vec<Prim> = boxes
+        .iter()
+        .enumerate()
+        .map(|(i, b)| Prim {
+            min: b.min,
+            index: i as u32,
+            max: b.max,
+        })
+        .collect();
+    let mut extent = Extent::EMPTY;
+    for p in &prims {
+        extent.grow(p);
+    }
+    let tree = build_node(&mut prims, extent, 0, 0);
+    let order = prims.iter().map(|p| p.index).collect();
 
     let mut nodes = Vec::with_capacity(2 * boxes.len() / MAX_LEAF + 1);
     let mut stats = BvhStats::default();
@@ -140,22 +194,10 @@ pub fn build(boxes: &[Aabb]) -> Bvh {
     }
 }
 
-fn build_node(
-    boxes: &[Aabb],
-    centroids: &[Vec3],
-    order: &mut [u32],
-    first: usize,
-    depth: u32,
-) -> Tree {
-    let mut bounds = Aabb::EMPTY;
-    let mut centroid_bounds = Aabb::EMPTY;
-    for &i in order.iter() {
-        bounds = bounds.union(boxes[i as usize]);
-        centroid_bounds = centroid_bounds.grow(centroids[i as usize]);
-    }
-    let count = order.len();
+fn build_node(prims: &mut [Prim], extent: Extent, first: usize, depth: u32) -> Tree {
+    let count = prims.len();
     let leaf = Tree::Leaf {
-        bounds,
+        bounds: extent.bounds,
         first,
         count,
     };
@@ -163,35 +205,39 @@ fn build_node(
         return leaf;
     }
 
-    let mid = match best_split(boxes, centroids, order, &bounds, &centroid_bounds) {
-        Some((axis, split_bin, cost)) => {
-            if cost >= count as f32 * INTERSECTION_COST && count <= MAX_LEAF {
+    let (mid, left, right) = match best_split(prims, &extent) {
+        Some(split) => {
+            if split.cost >= count as f32 * INTERSECTION_COST && count <= MAX_LEAF {
                 return leaf;
             }
-            let lo = centroid_bounds.min[axis];
-            let scale = BINS as f32 / (centroid_bounds.max[axis] - lo);
-            partition(order, |i| {
-                bin_of(centroids[i as usize][axis], lo, scale) < split_bin
-            })
+            partition(prims, &extent, split.axis, split.bin)
         }
         // All centroids coincide: no split can separate them by position.
         None if count <= MAX_LEAF => return leaf,
-        None => count / 2,
+        None => {
+            let mid = count / 2;
+            let side = |part: &[Prim]| {
+                let mut e = Extent::EMPTY;
+                part.iter().for_each(|p| e.grow(p));
+                e
+            };
+            (mid, side(&prims[..mid]), side(&prims[mid..]))
+        }
     };
-    let (left_order, right_order) = order.split_at_mut(mid);
+    let (left_prims, right_prims) = prims.split_at_mut(mid);
     let (left, right) = if count > PARALLEL_THRESHOLD {
         rayon::join(
-            || build_node(boxes, centroids, left_order, first, depth + 1),
-            || build_node(boxes, centroids, right_order, first + mid, depth + 1),
+            || build_node(left_prims, left, first, depth + 1),
+            || build_node(right_prims, right, first + mid, depth + 1),
         )
     } else {
         (
-            build_node(boxes, centroids, left_order, first, depth + 1),
-            build_node(boxes, centroids, right_order, first + mid, depth + 1),
+            build_node(left_prims, left, first, depth + 1),
+            build_node(right_prims, right, first + mid, depth + 1),
         )
     };
     Tree::Interior {
-        bounds,
+        bounds: extent.bounds,
         children: Box::new([left, right]),
     }
 }
@@ -200,71 +246,161 @@ fn bin_of(c: f32, lo: f32, scale: f32) -> usize {
     (((c - lo) * scale) as usize).min(BINS - 1)
 }
 
-/// The cheapest (axis, first bin of the right side, SAH cost relative to this node's area).
-fn best_split(
-    boxes: &[Aabb],
-    centroids: &[Vec3],
-    order: &[u32],
-    bounds: &Aabb,
-    centroid_bounds: &Aabb,
-) -> Option<(usize, usize, f32)> {
-    let parent_area = bounds.area().max(f32::MIN_POSITIVE);
+/// The cheapest split found by the binned SAH sweep.
+struct Split {
+    axis: usize,
+    /// First bin of the right side.
+    bin: usize,
+    /// SAH cost relative to this node's area.
+    cost: f32,
+}
+
+/// Per axis and bin: the bounds and number of the primitives whose centroid falls there.
+/// SIMD vectors (Vec3A): filling these is most of the build's time.
+struct Bins {
+    min: [[Vec3A; BINS]; 3],
+    max: [[Vec3A; BINS]; 3],
+    count: [[u32; BINS]; 3],
+}
+
+impl Bins {
+    fn new() -> Bins {
+        Bins {
+            min: [[Vec3A::INFINITY; BINS]; 3],
+            max: [[Vec3A::NEG_INFINITY; BINS]; 3],
+            count: [[0; BINS]; 3],
+        }
+    }
+
+    /// Bins `prims` by centroid: bin = (c − lo)·scale, clamped to the last bin.
+    fn of(prims: &[Prim], lo: Vec3A, scale: Vec3A) -> Bins {
+        let mut bins = Bins::new();
+        for p in prims {
+            let (min, max) = (Vec3A::from(p.min), Vec3A::from(p.max));
+            let b = ((0.5 * (min + max) - lo) * scale)
+                .as_uvec3()
+                .min(glam::UVec3::splat(BINS as u32 - 1));
+            for axis in 0..3 {
+                let bin = b[axis] as usize;
+                bins.min[axis][bin] = bins.min[axis][bin].min(min);
+                bins.max[axis][bin] = bins.max[axis][bin].max(max);
+                bins.count[axis][bin] += 1;
+            }
+        }
+        bins
+    }
+
+    fn merge(mut self, o: Bins) -> Bins {
+        for axis in 0..3 {
+            for b in 0..BINS {
+                self.min[axis][b] = self.min[axis][b].min(o.min[axis][b]);
+                self.max[axis][b] = self.max[axis][b].max(o.max[axis][b]);
+                self.count[axis][b] += o.count[axis][b];
+            }
+        }
+        self
+    }
+}
+
+/// Bins every primitive on all three axes in one pass, then sweeps each axis.
+fn best_split(prims: &[Prim], extent: &Extent) -> Option<Split> {
+    let lo = extent.centroids.min;
+    let size = extent.centroids.max - lo;
+    // Axes with no (or a NaN) extent cannot split; their scale of 0 puts all in bin 0.
+    let usable = [0, 1, 2].map(|a| size[a].partial_cmp(&0.0) == Some(std::cmp::Ordering::Greater));
+    let scale = Vec3::from_array([0, 1, 2].map(|a| {
+        if usable[a] {
+            BINS as f32 / size[a]
+        } else {
+            0.0
+        }
+    }));
+    let (lo, scale) = (Vec3A::from(lo), Vec3A::from(scale));
+    // The top nodes are few but hold most primitives: bin them in parallel chunks, or the
+    // first levels would run on one thread while the others wait.
+    let bins = if prims.len() > PARALLEL_THRESHOLD {
+        use rayon::prelude::*;
+        prims
+            .par_chunks(PARALLEL_THRESHOLD)
+            .map(|chunk| Bins::of(chunk, lo, scale))
+            .reduce(Bins::new, Bins::merge)
+    } else {
+        Bins::of(prims, lo, scale)
+    };
+    let (bin_min, bin_max, bin_counts) = (&bins.min, &bins.max, &bins.count);
+
+    // Sweeps compare unnormalised costs (areas times counts); the best is divided by the
+    // parent's area once at the end.
     let mut best: Option<(usize, usize, f32)> = None;
-    #[allow(clippy::needless_range_loop)] // `axis` indexes vectors, not a slice
-    for axis in 0..3 {
-        let lo = centroid_bounds.min[axis];
-        let extent = centroid_bounds.max[axis] - lo;
-        // Also skips NaN extents.
-        if extent.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            continue;
-        }
-        let scale = BINS as f32 / extent;
-        let mut bin_bounds = [Aabb::EMPTY; BINS];
-        let mut bin_counts = [0usize; BINS];
-        for &i in order {
-            let b = bin_of(centroids[i as usize][axis], lo, scale);
-            bin_bounds[b] = bin_bounds[b].union(boxes[i as usize]);
-            bin_counts[b] += 1;
-        }
-        // Sweep from the right to get suffix areas and counts.
+    for axis in (0..3).filter(|&a| usable[a]) {
+        let (mins, maxs, counts) = (&bin_min[axis], &bin_max[axis], &bin_counts[axis]);
+        // Suffix areas and counts, from the right.
         let mut right_area = [0.0f32; BINS];
-        let mut right_count = [0usize; BINS];
-        let (mut acc, mut n) = (Aabb::EMPTY, 0);
+        let mut right_count = [0u32; BINS];
+        let (mut acc_min, mut acc_max, mut n) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY, 0);
         for b in (1..BINS).rev() {
-            acc = acc.union(bin_bounds[b]);
-            n += bin_counts[b];
-            right_area[b] = acc.area();
+            if counts[b] > 0 {
+                acc_min = acc_min.min(mins[b]);
+                acc_max = acc_max.max(maxs[b]);
+                n += counts[b];
+            }
+            right_area[b] = area_of(acc_min, acc_max);
             right_count[b] = n;
         }
-        let (mut acc, mut n) = (Aabb::EMPTY, 0);
+        let (mut acc_min, mut acc_max, mut n) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY, 0);
         for split in 1..BINS {
-            acc = acc.union(bin_bounds[split - 1]);
-            n += bin_counts[split - 1];
+            if counts[split - 1] > 0 {
+                acc_min = acc_min.min(mins[split - 1]);
+                acc_max = acc_max.max(maxs[split - 1]);
+                n += counts[split - 1];
+            }
             if n == 0 || right_count[split] == 0 {
                 continue;
             }
-            let cost = TRAVERSAL_COST
-                + INTERSECTION_COST
-                    * (acc.area() * n as f32 + right_area[split] * right_count[split] as f32)
-                    / parent_area;
+            let cost = area_of(acc_min, acc_max) * n as f32
+                + right_area[split] * right_count[split] as f32;
             if best.is_none_or(|(_, _, c)| cost < c) {
                 best = Some((axis, split, cost));
             }
         }
     }
-    best
+    let parent_area = extent.bounds.area().max(f32::MIN_POSITIVE);
+    best.map(|(axis, bin, cost)| Split {
+        axis,
+        bin,
+        cost: TRAVERSAL_COST + INTERSECTION_COST * cost / parent_area,
+    })
 }
 
-/// Stable-enough in-place partition; returns how many satisfy `left`.
-fn partition(order: &mut [u32], left: impl Fn(u32) -> bool) -> usize {
+/// Surface area of a non-empty box given by its corners.
+fn area_of(min: Vec3A, max: Vec3A) -> f32 {
+    let e = max - min;
+    2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+}
+
+/// In-place partition by bin (left: bins below `split_bin`); returns how many go left and
+/// the extents of both sides, gathered on the way.
+fn partition(
+    prims: &mut [Prim],
+    extent: &Extent,
+    axis: usize,
+    split_bin: usize,
+) -> (usize, Extent, Extent) {
+    let lo = extent.centroids.min[axis];
+    let scale = BINS as f32 / (extent.centroids.max[axis] - lo);
+    let (mut left, mut right) = (Extent::EMPTY, Extent::EMPTY);
     let mut mid = 0;
-    for i in 0..order.len() {
-        if left(order[i]) {
-            order.swap(i, mid);
+    for i in 0..prims.len() {
+        let p = prims[i];
+        if bin_of(p.centroid()[axis], lo, scale) < split_bin {
+            left.grow(&p);
+            prims.swap(i, mid);
             mid += 1;
+        } else {
+            right.grow(&p);
         }
     }
-    mid
+    (mid, left, right)
 }
 
 fn flatten(
