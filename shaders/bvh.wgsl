@@ -1,6 +1,12 @@
 // Stack-based BVH traversal (GpuBvhNode, depth-first, first child adjacent). Both children
 // are tested and the nearer one is visited first; the farther is pushed. Unbounded planes
 // are tested before the tree so their hit distance prunes it.
+//
+// "While-while" loops (Aila & Laine, HPG 2009): a ray descends interior nodes until it
+// stands at a leaf, and only then tests primitives. Lanes of one SIMD group (lavapipe runs
+// 8 invocations per 256-bit vector) then run the leaf code together instead of paying for
+// both branches on every step (it measured faster than one if/else loop: README,
+// Performance). Nodes are read field by field so only the words used are loaded.
 
 struct BvhNode {
     bounds_min: vec3f,
@@ -46,40 +52,45 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
     var sp = 0u;
     var index = 0u;
     loop {
-        let node = bvh_nodes[index];
-        if node.count > 0u {
-            for (var i = node.left_or_first; i < node.left_or_first + node.count; i++) {
-                if intersect_ref(prim_refs[i], ray, pre, t_min, &hit) && any_hit {
+        // Descend through interior nodes until this ray stands at a leaf.
+        var count = bvh_nodes[index].count;
+        loop {
+            if count > 0u {
+                break;
+            }
+            let left = index + 1u;
+            let right = bvh_nodes[index].left_or_first;
+            let t_left = node_entry(bvh_nodes[left], ray.origin, pre.inv_direction, t_min, hit.t);
+            let t_right = node_entry(bvh_nodes[right], ray.origin, pre.inv_direction, t_min, hit.t);
+            if t_left == F32_MAX && t_right == F32_MAX {
+                if sp == 0u {
                     return hit;
                 }
+                sp -= 1u;
+                index = stack[sp];
+            } else if t_right == F32_MAX {
+                index = left;
+            } else if t_left == F32_MAX {
+                index = right;
+            } else {
+                let left_first = t_left <= t_right;
+                index = select(right, left, left_first);
+                stack[sp] = select(left, right, left_first);
+                sp += 1u;
             }
-            if sp == 0u {
-                break;
-            }
-            sp -= 1u;
-            index = stack[sp];
-            continue;
+            count = bvh_nodes[index].count;
         }
-        let left = index + 1u;
-        let right = node.left_or_first;
-        let t_left = node_entry(bvh_nodes[left], ray.origin, pre.inv_direction, t_min, hit.t);
-        let t_right = node_entry(bvh_nodes[right], ray.origin, pre.inv_direction, t_min, hit.t);
-        if t_left == F32_MAX && t_right == F32_MAX {
-            if sp == 0u {
-                break;
+        let first = bvh_nodes[index].left_or_first;
+        for (var i = first; i < first + count; i++) {
+            if intersect_ref(prim_refs[i], ray, pre, t_min, &hit) && any_hit {
+                return hit;
             }
-            sp -= 1u;
-            index = stack[sp];
-        } else if t_right == F32_MAX {
-            index = left;
-        } else if t_left == F32_MAX {
-            index = right;
-        } else {
-            let left_first = t_left <= t_right;
-            index = select(right, left, left_first);
-            stack[sp] = select(left, right, left_first);
-            sp += 1u;
         }
+        if sp == 0u {
+            break;
+        }
+        sp -= 1u;
+        index = stack[sp];
     }
     return hit;
 }
