@@ -1,6 +1,14 @@
 // Stack-based BVH traversal (GpuBvhNode, depth-first, first child adjacent). Both children
 // are tested and the nearer one is visited first; the farther is pushed. Unbounded planes
-// are tested before the tree so their hit distance prunes it.
+// are tested before the tree so their hit distance prunes it. Mesh instances are leaves of
+// this top-level tree that hold a BLAS: the mesh's own tree, walked the same way with the
+// ray in the mesh's object space.
+//
+// "While-while" loops (Aila & Laine, HPG 2009): a ray descends interior nodes until it
+// stands at a leaf, and only then tests primitives. Lanes of one SIMD group (lavapipe runs
+// 8 invocations per 256-bit vector) then run the leaf code together instead of paying for
+// both branches on every step (it measured faster than one if/else loop: README,
+// Performance). Nodes are read field by field so only the words used are loaded.
 
 struct BvhNode {
     bounds_min: vec3f,
@@ -25,34 +33,41 @@ fn node_entry(node: BvhNode, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32
     return select(F32_MAX, t_near, t_near <= t_far);
 }
 
-// One step at an interior node: the nearer child that the ray enters is next, the farther
-// one (if entered too) is pushed; neither: the next node is popped (NONE: done).
-fn interior_step(index: u32, node: BvhNode, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
-    let left = index + 1u;
-    let right = node.left_or_first;
-    let t_left = node_entry(bvh_nodes[left], origin, inv_d, t_min, t_max);
-    let t_right = node_entry(bvh_nodes[right], origin, inv_d, t_min, t_max);
-    if t_left == F32_MAX && t_right == F32_MAX {
-        return pop_node(stack, sp);
-    }
-    if t_right == F32_MAX {
-        return left;
-    }
-    if t_left == F32_MAX {
-        return right;
-    }
-    let left_first = t_left <= t_right;
-    (*stack)[*sp] = select(left, right, left_first);
-    *sp += 1u;
-    return select(right, left, left_first);
-}
-
 fn pop_node(stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
     if *sp == 0u {
         return NONE;
     }
     *sp -= 1u;
     return (*stack)[*sp];
+}
+
+// From node `start`, descends through interior nodes (nearer child first, the farther one
+// pushed, popping where the ray enters neither) to the next leaf the ray enters; NONE when
+// the tree is done.
+fn descend_to_leaf(start: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
+    var index = start;
+    loop {
+        if index == NONE || bvh_nodes[index].count > 0u {
+            return index;
+        }
+        let left = index + 1u;
+        let right = bvh_nodes[index].left_or_first;
+        let t_left = node_entry(bvh_nodes[left], origin, inv_d, t_min, t_max);
+        let t_right = node_entry(bvh_nodes[right], origin, inv_d, t_min, t_max);
+        if t_left == F32_MAX && t_right == F32_MAX {
+            index = pop_node(stack, sp);
+        } else if t_right == F32_MAX {
+            index = left;
+        } else if t_left == F32_MAX {
+            index = right;
+        } else {
+            let left_first = t_left <= t_right;
+            index = select(right, left, left_first);
+            (*stack)[*sp] = select(left, right, left_first);
+            *sp += 1u;
+        }
+    }
+    return NONE;
 }
 
 //#if instances
@@ -77,26 +92,23 @@ fn intersect_instance(index: u32, world_ray: Ray, t_min: f32, hit: ptr<function,
     var found = false;
     var stack: array<u32, BVH_STACK_SIZE>;
     var sp = 0u;
-    var node_index = inst.root;
+    var node = inst.root;
     loop {
-        let node = bvh_nodes[node_index];
-        if node.count > 0u {
-            for (var i = node.left_or_first; i < node.left_or_first + node.count; i++) {
-                if intersect_triangle(prim_refs[i], tri_ray, t_min, hit) {
-                    (*hit).instance = index;
-                    found = true;
-                    if any_hit {
-                        return true;
-                    }
-                }
-            }
-            node_index = pop_node(&stack, &sp);
-        } else {
-            node_index = interior_step(node_index, node, ray.origin, inv_d, t_min, (*hit).t, &stack, &sp);
-        }
-        if node_index == NONE {
+        node = descend_to_leaf(node, ray.origin, inv_d, t_min, (*hit).t, &stack, &sp);
+        if node == NONE {
             break;
         }
+        let first = bvh_nodes[node].left_or_first;
+        for (var i = first; i < first + bvh_nodes[node].count; i++) {
+            if intersect_triangle(prim_refs[i], tri_ray, t_min, hit) {
+                (*hit).instance = index;
+                found = true;
+                if any_hit {
+                    return true;
+                }
+            }
+        }
+        node = pop_node(&stack, &sp);
     }
     return found;
 }
@@ -148,20 +160,17 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
     var sp = 0u;
     var index = 0u;
     loop {
-        let node = bvh_nodes[index];
-        if node.count > 0u {
-            for (var i = node.left_or_first; i < node.left_or_first + node.count; i++) {
-                if intersect_ref(prim_refs[i], ray, pre, t_min, &hit, any_hit) && any_hit {
-                    return hit;
-                }
-            }
-            index = pop_node(&stack, &sp);
-        } else {
-            index = interior_step(index, node, ray.origin, pre.inv_direction, t_min, hit.t, &stack, &sp);
-        }
+        index = descend_to_leaf(index, ray.origin, pre.inv_direction, t_min, hit.t, &stack, &sp);
         if index == NONE {
             break;
         }
+        let first = bvh_nodes[index].left_or_first;
+        for (var i = first; i < first + bvh_nodes[index].count; i++) {
+            if intersect_ref(prim_refs[i], ray, pre, t_min, &hit, any_hit) && any_hit {
+                return hit;
+            }
+        }
+        index = pop_node(&stack, &sp);
     }
     return hit;
 }
