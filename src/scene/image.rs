@@ -24,6 +24,8 @@ pub enum ColorSpace {
 pub struct Image {
     pub path: PathBuf,
     pub color_space: ColorSpace,
+    /// The `max_size` it was loaded with.
+    pub max_size: Option<u32>,
     /// (width, height, RGBA8 texels row by row, top row first) per level.
     pub levels: Vec<MipLevel>,
 }
@@ -73,6 +75,7 @@ impl Image {
         Ok(Image {
             path: path.to_path_buf(),
             color_space,
+            max_size,
             levels,
         })
     }

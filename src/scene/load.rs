@@ -644,11 +644,8 @@ impl Ctx<'_> {
     ) -> Result<usize> {
         let path = self.base_dir.join(file.get_ref());
         let mut images = self.images.borrow_mut();
-        let limit_of = |img: &Image| img.levels[0].width.max(img.levels[0].height);
         if let Some(i) = images.iter().position(|img| {
-            img.path == path
-                && img.color_space == color_space
-                && max_size.is_none_or(|m| limit_of(img) <= m)
+            img.path == path && img.color_space == color_space && img.max_size == max_size
         }) {
             return Ok(i);
         }

@@ -376,3 +376,28 @@ fn normal_map_tilts_towards_its_tangent() {
     // Flat: both cos = 0.24. Tilted 30° towards +x: 0.66 from +x, about 0 from -x.
     assert!(plus > 2.0 * minus + 0.1, "+x {plus:.3}, -x {minus:.3}");
 }
+
+/// One file read with and without a size limit is two images; read twice alike, one.
+#[test]
+fn each_image_is_decoded_once_per_colour_space_and_size_limit() {
+    let dir = scratch("cache");
+    write_test_image(&dir.join("colours.png"));
+    let texture = |name: &str, extra: &str| {
+        format!("[materials.{name}.texture]\ntype = \"image\"\nfile = \"colours.png\"\n{extra}\n")
+    };
+    // The limited one first: a full-size request must not take it.
+    let text = [
+        texture("a", "max_size = 4"),
+        texture("b", ""),
+        texture("c", "max_size = 4"),
+        texture("d", ""),
+    ]
+    .concat();
+    let scene = parse_in(&dir, &text);
+    let sides: Vec<_> = scene
+        .images
+        .iter()
+        .map(|i| (i.levels[0].width, i.levels[0].height))
+        .collect();
+    assert_eq!(sides, [(4, 2), (16, 8)]);
+}
