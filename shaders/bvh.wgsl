@@ -128,8 +128,7 @@ fn instanced_surface(object: Surface, inst: Instance) -> Surface {
     s.ns = affine_normal(inst.object_from_world, object.ns);
     s.solid_in_render_space = false;
 //#if anisotropic
-    let around = cross(vec3f(0.0, 1.0, 0.0), s.ng);
-    s.tangent = select(vec3f(1.0, 0.0, 0.0), normalize(around), dot(around, around) > 1e-12);
+    s.tangent = lathe_tangent(s.ng);
 //#endif
 //#if image_textures
     s.dp_du = affine_vector(m, object.dp_du);

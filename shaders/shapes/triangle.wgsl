@@ -131,9 +131,7 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
     s.solid_in_render_space = true;
     s.ng = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
 //#if anisotropic
-    // Ward's tangents on meshes run around the world y axis, as on a lathe.
-    let around = cross(vec3f(0.0, 1.0, 0.0), s.ng);
-    s.tangent = select(vec3f(1.0, 0.0, 0.0), normalize(around), dot(around, around) > 1e-12);
+    s.tangent = lathe_tangent(s.ng);
 //#endif
     s.ns = s.ng;
 //#if vertex_normals
@@ -173,3 +171,11 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
     s.material = tri.material;
     return s;
 }
+
+//#if anisotropic
+// Ward's tangents on meshes run around the world y axis, as on a lathe.
+fn lathe_tangent(n: vec3f) -> vec3f {
+    let around = cross(vec3f(0.0, 1.0, 0.0), n);
+    return select(vec3f(1.0, 0.0, 0.0), normalize(around), dot(around, around) > 1e-12);
+}
+//#endif

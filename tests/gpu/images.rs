@@ -2,7 +2,7 @@
 //! OBJ texture coordinates), mip filtering from the ray cone against a supersampled
 //! reference, and normal maps that change shading but never geometry.
 
-use crate::{gpu, render_exact};
+use crate::{gpu, pixel_centre_ray, render_exact};
 use glam::{DVec3, Vec2, Vec3};
 use prism::Prepared;
 use prism::gpu::layout::GpuRay;
@@ -54,12 +54,7 @@ fn top_down(material: &str, object: &str) -> String {
 
 /// The world point under pixel (x, y) of `top_down`'s camera, in f64.
 fn ground_point(scene: &prism::scene::Scene, x: u32, y: u32) -> DVec3 {
-    let (right, up, forward) = scene.camera.basis();
-    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
-    let eye = scene.camera.position + scene.render_origin;
-    let sx = (2.0 * (x as f64 + 0.5) / SIZE as f64 - 1.0) * tan;
-    let sy = (1.0 - 2.0 * (y as f64 + 0.5) / SIZE as f64) * tan;
-    let d = (forward + sx * right + sy * up).normalize();
+    let (eye, d) = pixel_centre_ray(scene, SIZE, x, y);
     eye + d * (-eye.y / d.y)
 }
 
@@ -305,21 +300,13 @@ fn normal_map_changes_shading_but_not_geometry() {
         "only {changed} pixels shade differently"
     );
     // Same rays, same hits: depth and silhouette are the geometry's alone.
-    let (right, up, forward) = mapped.camera.basis();
-    let tan = (mapped.camera.fov_y_deg.to_radians() / 2.0).tan();
-    let eye = mapped.camera.position + mapped.render_origin;
     let rays: Vec<GpuRay> = (0..SIZE * SIZE)
         .map(|i| {
-            let (x, y) = ((i % SIZE) as f64, (i / SIZE) as f64);
-            let sx = (2.0 * (x + 0.5) / SIZE as f64 - 1.0) * tan;
-            let sy = (1.0 - 2.0 * (y + 0.5) / SIZE as f64) * tan;
+            let (eye, d) = pixel_centre_ray(&mapped, SIZE, i % SIZE, i / SIZE);
             GpuRay {
                 origin: eye.as_vec3().to_array(),
                 t_min: 0.0,
-                direction: (forward + sx * right + sy * up)
-                    .normalize()
-                    .as_vec3()
-                    .to_array(),
+                direction: d.as_vec3().to_array(),
                 t_max: f32::MAX,
             }
         })

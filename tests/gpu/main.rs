@@ -40,6 +40,23 @@ pub fn gpu() -> Option<&'static Gpu> {
     .as_ref()
 }
 
+/// The world-space ray (origin, unit direction) through the centre of pixel (x, y) of a
+/// square `size`×`size` render of `scene`'s pinhole camera, in f64: the ray `render_exact`
+/// samples there, for tests to follow on the CPU.
+pub fn pixel_centre_ray(
+    scene: &prism::scene::Scene,
+    size: u32,
+    x: u32,
+    y: u32,
+) -> (glam::DVec3, glam::DVec3) {
+    let (right, up, forward) = scene.camera.basis();
+    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
+    let sx = (2.0 * (x as f64 + 0.5) / size as f64 - 1.0) * tan;
+    let sy = (1.0 - 2.0 * (y as f64 + 0.5) / size as f64) * tan;
+    let eye = scene.camera.position + scene.render_origin;
+    (eye, (forward + sx * right + sy * up).normalize())
+}
+
 /// One sample per pixel through the pixel centre: every pixel is exactly the radiance of
 /// one known ray, so tests can compare pixels with formulas and with each other.
 pub fn render_exact(scene: &prism::scene::Scene, size: u32) -> Option<prism::render::Accumulation> {

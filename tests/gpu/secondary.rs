@@ -3,7 +3,7 @@
 //! ray tree's bookkeeping (depth 0, Fresnel weights, IOR 1, a full stack).
 
 use crate::common::*;
-use crate::gpu;
+use crate::{gpu, pixel_centre_ray};
 use glam::DVec3;
 use prism::Prepared;
 use prism::gpu::flatten::{FrameSettings, scene_info};
@@ -153,8 +153,6 @@ fn mirror_sphere_reflection_matches_f64_cpu_rays() {
         .render(gpu, &RenderOptions::from_scene(&scene), &mut |_, _| {})
         .unwrap()
         .mean();
-    let (right, up, forward) = scene.camera.basis();
-    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
     // What a ray sees with ambient light 1: the material's ambient colour, or the background.
     let seen = |o: DVec3, d: DVec3| -> Option<(DVec3, prism::reference::RefHit)> {
         oracle
@@ -168,11 +166,8 @@ fn mirror_sphere_reflection_matches_f64_cpu_rays() {
     let (mut checked, mut mirrored, mut mismatched) = (0, 0, 0);
     for y in 0..48 {
         for x in 0..48 {
-            let sx = (2.0 * (x as f64 + 0.5) / 48.0 - 1.0) * tan;
-            let sy = (1.0 - 2.0 * (y as f64 + 0.5) / 48.0) * tan;
-            let d = (forward + sx * right + sy * up).normalize();
             // The oracle takes world-space rays; the scene's camera is in render space.
-            let o = scene.camera.position + scene.render_origin;
+            let (o, d) = pixel_centre_ray(&scene, 48, x, y);
             let expected = match seen(o, d) {
                 None => background,
                 Some((colour, hit)) if hit.prim != 0 => colour,
@@ -183,7 +178,7 @@ fn mirror_sphere_reflection_matches_f64_cpu_rays() {
                     seen(p, r).map_or(background, |(c, _)| c)
                 }
             };
-            let got = image[y * 48 + x];
+            let got = image[(y * 48 + x) as usize];
             checked += 1;
             if (0..3).any(|c| (got[c] as f64 - expected[c]).abs() > 1e-5) {
                 mismatched += 1;

@@ -2,7 +2,7 @@
 //! straight from above under ambient light 1 shows exactly its texture colour, so each
 //! pixel can be checked against the CPU pattern at the pixel's hit point.
 
-use crate::{gpu, render_exact};
+use crate::{gpu, pixel_centre_ray, render_exact};
 use glam::{Vec2, Vec3};
 use prism::Prepared;
 
@@ -46,15 +46,10 @@ fn compare(texture: &str) -> Option<(f64, f64)> {
     let t = material.texture.clone().unwrap();
     let image = render_exact(&scene, SIZE)?.mean();
     let noise = prism::noise::Noise::default();
-    let (right, up, forward) = scene.camera.basis();
-    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
-    let eye = scene.camera.position + scene.render_origin;
     let (mut wrong, mut varied) = (0, 0);
     for y in 0..SIZE {
         for x in 0..SIZE {
-            let sx = (2.0 * (x as f64 + 0.5) / SIZE as f64 - 1.0) * tan;
-            let sy = (1.0 - 2.0 * (y as f64 + 0.5) / SIZE as f64) * tan;
-            let d = (forward + sx * right + sy * up).normalize();
+            let (eye, d) = pixel_centre_ray(&scene, SIZE, x, y);
             let p = eye + d * (-eye.y / d.y);
             // The default plane's object space is world space (its frame is the identity),
             // and its uv is the object-space (x, z).
@@ -202,16 +197,11 @@ fn ward_highlight_matches_the_formula_and_follows_the_tangent() {
     );
     let scene = parse(&text);
     let image = render_exact(&scene, SIZE).unwrap().mean();
-    let (right, up, forward) = scene.camera.basis();
-    let tan = (scene.camera.fov_y_deg.to_radians() / 2.0).tan();
-    let eye = glam::DVec3::new(0.0, 2.0, 0.0);
     let mut worst = 0.0f64;
     let (mut along, mut across) = (0.0, 0.0);
     for y in 0..SIZE {
         for x in 0..SIZE {
-            let sx = (2.0 * (x as f64 + 0.5) / SIZE as f64 - 1.0) * tan;
-            let sy = (1.0 - 2.0 * (y as f64 + 0.5) / SIZE as f64) * tan;
-            let d = (forward + sx * right + sy * up).normalize();
+            let (eye, d) = pixel_centre_ray(&scene, SIZE, x, y);
             let p = eye + d * (-eye.y / d.y);
             let l = (eye - p).normalize();
             let n = glam::DVec3::Y;
