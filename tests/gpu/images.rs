@@ -388,3 +388,65 @@ fn each_image_is_decoded_once_per_colour_space_and_size_limit() {
         .collect();
     assert_eq!(sides, [(4, 2), (16, 8)]);
 }
+
+/// A specular map replaces the specular colour: a white map renders as specular 1, a black
+/// one as specular 0, and the highlight between them is really there.
+#[test]
+fn specular_map_replaces_the_specular_colour() {
+    let dir = scratch("specular");
+    for (name, v) in [("white.png", 255), ("black.png", 0)] {
+        image::RgbImage::from_pixel(4, 4, image::Rgb([v; 3]))
+            .save(dir.join(name))
+            .unwrap();
+    }
+    let render = |material: &str| {
+        let text = format!(
+            r#"
+            [camera]
+            position = [0, 3, 0]
+            look_at = [0, 0, 0]
+            up = [0, 0, -1]
+            fov_deg = 40
+            [materials.t]
+            diffuse = [0.2, 0.2, 0.2]
+            shininess = 30
+            {material}
+            [[objects]]
+            type = "plane"
+            material = "t"
+            [[lights]]
+            type = "point"
+            position = [0, 3, 0]
+            "#
+        );
+        render_exact(&parse_in(&dir, &text), 16).map(|a| a.mean())
+    };
+    let map = |file: &str| {
+        format!(
+            "specular = [0.3, 0.3, 0.3]\n[materials.t.specular_map]\ntype = \"image\"\nfile = \"{file}\""
+        )
+    };
+    let (Some(white), Some(black)) = (render(&map("white.png")), render(&map("black.png"))) else {
+        return;
+    };
+    let one = render("specular = [1, 1, 1]").unwrap();
+    let zero = render("specular = [0, 0, 0]").unwrap();
+    let worst = |a: &[[f32; 3]], b: &[[f32; 3]]| {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max)
+    };
+    assert!(
+        worst(&white, &one) < 1e-5,
+        "white map vs specular 1: {}",
+        worst(&white, &one)
+    );
+    assert!(
+        worst(&black, &zero) < 1e-5,
+        "black map vs specular 0: {}",
+        worst(&black, &zero)
+    );
+    assert!(worst(&one, &zero) > 0.3, "no highlight to replace");
+}
