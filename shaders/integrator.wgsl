@@ -3,18 +3,6 @@
 // into dispatches. Direct lighting: ambient + Phong from each light, its visibility from
 // one hard shadow ray or N soft-shadow rays.
 
-struct Dispatch {
-    tile_origin: vec2u,
-    tile_size: vec2u,
-    sample_begin: u32,
-    sample_count: u32,
-    _pad: vec2u,
-}
-
-@group(0) @binding(1) var<storage, read> dispatch: Dispatch;
-// Per pixel: (sum of r, g, b, sample count) and (sum of r^2, g^2, b^2, unused).
-@group(0) @binding(2) var<storage, read_write> accum_sum: array<vec4f>;
-@group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;
 // (low, high) u32 pairs: camera, shadow and secondary rays, NaN/Inf samples, pruned and
 // dropped branches; then the largest branch weight and leaf-weight sum as f32 bits.
 @group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>, COUNTER_WORDS>;
@@ -74,7 +62,7 @@ fn shading_surface(ray: Ray, hit: Hit, cone_width: f32) -> Surface {
     return s;
 }
 
-fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
+fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
 //#if textures
     let m = textured(materials[s.material], s);
 //#else
@@ -87,6 +75,8 @@ fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<funct
     let ns = s.ns * flip;
     var c = scene_info.ambient * m.ambient;
 //#if point_lights
+    // One dimension pair per light at every shaded point, used or not.
+    let first_pair = take_pairs(state, scene_info.light_count);
     let origin = offset_ray_origin(s.p, s.error, ng);
     for (var i = 0u; i < scene_info.light_count; i++) {
         let light = lights[i];
@@ -105,7 +95,7 @@ fn direct_light(s: Surface, ray: Ray, rng: ptr<function, Rng>, counts: ptr<funct
             }
         }
 //#endif
-        let visible = light_visibility(light, origin, l, distance, rng, counts);
+        let visible = light_visibility(light, origin, l, distance, *state, first_pair + i, counts);
         if max3(visible) <= 0.0 {
             continue;
         }
@@ -223,7 +213,7 @@ fn push_branch(stack: ptr<function, array<PendingRay, RAY_STACK_SIZE>>, sp: ptr<
 // Whitted ray tree, iteratively: a node adds alpha * local light and pushes its reflected
 // and transmitted rays; a node at max_depth adds its full local light instead (so depth 0
 // is exactly the direct-lighting render).
-fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
+fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
     var stack: array<PendingRay, RAY_STACK_SIZE>;
     var start: Media;
     if scene_info.camera_medium != NONE {
@@ -261,7 +251,7 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
         let cone = pending_cone(r);
         let s = shading_surface(r.ray, hit, cone.width + cone.spread * hit.t);
         let m = materials[s.material];
-        let local = direct_light(s, r.ray, rng, counts);
+        let local = direct_light(s, r.ray, state, counts);
         if r.depth >= scene_info.max_depth {
             color += w * local;
             weight_sum += max3(w);
@@ -328,55 +318,43 @@ fn radiance(camera: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCount
     return color;
 }
 //#else
-fn radiance(ray: Ray, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
+fn radiance(ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
     (*counts).n[COUNT_CAMERA] += 1u;
     let hit = traverse(ray, 0.0, F32_MAX, false);
     if hit.prim == NONE {
         return scene_info.background;
     }
-    return direct_light(shading_surface(ray, hit, camera_cone().spread * hit.t), ray, rng, counts);
+    return direct_light(shading_surface(ray, hit, camera_cone().spread * hit.t), ray, state, counts);
 }
 //#endif
 
-//#if sampler_adaptive
-// The adaptive sampler's stopping rule: the standard error of the pixel mean, in its
-// noisiest channel, is at most the threshold (after the minimum sample count).
-fn adaptive_done(sum: vec4f, sq: vec4f) -> bool {
-    let n = sum.w;
-    if scene_info.pixel_sampler != SAMPLER_ADAPTIVE || n < f32(scene_info.adaptive_min_spp) {
-        return false;
-    }
-    let variance = max(sq.xyz - sum.xyz * sum.xyz / n, vec3f(0.0)) / (n - 1.0);
-    let standard_error = sqrt(max(max(variance.x, variance.y), variance.z) / n);
-    return standard_error <= scene_info.adaptive_threshold;
-}
-//#endif
-
-fn render_pixel(pixel: vec2u, counts: ptr<function, RayCounts>) {
+// Adds samples `first .. first + count` (capped at the render's spp) to `pixel`.
+fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayCounts>) {
     let index = pixel.y * scene_info.width + pixel.x;
     var sum = accum_sum[index];
     var sq = accum_sq[index];
-    for (var k = 0u; k < dispatch.sample_count; k++) {
-//#if sampler_adaptive
-        if adaptive_done(sum, sq) {
-            break;
-        }
-//#endif
-        let sample_index = dispatch.sample_begin + k;
-        var rng = rng_new(pixel, sample_index, scene_info.seed);
-        let u = rng_next4(&rng);
-        let film = vec2f(pixel) + pixel_sample(pixel, sample_index, u.xy);
-        let c = radiance(camera_ray(film, u.zw), &rng, counts);
+    var odd = accum_odd[index];
+    let end = min(first + count, scene_info.spp);
+    for (var sample_index = first; sample_index < end; sample_index++) {
+        var state = sample_state(pixel, sample_index);
+        let film = vec2f(pixel) + pixel_sample(&state);
+        let lens = next_2d(&state);
+        let c = radiance(camera_ray(film, lens), &state, counts);
+        sq.w += 1.0;
         // A NaN or Inf sample is dropped and counted, never averaged into the image.
         if is_finite3(c) && is_finite3(c * c) {
             sum += vec4f(c, 1.0);
             sq += vec4f(c * c, 0.0);
+            if (sample_index & 1u) != 0u {
+                odd += vec4f(c, 1.0);
+            }
         } else {
             (*counts).n[COUNT_NAN] += 1u;
         }
     }
     accum_sum[index] = sum;
     accum_sq[index] = sq;
+    accum_odd[index] = odd;
 }
 
 // 64-bit counters from u32 atomics: carry into the high word when the low word wraps.
@@ -387,12 +365,32 @@ fn add_counter(slot: u32, amount: u32) {
     }
 }
 
+// The pixel this invocation renders and its first sample, or false past the tile or list.
+fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u>, first: ptr<function, u32>) -> bool {
+//#if sampler_adaptive
+    if dispatch.list_count > 0u {
+        let k = group * 64u + local;
+        if k >= dispatch.list_count {
+            return false;
+        }
+        let index = active_pixels[dispatch.list_begin + k];
+        *pixel = vec2u(index % scene_info.width, index / scene_info.width);
+        *first = u32(accum_sq[index].w);
+        return true;
+    }
+//#endif
+    *pixel = dispatch.tile_origin + gid;
+    *first = dispatch.sample_begin;
+    return all(gid < dispatch.tile_size) && (*pixel).x < scene_info.width && (*pixel).y < scene_info.height;
+}
+
 @compute @workgroup_size(8, 8, 1)
-fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_index) local: u32) {
+fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) local: u32) {
     var counts: RayCounts;
-    let pixel = dispatch.tile_origin + gid.xy;
-    if all(gid.xy < dispatch.tile_size) && pixel.x < scene_info.width && pixel.y < scene_info.height {
-        render_pixel(pixel, &counts);
+    var pixel: vec2u;
+    var first: u32;
+    if dispatch_pixel(gid.xy, group.x, local, &pixel, &first) {
+        render_pixel(pixel, first, dispatch.sample_count, &counts);
         if counts.n[COUNT_NAN] != 0u {
             atomicMax(&counters[2u * COUNTS + 2u], 0xffffffffu - (pixel.y * scene_info.width + pixel.x));
         }

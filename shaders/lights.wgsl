@@ -1,7 +1,9 @@
 // Point, sphere and spot lights (GpuLight). Ambient light is a constant in SceneInfo.
 // A sphere light is seen as its cross-section disk facing the shading point: N shadow rays
 // go to stratified points of that disk and the light is scaled by unblocked / fired (the
-// lecture's soft-shadow model); radius 0 is exactly a point light's hard shadow.
+// lecture's soft-shadow model); radius 0 is exactly a point light's hard shadow. With
+// `sampling = "solid_angle"` the rays go in uniform directions of the cone the sphere
+// subtends instead, and the light is scaled by the unblocked share of that solid angle.
 
 struct Light {
     position: vec3f,
@@ -77,10 +79,13 @@ fn shadow_transmittance(origin: vec3f, dir: vec3f, distance: f32) -> vec3f {
 }
 
 // Fraction of the light seen from `origin`, per channel (1 or 0 for an opaque hard shadow).
-fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: ptr<function, Rng>, counts: ptr<function, RayCounts>) -> vec3f {
+// The N shadow rays of a camera sample with sequence index j take points j·N … j·N + N − 1
+// of the light's dimension pair `pair`, so all of a pixel's shadow rays to this light are
+// stratified together; the lecture's samplers instead jitter N strata of the disk per test.
+fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, state: SampleState, pair: u32, counts: ptr<function, RayCounts>) -> vec3f {
 //#if soft_shadows
     if light.radius > 0.0 {
-        // Orthonormal basis of the disk facing the shading point (Duff et al., JCGT 6(1) 2017).
+        // Orthonormal basis of the plane facing the shading point (Duff et al., JCGT 6(1) 2017).
         let s = select(-1.0, 1.0, l.z >= 0.0);
         let a = -1.0 / (s + l.z);
         let b = l.x * l.y * a;
@@ -88,20 +93,44 @@ fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, rng: p
         let t2 = vec3f(b, s + l.y * l.y * a, -l.y);
         let nx = light.strata_x;
         let ny = light.shadow_rays / nx;
+        let first = state.index * light.shadow_rays;
+//#if solid_angle_lights
+        // Uniform directions in the cone the sphere subtends (pbrt-v4's Sphere::Sample);
+        // inside the sphere, or nearly so, the disk is used.
+        let sin2_max = light.radius * light.radius / (distance * distance);
+        let cone = (light.flags & LIGHT_SOLID_ANGLE) != 0u && sin2_max < 0.999;
+        // 1 − cos θmax, by its Taylor form below 1.5° where the difference cancels.
+        let one_minus_cos_max = select(1.0 - sqrt(1.0 - sin2_max), 0.5 * sin2_max, sin2_max < 0.00068523);
+//#endif
         var seen = vec3f(0.0);
-        var u = vec4f(0.0);
         for (var i = 0u; i < light.shadow_rays; i++) {
-            if (i & 1u) == 0u {
-                u = rng_next4(rng);
+            var u = sample_point(state, pair, first + i);
+            if !uses_sequence() {
+                u = (vec2f(f32(i % nx), f32(i / nx)) + u) / vec2f(f32(nx), f32(ny));
             }
-            let jitter = select(u.zw, u.xy, (i & 1u) == 0u);
-            let cell = vec2f(f32(i % nx), f32(i / nx));
-            let d = light.radius * concentric_disk((cell + jitter) / vec2f(f32(nx), f32(ny)));
-            let target_point = light.position + d.x * t1 + d.y * t2;
-            let to_target = target_point - origin;
-            let reach = length(to_target);
+            var dir: vec3f;
+            var reach: f32;
+//#if solid_angle_lights
+            if cone {
+                let one_minus_cos = u.x * one_minus_cos_max;
+                let cos_theta = 1.0 - one_minus_cos;
+                let sin_theta = sqrt(max(one_minus_cos * (2.0 - one_minus_cos), 0.0));
+                let phi = 6.2831853 * u.y;
+                dir = cos_theta * l + sin_theta * (cos(phi) * t1 + sin(phi) * t2);
+                // The near side of the sphere along dir; the shadow ray stops there.
+                let chord = sqrt(max(light.radius * light.radius - distance * distance * sin_theta * sin_theta, 0.0));
+                reach = max(distance * cos_theta - chord, 0.0);
+                (*counts).n[COUNT_SHADOW] += 1u;
+                seen += shadow_transmittance(origin, dir, reach);
+                continue;
+            }
+//#endif
+            let d = light.radius * concentric_disk(u);
+            let to_target = light.position + d.x * t1 + d.y * t2 - origin;
+            reach = length(to_target);
+            dir = to_target / reach;
             (*counts).n[COUNT_SHADOW] += 1u;
-            seen += shadow_transmittance(origin, to_target / reach, reach);
+            seen += shadow_transmittance(origin, dir, reach);
         }
         return seen / f32(light.shadow_rays);
     }

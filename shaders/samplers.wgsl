@@ -1,13 +1,94 @@
-// Where a sample falls in its pixel (the sampler), how the reconstruction filter spreads
-// it (importance-sampled filters: each sample keeps weight 1), and points on a unit disk
-// for the lens. Only the branches of the scene's sampler and filter are compiled in; the
-// code tested at run time is the one in SceneInfo, so the full shader can serve any scene.
+// Where a sample falls in its pixel (the sampler), the random numbers of every later
+// dimension (lens, shadow rays), how the reconstruction filter spreads a sample
+// (importance-sampled filters: each sample keeps weight 1), and points on a unit disk for
+// the lens. Only the branches of the scene's sampler and filter are compiled in; the code
+// tested at run time is the one in SceneInfo, so the full shader can serve any scene.
 
 //#if sampler_poisson
 @group(0) @binding(8) var<storage, read> poisson_points: array<vec2f>;
 //#endif
 
-// A point in [0, 1)^2 for sample `k` of `pixel`; `u` are two fresh uniform numbers.
+// One camera sample's source of numbers, handed out one 2D dimension pair at a time.
+// With the sequence samplers (sobol, adaptive) samples alternate between two replicates,
+// independently scrambled copies of the pixel's sequence: the spread between their means
+// is an unbiased estimate of the error that stratification leaves (randomised QMC).
+struct SampleState {
+    pixel: vec2u,
+    // The camera sample's index among all of the pixel's samples.
+    sample_index: u32,
+    // Its index within its replicate's sequence, and that replicate (0 or 1).
+    index: u32,
+    replicate: u32,
+    // The next unused dimension pair.
+    next_pair: u32,
+}
+
+fn uses_sequence() -> bool {
+    return scene_info.pixel_sampler == SAMPLER_SOBOL || scene_info.pixel_sampler == SAMPLER_ADAPTIVE;
+}
+
+fn sample_state(pixel: vec2u, sample_index: u32) -> SampleState {
+    if uses_sequence() {
+        return SampleState(pixel, sample_index, sample_index >> 1u, sample_index & 1u, 0u);
+    }
+    return SampleState(pixel, sample_index, sample_index, 0u, 0u);
+}
+
+// Reserves `n` dimension pairs and returns the first. Callers that may skip a pair (a
+// light facing away) still reserve it, so every later dimension keeps its number.
+fn take_pairs(s: ptr<function, SampleState>, n: u32) -> u32 {
+    let first = (*s).next_pair;
+    (*s).next_pair += n;
+    return first;
+}
+
+// Point `index` of dimension pair `pair`, in [0, 1)^2: a point of the scrambled Sobol'
+// sequence, or with the other samplers two independent uniform numbers (pcg4d of the
+// pixel, seed, index and pair; the top 24 bits, since dividing a full u32 could round to 1).
+fn sample_point(s: SampleState, pair: u32, index: u32) -> vec2f {
+//#if sampler_sobol || sampler_adaptive
+    if uses_sequence() {
+        let seeds = pcg4d(vec4u(s.pixel, scene_info.seed ^ (s.replicate * 0x9e3779b9u), pair)).xyz;
+        return sobol_point(index, seeds);
+    }
+//#endif
+    let seed_hash = pcg4d(vec4u(scene_info.seed, 0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u)).x;
+    let bits = pcg4d(vec4u(s.pixel.x ^ seed_hash, s.pixel.y, index, pair));
+    return vec2f(bits.xy >> vec2u(8u)) * (1.0 / 16777216.0);
+}
+
+// The next dimension pair of this sample.
+fn next_2d(s: ptr<function, SampleState>) -> vec2f {
+    return sample_point(*s, take_pairs(s, 1u), (*s).index);
+}
+
+// A bijection of [0, n) chosen by `seed`: a permutation of the next power of two built
+// from steps that are each invertible modulo it (xor, odd multiplies, xor-shifts),
+// applied again until the value falls below n ("cycle walking", which keeps a bijection).
+fn permute_index(i: u32, n: u32, seed: u32) -> u32 {
+    var mask = n - 1u;
+    mask |= mask >> 1u;
+    mask |= mask >> 2u;
+    mask |= mask >> 4u;
+    mask |= mask >> 8u;
+    mask |= mask >> 16u;
+    var x = i;
+    loop {
+        x = (x ^ seed) & mask;
+        x = (x * 0x9e3779b1u + (seed >> 9u)) & mask;
+        x ^= x >> 3u;
+        x = (x * 0x85ebca6bu) & mask;
+        x ^= x >> 5u;
+        x = (x * 0xc2b2ae35u + (seed >> 19u)) & mask;
+        x ^= x >> 2u;
+        if x < n {
+            break;
+        }
+    }
+    return x;
+}
+
+// A point in [0, 1)^2 for sample `k` of `pixel`; `u` are the sample's first two numbers.
 fn pattern_point(pixel: vec2u, k: u32, u: vec2f) -> vec2f {
     var p = u;
 //#if sampler_center
@@ -24,7 +105,11 @@ fn pattern_point(pixel: vec2u, k: u32, u: vec2f) -> vec2f {
 //#endif
 //#if sampler_jittered
     if scene_info.pixel_sampler == SAMPLER_JITTERED {
-        let s = k % (scene_info.strata_x * scene_info.strata_y);
+        // Strata are visited in an order of their own for each pixel and block, so a render
+        // that stops early has an unbiased (if less even) set of strata, not the first rows.
+        let strata = scene_info.strata_x * scene_info.strata_y;
+        let order = pcg4d(vec4u(pixel, scene_info.seed, 0x4a495454u + k / strata)).x;
+        let s = permute_index(k % strata, strata, order);
         let cell = vec2f(f32(s % scene_info.strata_x), f32(s / scene_info.strata_x));
         p = (cell + u) / vec2f(f32(scene_info.strata_x), f32(scene_info.strata_y));
     }
@@ -66,9 +151,10 @@ fn filter_offset(p: vec2f) -> vec2f {
     return offset;
 }
 
-// The film position of sample `k` of `pixel`, in pixels.
-fn pixel_sample(pixel: vec2u, k: u32, u: vec2f) -> vec2f {
-    let p = pattern_point(pixel, k, u);
+// The film position of the sample, in pixels from the pixel's corner (dimension pair 0).
+fn pixel_sample(s: ptr<function, SampleState>) -> vec2f {
+    let u = next_2d(s);
+    let p = pattern_point((*s).pixel, (*s).sample_index, u);
     if scene_info.pixel_sampler == SAMPLER_CENTER {
         return vec2f(0.5);
     }

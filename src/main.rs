@@ -34,6 +34,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per run: the size of the render variant costs nothing worth a Box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file to an image (.png: 8-bit sRGB, .exr: linear float).
@@ -59,9 +61,13 @@ enum Command {
         /// Use the shader with every feature instead of the scene's specialised one.
         #[arg(long)]
         full_shader: bool,
-        /// Pixel sampler: center, grid, random, jittered, poisson or adaptive.
+        /// Pixel sampler: sobol (default), center, grid, random, jittered, poisson or adaptive.
         #[arg(long)]
         sampler: Option<prism::scene::SamplerKind>,
+        /// Adaptive sampler: a pixel stops once its neighbourhood's estimated standard error
+        /// is at most this (default: --target-error if given, else the scene's).
+        #[arg(long)]
+        adaptive_threshold: Option<f32>,
         /// Reconstruction filter: box, tent or gaussian.
         #[arg(long)]
         filter: Option<prism::scene::FilterKind>,
@@ -353,6 +359,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             stats,
             full_shader,
             sampler,
+            adaptive_threshold,
             filter,
             max_depth,
             aov,
@@ -377,6 +384,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 stats: stats.as_deref(),
                 full_shader,
                 sampler,
+                adaptive_threshold,
                 filter,
                 max_depth,
                 aov: &aov,
@@ -695,6 +703,7 @@ struct RenderArgs<'a> {
     stats: Option<&'a Path>,
     full_shader: bool,
     sampler: Option<prism::scene::SamplerKind>,
+    adaptive_threshold: Option<f32>,
     filter: Option<prism::scene::FilterKind>,
     max_depth: Option<u32>,
     aov: &'a [String],
@@ -801,6 +810,14 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         return Err(
             Error::Usage("--time-limit must be a positive number of seconds".into()).into(),
         );
+    }
+    if let Some(t) = args.adaptive_threshold.or(args.target_error) {
+        if !(t > 0.0 && t.is_finite()) {
+            return Err(
+                Error::Usage("--adaptive-threshold must be a positive number".into()).into(),
+            );
+        }
+        options.adaptive_threshold = t;
     }
     if (args.target_error.is_some() || args.time_limit.is_some()) && args.spp.is_none() {
         // With a stop rule the sample count is only a cap.

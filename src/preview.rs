@@ -67,7 +67,8 @@ pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
 
 /// The samplers the N key cycles through. Adaptive is left out: it decides from a pixel's
 /// accumulated variance, which the preview keeps on the host, not in the render.
-const SAMPLERS: [SamplerKind; 5] = [
+const SAMPLERS: [SamplerKind; 6] = [
+    SamplerKind::Sobol,
     SamplerKind::Center,
     SamplerKind::Grid,
     SamplerKind::Random,
@@ -86,6 +87,9 @@ struct Settings {
 struct Progress {
     sum: Vec<[f32; 4]>,
     sum_sq: Vec<[f32; 4]>,
+    sum_odd: Vec<[f32; 4]>,
+    /// The samples come in the sequence samplers' two replicates.
+    sequence: bool,
     /// The quarter-resolution first look, shown where no full sample has landed yet.
     low: Vec<[f32; 3]>,
     low_size: (u32, u32),
@@ -143,7 +147,7 @@ impl App {
     fn new(gpu: Gpu, options: PreviewOptions, scene: Scene) -> App {
         let settings = Settings {
             sampler: match scene.render.sampler {
-                SamplerKind::Adaptive => SamplerKind::Jittered,
+                SamplerKind::Adaptive => SamplerKind::Sobol,
                 s => s,
             },
             max_depth: scene.render.max_depth,
@@ -233,12 +237,14 @@ impl App {
         let seconds = start.elapsed().as_secs_f64();
         self.count(acc.rays.total(), seconds);
         let p = &mut self.progress;
+        p.sequence = acc.sequence;
         let first = (p.row * w) as usize;
         let last = ((p.row + rows) * w) as usize;
         for i in first..last {
             for c in 0..4 {
                 p.sum[i][c] += acc.sum[i][c];
                 p.sum_sq[i][c] += acc.sum_sq[i][c];
+                p.sum_odd[i][c] += acc.sum_odd[i][c];
             }
         }
         self.mrays_per_s = acc.rays.total() as f64 / seconds.max(1e-9) / 1e6;
@@ -282,7 +288,10 @@ impl App {
     fn status(&self) -> (f64, f64) {
         let p = &self.progress;
         let spp = p.sum.iter().map(|s| s[3] as f64).sum::<f64>() / p.sum.len() as f64;
-        (spp, crate::render::estimated_rmse(&p.sum, &p.sum_sq))
+        (
+            spp,
+            crate::render::estimated_rmse(&p.sum, &p.sum_sq, &p.sum_odd, p.sequence),
+        )
     }
 
     fn title(&self) -> String {
@@ -707,6 +716,8 @@ impl Progress {
         Progress {
             sum: vec![[0.0; 4]; (w * h) as usize],
             sum_sq: vec![[0.0; 4]; (w * h) as usize],
+            sum_odd: vec![[0.0; 4]; (w * h) as usize],
+            sequence: false,
             low: vec![[0.0; 3]; (low_size.0 * low_size.1) as usize],
             low_size,
             sample: 0,

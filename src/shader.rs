@@ -16,6 +16,8 @@ pub enum Kernel {
     Render,
     /// The ray-casting API (`trace_rays` entry point).
     Trace,
+    /// The error estimate (and adaptive pixel list) between render passes.
+    Estimate,
 }
 
 impl Kernel {
@@ -23,6 +25,7 @@ impl Kernel {
         match self {
             Kernel::Render => "render",
             Kernel::Trace => "trace_rays",
+            Kernel::Estimate => "estimate",
         }
     }
 }
@@ -67,7 +70,10 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/primitives.wgsl"),
     ),
     ("bvh.wgsl", include_str!("../shaders/bvh.wgsl")),
+    ("sobol.wgsl", include_str!("../shaders/sobol.wgsl")),
     ("samplers.wgsl", include_str!("../shaders/samplers.wgsl")),
+    ("film.wgsl", include_str!("../shaders/film.wgsl")),
+    ("estimate.wgsl", include_str!("../shaders/estimate.wgsl")),
     ("camera.wgsl", include_str!("../shaders/camera.wgsl")),
     ("lights.wgsl", include_str!("../shaders/lights.wgsl")),
     (
@@ -98,6 +104,14 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
     let has = |f| features.contains(f);
     let shapes = features.has_shapes();
     let mut list = vec!["common.wgsl", "rng.wgsl", "scene.wgsl"];
+    let sequence = has(Feature::SamplerSobol) || has(Feature::SamplerAdaptive);
+    if kernel == Kernel::Estimate {
+        if sequence {
+            list.push("sobol.wgsl");
+        }
+        list.extend(["samplers.wgsl", "film.wgsl", "estimate.wgsl"]);
+        return list;
+    }
     let optional = [
         ("shapes/shape.wgsl", shapes),
         ("shapes/sphere.wgsl", has(Feature::Spheres)),
@@ -110,7 +124,10 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
     list.extend(["primitives.wgsl", "bvh.wgsl"]);
     match kernel {
         Kernel::Render => {
-            list.extend(["samplers.wgsl", "camera.wgsl"]);
+            if sequence {
+                list.push("sobol.wgsl");
+            }
+            list.extend(["samplers.wgsl", "film.wgsl", "camera.wgsl"]);
             if has(Feature::PointLights) {
                 list.push("lights.wgsl");
             }
@@ -130,6 +147,7 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
             list.push("integrator.wgsl");
         }
         Kernel::Trace => list.push("trace_api.wgsl"),
+        Kernel::Estimate => unreachable!("returned above"),
     }
     list
 }
@@ -160,8 +178,8 @@ fn header(features: Features, kernel: Kernel) -> String {
 fn shared_codes() -> String {
     use crate::gpu::layout::{
         COUNTER_WORDS, FILTER_CODES, FRESNEL_CODES, IMAGE_FILTER_CODES, LIGHT_HARD_CONE,
-        LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, SAMPLER_CODES,
-        TEXTURE_CODES,
+        LIGHT_SOLID_ANGLE, LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE,
+        SAMPLER_CODES, TEXTURE_CODES,
     };
     let mut out = String::new();
     let tables = [
@@ -179,6 +197,7 @@ fn shared_codes() -> String {
     for (name, value) in [
         ("LIGHT_SPOT", LIGHT_SPOT),
         ("LIGHT_HARD_CONE", LIGHT_HARD_CONE),
+        ("LIGHT_SOLID_ANGLE", LIGHT_SOLID_ANGLE),
         (
             "MATERIAL_TRANSMISSIVE_SHADOWS",
             MATERIAL_TRANSMISSIVE_SHADOWS,
@@ -211,6 +230,7 @@ pub fn assemble_probe(features: Features, body: &str) -> String {
         "common.wgsl",
         "rng.wgsl",
         "scene.wgsl",
+        "sobol.wgsl",
         "samplers.wgsl",
         "materials/dielectric.wgsl",
     ] {

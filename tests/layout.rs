@@ -152,7 +152,14 @@ fn expected() -> Vec<Expected> {
         fields!(
             GpuDispatch,
             "Dispatch",
-            [tile_origin, tile_size, sample_begin, sample_count, _pad]
+            [
+                tile_origin,
+                tile_size,
+                sample_begin,
+                sample_count,
+                list_begin,
+                list_count
+            ]
         ),
         fields!(GpuRay, "TraceRay", [origin, t_min, direction, t_max]),
         fields!(GpuHit, "TraceHit", [t, prim, uv, normal, _pad]),

@@ -17,6 +17,8 @@ pub enum Feature {
     /// Lights with a radius: N stratified shadow rays per shadow test.
     SoftShadows,
     SpotLights,
+    /// Sphere lights sampled by solid angle (the cone they subtend) instead of the disk.
+    SolidAngleLights,
     DepthOfField,
     SamplerCenter,
     SamplerGrid,
@@ -24,6 +26,8 @@ pub enum Feature {
     SamplerJittered,
     SamplerPoisson,
     SamplerAdaptive,
+    /// The Owen-scrambled Sobol' sequence (sobol.wgsl), the default sampler.
+    SamplerSobol,
     FilterTent,
     FilterGaussian,
     /// Mirror reflection rays (a material with reflectivity > 0).
@@ -57,7 +61,7 @@ pub enum Feature {
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 32] = [
+    pub const ALL: [Feature; 34] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -67,6 +71,7 @@ impl Feature {
         Feature::PointLights,
         Feature::SoftShadows,
         Feature::SpotLights,
+        Feature::SolidAngleLights,
         Feature::DepthOfField,
         Feature::SamplerCenter,
         Feature::SamplerGrid,
@@ -74,6 +79,7 @@ impl Feature {
         Feature::SamplerJittered,
         Feature::SamplerPoisson,
         Feature::SamplerAdaptive,
+        Feature::SamplerSobol,
         Feature::FilterTent,
         Feature::FilterGaussian,
         Feature::Reflection,
@@ -104,6 +110,7 @@ impl Feature {
             Feature::PointLights => "point_lights",
             Feature::SoftShadows => "soft_shadows",
             Feature::SpotLights => "spot_lights",
+            Feature::SolidAngleLights => "solid_angle_lights",
             Feature::DepthOfField => "depth_of_field",
             Feature::SamplerCenter => "sampler_center",
             Feature::SamplerGrid => "sampler_grid",
@@ -111,6 +118,7 @@ impl Feature {
             Feature::SamplerJittered => "sampler_jittered",
             Feature::SamplerPoisson => "sampler_poisson",
             Feature::SamplerAdaptive => "sampler_adaptive",
+            Feature::SamplerSobol => "sampler_sobol",
             Feature::FilterTent => "filter_tent",
             Feature::FilterGaussian => "filter_gaussian",
             Feature::Reflection => "reflection",
@@ -138,6 +146,7 @@ impl Feature {
                 Some(Feature::PointLights)
             }
             Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
+            Feature::SolidAngleLights => Some(Feature::SoftShadows),
             Feature::Noise => Some(Feature::Textures),
             Feature::Bumps => Some(Feature::Noise),
             Feature::ImageTextures | Feature::MeshUvs => Some(Feature::Textures),

@@ -166,10 +166,18 @@ pub fn scene_features(scene: &Scene) -> Features {
         match l {
             Light::Ambient { .. } => {}
             Light::Point { .. } => f.insert(Feature::PointLights),
-            Light::Sphere { radius, spot, .. } => {
+            Light::Sphere {
+                radius,
+                spot,
+                solid_angle,
+                ..
+            } => {
                 f.insert(Feature::PointLights);
                 if *radius > 0.0 {
                     f.insert(Feature::SoftShadows);
+                    if *solid_angle {
+                        f.insert(Feature::SolidAngleLights);
+                    }
                 }
                 if spot.is_some() {
                     f.insert(Feature::SpotLights);
@@ -250,6 +258,7 @@ pub fn sampling_features(sampler: SamplerKind, filter: FilterKind) -> Features {
         SamplerKind::Jittered => Feature::SamplerJittered,
         SamplerKind::Poisson => Feature::SamplerPoisson,
         SamplerKind::Adaptive => Feature::SamplerAdaptive,
+        SamplerKind::Sobol => Feature::SamplerSobol,
     });
     match filter {
         FilterKind::Box => {}
@@ -568,8 +577,12 @@ fn gpu_light(l: &Light) -> Option<GpuLight> {
             attenuation,
             radius,
             rays,
+            solid_angle,
             spot,
         } => {
+            if *solid_angle {
+                g.flags |= LIGHT_SOLID_ANGLE;
+            }
             g.position = position.to_array();
             g.radiance = radiance.to_array();
             g.attenuation = attenuation.to_array();

@@ -247,15 +247,17 @@ pub struct GpuLight {
 /// Light flag bits, mirrored in lights.wgsl.
 pub const LIGHT_SPOT: u32 = 1;
 pub const LIGHT_HARD_CONE: u32 = 2;
+pub const LIGHT_SOLID_ANGLE: u32 = 4;
 
 /// Sampler codes (`SceneInfo::sampler`), mirrored in samplers.wgsl.
-pub const SAMPLER_CODES: [(&str, u32); 6] = [
+pub const SAMPLER_CODES: [(&str, u32); 7] = [
     ("CENTER", 0),
     ("GRID", 1),
     ("RANDOM", 2),
     ("JITTERED", 3),
     ("POISSON", 4),
     ("ADAPTIVE", 5),
+    ("SOBOL", 6),
 ];
 /// Filter codes (`SceneInfo::filter`).
 pub const FILTER_CODES: [(&str, u32); 3] = [("BOX", 0), ("TENT", 1), ("GAUSSIAN", 2)];
@@ -312,7 +314,7 @@ pub struct GpuSceneInfo {
     pub ray_stack_limit: u32, // 172
 }
 
-/// `Dispatch` in integrator.wgsl: which tile and which samples one dispatch renders.
+/// `Dispatch` in film.wgsl: which tile and which samples one dispatch renders.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuDispatch {
@@ -321,7 +323,10 @@ pub struct GpuDispatch {
     /// First sample index; samples `[sample_begin, sample_begin + sample_count)` are added.
     pub sample_begin: u32, // 16
     pub sample_count: u32,     // 20
-    pub _pad: [u32; 2],        // 24
+    /// With `list_count` > 0: render the adaptive list's entries `list_begin..+list_count`
+    /// (each from its own sample count on) instead of the tile.
+    pub list_begin: u32, // 24
+    pub list_count: u32,       // 28
 }
 
 /// `Ray` in trace_api.wgsl: one query of the `trace` API.

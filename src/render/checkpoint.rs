@@ -8,9 +8,9 @@ use super::tracer::RayCounts;
 use crate::error::{Error, Result};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"PRISMCK1";
+const MAGIC: &[u8; 8] = b"PRISMCK2";
 /// Bytes before the per-pixel data.
-const HEADER: usize = 116;
+const HEADER: usize = 120;
 
 /// A saved accumulation and what it belongs to.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,6 +31,9 @@ pub struct Checkpoint {
     pub rays: RayCounts,
     pub sum: Vec<[f32; 4]>,
     pub sum_sq: Vec<[f32; 4]>,
+    pub sum_odd: Vec<[f32; 4]>,
+    /// The samples come from a sequence sampler's two replicates (how error is estimated).
+    pub sequence: bool,
 }
 
 /// FNV-1a: a stable hash (std's hasher may change between releases).
@@ -42,7 +45,7 @@ pub fn stable_hash(text: &str) -> u64 {
 
 impl Checkpoint {
     pub fn save(&self, path: &Path) -> Result<()> {
-        let mut bytes = Vec::with_capacity(HEADER + 32 * self.sum.len());
+        let mut bytes = Vec::with_capacity(HEADER + 48 * self.sum.len());
         bytes.extend_from_slice(MAGIC);
         bytes.extend_from_slice(&self.key.to_le_bytes());
         for v in [
@@ -64,9 +67,11 @@ impl Checkpoint {
         bytes.extend_from_slice(&r.max_branch_weight.to_le_bytes());
         bytes.extend_from_slice(&r.max_weight_sum.to_le_bytes());
         bytes.extend_from_slice(&self.spp.to_le_bytes());
+        bytes.extend_from_slice(&(self.sequence as u32).to_le_bytes());
         debug_assert_eq!(bytes.len(), HEADER);
         bytes.extend_from_slice(bytemuck::cast_slice(&self.sum));
         bytes.extend_from_slice(bytemuck::cast_slice(&self.sum_sq));
+        bytes.extend_from_slice(bytemuck::cast_slice(&self.sum_odd));
         crate::output::write_atomically(path, |tmp| {
             std::fs::write(tmp, &bytes).map_err(|e| Error::io(tmp, e))
         })
@@ -78,6 +83,11 @@ impl Checkpoint {
             path: path.to_path_buf(),
             message: format!("not a prism checkpoint: {why}"),
         };
+        if bytes.len() >= 8 && &bytes[..7] == b"PRISMCK" && &bytes[..8] != MAGIC {
+            return Err(bad(
+                "it was written by an older prism, whose samples this one does not continue",
+            ));
+        }
         if bytes.len() < HEADER || &bytes[..8] != MAGIC {
             return Err(bad("wrong header"));
         }
@@ -85,7 +95,7 @@ impl Checkpoint {
         let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
         let (width, height) = (u32_at(16), u32_at(20));
         let pixels = width as usize * height as usize;
-        if bytes.len() != HEADER + 32 * pixels {
+        if bytes.len() != HEADER + 48 * pixels {
             return Err(bad(&format!(
                 "{} bytes for a {width}x{height} image",
                 bytes.len()
@@ -114,8 +124,10 @@ impl Checkpoint {
                 first_nan_pixel: None,
             },
             spp: u32_at(112),
+            sequence: u32_at(116) != 0,
             sum: floats(HEADER),
             sum_sq: floats(HEADER + 16 * pixels),
+            sum_odd: floats(HEADER + 32 * pixels),
         })
     }
 }

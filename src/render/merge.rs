@@ -68,6 +68,7 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
     let (w, h) = (first.width as usize, first.height as usize);
     let mut sum = vec![[0f32; 4]; w * h];
     let mut sum_sq = vec![[0f32; 4]; w * h];
+    let mut sum_odd = vec![[0f32; 4]; w * h];
     let mut covered = vec![0u64; w * h];
     let mut rays = RayCounts::default();
     let mut seconds = 0.0;
@@ -83,6 +84,7 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
                 for c in 0..4 {
                     sum[k][c] += p.sum[k][c];
                     sum_sq[k][c] += p.sum_sq[k][c];
+                    sum_odd[k][c] += p.sum_odd[k][c];
                 }
                 covered[k] += (p.samples_done - p.sample_begin) as u64;
             }
@@ -112,9 +114,11 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
         accumulation: Accumulation {
             width: first.width,
             height: first.height,
-            estimated_rmse: estimated_rmse(&sum, &sum_sq),
+            estimated_rmse: estimated_rmse(&sum, &sum_sq, &sum_odd, first.sequence),
             sum,
             sum_sq,
+            sum_odd,
+            sequence: first.sequence,
             rays,
             seconds,
             dispatches: 0,

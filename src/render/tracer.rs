@@ -12,6 +12,7 @@ use crate::gpu::{Feature, Features};
 use crate::scene::Scene;
 use crate::scene::{FilterKind, SamplerKind};
 use crate::shader::Kernel;
+use bytemuck::Zeroable;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -202,6 +203,14 @@ impl RenderOptions {
         if self.sampler == SamplerKind::Grid {
             crate::scene::check_grid_spp(self.spp).map_err(Error::Usage)?;
         }
+        if self.sampler.pattern_depends_on_spp()
+            && (self.target_error.is_some() || self.time_limit.is_some())
+        {
+            return Err(Error::Usage(format!(
+                "the {} sampler lays its pattern out for exactly spp samples, so a render it stops early is not what it was made for and its error estimate is only an upper bound; use --sampler sobol (the default), adaptive or random with --target-error and --time-limit",
+                self.sampler.name()
+            )));
+        }
         Ok(())
     }
 }
@@ -252,8 +261,13 @@ pub struct Accumulation {
     pub height: u32,
     /// Per pixel: sum of r, g, b and the sample count.
     pub sum: Vec<[f32; 4]>,
-    /// Per pixel: sum of r², g², b² (fourth value unused).
+    /// Per pixel: sum of r², g², b² and the sample indices taken (kept or dropped as NaN).
     pub sum_sq: Vec<[f32; 4]>,
+    /// Per pixel: sum of r, g, b and the count of the samples with odd indices (replicate
+    /// 1 of the sequence samplers; replicate 0 is `sum` minus this).
+    pub sum_odd: Vec<[f32; 4]>,
+    /// The samples come from a sequence sampler's two replicates (see [`estimated_rmse`]).
+    pub sequence: bool,
     pub rays: RayCounts,
     /// Seconds from the first dispatch to the readback.
     pub seconds: f64,
@@ -312,6 +326,8 @@ impl Accumulation {
             rays: self.rays,
             sum: self.sum.clone(),
             sum_sq: self.sum_sq.clone(),
+            sum_odd: self.sum_odd.clone(),
+            sequence: self.sequence,
         }
     }
 
@@ -347,96 +363,235 @@ pub fn render(
     let (w, h) = (options.width, options.height);
     let shader_features = options.shader_features(gpu_scene);
     let pipeline = gpu.pipeline(shader_features, Kernel::Render)?;
+    let adaptive = options.sampler == SamplerKind::Adaptive;
+    // The estimate kernel runs between passes only where something decides on it.
+    let estimator = if adaptive || options.target_error.is_some() {
+        Some(gpu.pipeline(shader_features, Kernel::Estimate)?)
+    } else {
+        None
+    };
     let scene_buffers = SceneBuffers::upload(gpu, gpu_scene, shader_features)?;
     let pixels = w as u64 * h as u64;
     let info = scene_info(scene, gpu_scene, &options.frame());
+    let region = options.region.unwrap_or([0, 0, w, h]);
+    let [rx, ry, rw, rh] = region;
+    let region_groups = (rw.div_ceil(8), rh.div_ceil(8));
 
-    let (info_buf, dispatch_buf, sum_buf, sq_buf, counter_buf, bind0) =
-        gpu.scoped("allocating the image", || -> Result<_> {
-            let info_buf = gpu
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("scene info"),
-                    contents: bytemuck::bytes_of(&info),
-                    usage: wgpu::BufferUsages::STORAGE,
-                });
-            let dispatch_buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("dispatch"),
-                size: std::mem::size_of::<GpuDispatch>() as u64,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
+    let film = gpu.scoped("allocating the image", || -> Result<_> {
+        let info_buf = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("scene info"),
+                contents: bytemuck::bytes_of(&info),
+                usage: wgpu::BufferUsages::STORAGE,
             });
-            let zeros = vec![[0.0f32; 4]; pixels as usize];
-            let (initial_sum, initial_sq) = match &options.resume {
-                Some(c) => (&c.sum[..], &c.sum_sq[..]),
-                None => (&zeros[..], &zeros[..]),
-            };
-            let sum_buf = storage(
+        let dispatch_buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("dispatch"),
+            size: std::mem::size_of::<GpuDispatch>() as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let zeros = vec![[0.0f32; 4]; pixels as usize];
+        let resume = options.resume.as_deref();
+        fn initial<'a>(saved: Option<&'a Vec<[f32; 4]>>, zeros: &'a [[f32; 4]]) -> &'a [[f32; 4]] {
+            saved.map_or(zeros, |v| &v[..])
+        }
+        let sum = storage(
+            gpu,
+            "accumulated sum",
+            initial(resume.map(|c| &c.sum), &zeros),
+            wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let sq = storage(
+            gpu,
+            "accumulated squares",
+            initial(resume.map(|c| &c.sum_sq), &zeros),
+            wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let odd = storage(
+            gpu,
+            "accumulated odd samples",
+            initial(resume.map(|c| &c.sum_odd), &zeros),
+            wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let counters = storage(
+            gpu,
+            "ray counters",
+            &initial_counters(resume),
+            wgpu::BufferUsages::COPY_SRC,
+        )?;
+        // Poisson-disk table: only a shader with that sampler declares the binding.
+        let poisson = if shader_features.contains(Feature::SamplerPoisson) {
+            let (table, _) = crate::sampling::poisson_disk(
+                options.spp.min(POISSON_TABLE_MAX),
+                options.seed as u64,
+            );
+            Some(storage(
                 gpu,
-                "accumulated sum",
-                initial_sum,
-                wgpu::BufferUsages::COPY_SRC,
-            )?;
-            let sq_buf = storage(
-                gpu,
-                "accumulated squares",
-                initial_sq,
-                wgpu::BufferUsages::COPY_SRC,
-            )?;
-            let counter_buf = storage(
-                gpu,
-                "ray counters",
-                &initial_counters(options.resume.as_deref()),
-                wgpu::BufferUsages::COPY_SRC,
-            )?;
-            // Poisson-disk table: only a shader with that sampler declares the binding.
-            let poisson_buf = if shader_features.contains(Feature::SamplerPoisson) {
-                let (table, _) = crate::sampling::poisson_disk(
-                    options.spp.min(POISSON_TABLE_MAX),
-                    options.seed as u64,
-                );
+                "poisson table",
+                &table,
+                wgpu::BufferUsages::empty(),
+            )?)
+        } else {
+            None
+        };
+        // The adaptive sampler's list of pixels that go on, and its length (bound wherever
+        // the shader declares them, as the full shader does for any sampler).
+        let (active, active_count) = if shader_features.contains(Feature::SamplerAdaptive) {
+            let list = vec![
+                0u32;
+                if adaptive {
+                    rw as usize * rh as usize
+                } else {
+                    1
+                }
+            ];
+            (
                 Some(storage(
                     gpu,
-                    "poisson table",
-                    &table,
+                    "active pixels",
+                    &list,
                     wgpu::BufferUsages::empty(),
-                )?)
-            } else {
-                None
-            };
-            let mut frame_entries = vec![
+                )?),
+                Some(storage(
+                    gpu,
+                    "active pixel count",
+                    &[0u32],
+                    wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                )?),
+            )
+        } else {
+            (None, None)
+        };
+        let partials = storage(
+            gpu,
+            "error partial sums",
+            &vec![[0f32; 2]; (region_groups.0 * region_groups.1) as usize + 1],
+            wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let mut entries = vec![
+            entry(0, &info_buf),
+            entry(1, &dispatch_buf),
+            entry(2, &sum),
+            entry(3, &sq),
+            entry(4, &counters),
+            entry(5, &odd),
+        ];
+        if let Some(p) = &poisson {
+            entries.push(entry(8, p));
+        }
+        if let Some(a) = &active {
+            entries.push(entry(10, a));
+        }
+        let bind0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        });
+        let estimate_bind = estimator.as_ref().map(|e| {
+            let mut entries = vec![
                 entry(0, &info_buf),
                 entry(1, &dispatch_buf),
-                entry(2, &sum_buf),
-                entry(3, &sq_buf),
-                entry(4, &counter_buf),
+                entry(2, &sum),
+                entry(3, &sq),
+                entry(5, &odd),
+                entry(12, &partials),
             ];
-            if let Some(p) = &poisson_buf {
-                frame_entries.push(entry(8, p));
+            if let (Some(a), Some(c)) = (&active, &active_count) {
+                entries.extend([entry(10, a), entry(11, c)]);
             }
-            let bind0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("frame"),
-                layout: &pipeline.get_bind_group_layout(0),
-                entries: &frame_entries,
-            });
-            Ok((info_buf, dispatch_buf, sum_buf, sq_buf, counter_buf, bind0))
-        })??;
-    let _ = &info_buf;
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("estimate"),
+                layout: &e.get_bind_group_layout(0),
+                entries: &entries,
+            })
+        });
+        Ok(Film {
+            _info: info_buf,
+            dispatch: dispatch_buf,
+            sum,
+            sq,
+            odd,
+            counters,
+            _poisson: poisson,
+            _active: active,
+            active_count,
+            partials,
+            bind0,
+            estimate_bind,
+        })
+    })??;
     let bind1 = gpu.scoped("binding the scene", || {
         scene_buffers.bind_group(gpu, &pipeline, Kernel::Render)
     })?;
+    let submit = |params: GpuDispatch, groups: (u32, u32)| {
+        gpu.queue
+            .write_buffer(&film.dispatch, 0, bytemuck::bytes_of(&params));
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &film.bind0, &[]);
+            pass.set_bind_group(1, &bind1, &[]);
+            pass.dispatch_workgroups(groups.0, groups.1, 1);
+        }
+        gpu.queue.submit([encoder.finish()])
+    };
+    // The image's estimated RMSE from the GPU's per-workgroup sums, and (adaptive) how many
+    // pixels go on: a few bytes read back instead of the image.
+    let estimate_on_gpu = || -> Result<(f64, u32)> {
+        let (Some(estimator), Some(bind)) = (&estimator, &film.estimate_bind) else {
+            unreachable!("the estimate kernel is built wherever it is used");
+        };
+        let params = GpuDispatch {
+            tile_origin: [rx, ry],
+            tile_size: [rw, rh],
+            ..GpuDispatch::zeroed()
+        };
+        gpu.queue
+            .write_buffer(&film.dispatch, 0, bytemuck::bytes_of(&params));
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        if let Some(c) = &film.active_count {
+            encoder.clear_buffer(c, 0, None);
+        }
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(estimator);
+            pass.set_bind_group(0, bind, &[]);
+            pass.dispatch_workgroups(region_groups.0, region_groups.1, 1);
+        }
+        // The count goes into the last entry of the partials, so one readback has both.
+        let groups = (region_groups.0 * region_groups.1) as u64;
+        if let Some(c) = &film.active_count {
+            encoder.copy_buffer_to_buffer(c, 0, &film.partials, groups * 8, 4);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        let partials: Vec<[f32; 2]> =
+            bytemuck::pod_collect_to_vec(&read_back(gpu, &film.partials)?);
+        let (total, known) = partials[..groups as usize]
+            .iter()
+            .fold((0.0f64, 0.0f64), |(t, k), p| {
+                (t + p[0] as f64, k + p[1] as f64)
+            });
+        let active = partials[groups as usize][0].to_bits();
+        let estimate = if known > 0.0 {
+            (total / known).sqrt()
+        } else {
+            f64::NAN
+        };
+        Ok((estimate, active))
+    };
 
     // Samples are added to each pixel in index order whatever the split into passes, so
     // the pass length can follow the measured speed without changing the image.
     let tile = options.tile_size.min(w.max(h));
     let tile_pixels = tile as u64 * tile as u64;
     let max_batch = (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, options.spp as u64) as u32;
-    let region = options.region.unwrap_or([0, 0, w, h]);
-    let [rx, ry, rw, rh] = region;
     let tiles: Vec<(u32, u32)> = (0..rh.div_ceil(tile))
         .flat_map(|ty| (0..rw.div_ceil(tile)).map(move |tx| (rx + tx * tile, ry + ty * tile)))
         .collect();
-    let total = options.spp as u64 * tiles.len() as u64;
+    let region_pixels = rw as u64 * rh as u64;
+    let total = options.spp as u64 * region_pixels;
 
     let key = options.key(scene);
     let (mut sample_begin, earlier_seconds) = match &options.resume {
@@ -451,11 +606,21 @@ pub fn render(
                     "the checkpoint comes from another scene or other settings (size, seed, sampler, depth); render it with the ones it was made with".into(),
                 ));
             }
+            if c.spp != options.spp && options.sampler.pattern_depends_on_spp() {
+                return Err(Error::Usage(format!(
+                    "the checkpoint was rendered with {} spp and the {} sampler lays its pattern out for the whole sample count, so it cannot continue to {}; resume with --spp {}, or render with sampler sobol (the default) or random",
+                    c.spp,
+                    options.sampler.name(),
+                    options.spp,
+                    c.spp
+                )));
+            }
             (c.samples_done, c.seconds)
         }
     };
     let start = Instant::now();
     let mut last_save = Instant::now();
+    let sequence = options.sampler.is_sequence();
     // The accumulation as it stands on the GPU.
     let snapshot = |samples_done: u32,
                     stopped_by: StopReason,
@@ -463,16 +628,19 @@ pub fn render(
                     longest_pass: f64,
                     dispatches: u32|
      -> Result<Accumulation> {
-        let sum: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sum_buf)?);
-        let sum_sq: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &sq_buf)?);
-        let counters: Vec<u32> = bytemuck::pod_collect_to_vec(&read_back(gpu, &counter_buf)?);
+        let sum: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.sum)?);
+        let sum_sq: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.sq)?);
+        let sum_odd: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.odd)?);
+        let counters: Vec<u32> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.counters)?);
         let wide = |k: usize| counters[2 * k] as u64 | (counters[2 * k + 1] as u64) << 32;
         Ok(Accumulation {
             width: w,
             height: h,
-            estimated_rmse: estimated_rmse(&sum, &sum_sq),
+            estimated_rmse: estimated_rmse(&sum, &sum_sq, &sum_odd, sequence),
             sum,
             sum_sq,
+            sum_odd,
+            sequence,
             rays: RayCounts {
                 camera: wide(0),
                 shadow: wide(1),
@@ -498,6 +666,12 @@ pub fn render(
             region,
         })
     };
+    let interrupted = || {
+        options
+            .interrupt
+            .as_ref()
+            .is_some_and(|i| i.load(Ordering::Relaxed))
+    };
     let mut done = 0u32;
     let mut stopped_by = StopReason::SamplesDone;
     let mut passes = 0;
@@ -505,8 +679,20 @@ pub fn render(
     let mut longest_pass = 0.0f64;
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
     let sample_end = options.sample_end.unwrap_or(options.spp);
-    while sample_begin < sample_end {
-        let sample_count = batch.min(sample_end - sample_begin);
+    // Uniform passes: every pixel of the region takes the same samples. The adaptive
+    // sampler starts so, up to its minimum sample count, then goes on in rounds below.
+    let uniform_end = if adaptive {
+        sample_end.min(options.adaptive_min_spp.max(2))
+    } else {
+        sample_end
+    };
+    let mut seconds_per_sample = f64::NAN;
+    while sample_begin < uniform_end {
+        let mut sample_count = batch.min(uniform_end - sample_begin);
+        // The replicates' estimate is best balanced: decide after even sample counts.
+        if sequence && sample_count > 1 && (sample_begin + sample_count) % 2 == 1 {
+            sample_count -= 1;
+        }
         let pass_start = Instant::now();
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         for (k, &(x, y)) in tiles.iter().enumerate() {
@@ -515,30 +701,24 @@ pub fn render(
                 tile_size: [tile.min(rx + rw - x), tile.min(ry + rh - y)],
                 sample_begin,
                 sample_count,
-                _pad: [0; 2],
+                list_begin: 0,
+                list_count: 0,
             };
-            gpu.queue
-                .write_buffer(&dispatch_buf, 0, bytemuck::bytes_of(&params));
-            let mut encoder = gpu.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&pipeline);
-                pass.set_bind_group(0, &bind0, &[]);
-                pass.set_bind_group(1, &bind1, &[]);
-                pass.dispatch_workgroups(
+            let index = submit(
+                params,
+                (
                     params.tile_size[0].div_ceil(8),
                     params.tile_size[1].div_ceil(8),
-                    1,
-                );
-            }
-            let index = gpu.queue.submit([encoder.finish()]);
+                ),
+            );
             done += 1;
             // Keep one dispatch queued behind the running one: the GPU never idles and the
             // host knows how far it has got.
             if let Some(prev) = previous.replace(index) {
                 wait(gpu, Some(prev))?;
                 progress(
-                    sample_begin as u64 * tiles.len() as u64 + k as u64 * sample_count as u64,
+                    sample_begin as u64 * region_pixels
+                        + k as u64 * tile_pixels * sample_count as u64,
                     total,
                 );
             }
@@ -546,21 +726,18 @@ pub fn render(
         wait(gpu, None)?;
         passes += 1;
         sample_begin += sample_count;
-        progress(sample_begin as u64 * tiles.len() as u64, total);
+        progress(sample_begin as u64 * region_pixels, total);
         // Aim the next pass at PASS_SECONDS, growing at most 4x at a time.
         let pass_seconds = pass_start.elapsed().as_secs_f64();
         longest_pass = longest_pass.max(pass_seconds);
         let per_sample = pass_seconds / sample_count as f64;
+        seconds_per_sample = per_sample / region_pixels as f64;
         let wanted = (PASS_SECONDS / per_sample.max(1e-9)).floor() as u64;
         batch = wanted.clamp(1, (4 * sample_count as u64).min(max_batch as u64)) as u32;
         if sample_begin >= sample_end {
             break;
         }
-        if options
-            .interrupt
-            .as_ref()
-            .is_some_and(|i| i.load(Ordering::Relaxed))
-        {
+        if interrupted() {
             stopped_by = StopReason::Interrupted;
             break;
         }
@@ -581,18 +758,87 @@ pub fn render(
             }
             batch = batch.min(((remaining / per_sample).round() as u32).max(1));
         }
-        if let Some(target) = options.target_error {
-            let sum = bytemuck::pod_collect_to_vec(&read_back(gpu, &sum_buf)?);
-            let sq = bytemuck::pod_collect_to_vec(&read_back(gpu, &sq_buf)?);
-            let estimate = estimated_rmse(&sum, &sq);
+        if let Some(target) = options.target_error
+            && !adaptive
+        {
+            let (estimate, _) = estimate_on_gpu()?;
             if estimate <= target as f64 {
                 stopped_by = StopReason::TargetError;
                 break;
             }
-            // Error falls as 1/√n: do not overshoot the sample count that should reach it.
+            // Error falls at least as 1/√n: do not overshoot the count that should reach it.
             if estimate.is_finite() {
                 let needed = (sample_begin as f64 * (estimate / target as f64).powi(2)).ceil();
-                batch = batch.min(((needed - sample_begin as f64).max(1.0)) as u32);
+                batch = batch.min(((needed - sample_begin as f64).max(2.0)) as u32);
+            }
+        }
+    }
+    // Adaptive rounds: the estimate kernel lists the pixels whose neighbourhood is still
+    // above the threshold, and each takes `step` more samples from its own count on. The
+    // rounds' sizes follow from the sample count alone (never from timing), so the image
+    // is the same however fast the device is.
+    if adaptive && stopped_by == StopReason::SamplesDone && sample_begin >= uniform_end {
+        loop {
+            if sample_begin >= sample_end {
+                break;
+            }
+            let (estimate, active) = estimate_on_gpu()?;
+            if active == 0 {
+                break;
+            }
+            if options
+                .target_error
+                .is_some_and(|target| estimate <= target as f64)
+            {
+                stopped_by = StopReason::TargetError;
+                break;
+            }
+            let step = adaptive_step(sample_begin).min(sample_end - sample_begin);
+            if let Some(limit) = options.time_limit {
+                // Stop before a round that would end past the limit.
+                let round = seconds_per_sample * active as f64 * step as f64;
+                if start.elapsed().as_secs_f64() + round > limit {
+                    stopped_by = StopReason::TimeLimit;
+                    break;
+                }
+            }
+            let round_start = Instant::now();
+            let chunk = ((SAMPLES_PER_DISPATCH / step as u64).max(64) as u32).min(active);
+            let mut list_begin = 0;
+            let mut previous: Option<wgpu::SubmissionIndex> = None;
+            while list_begin < active {
+                let list_count = chunk.min(active - list_begin);
+                let params = GpuDispatch {
+                    sample_count: step,
+                    list_begin,
+                    list_count,
+                    ..GpuDispatch::zeroed()
+                };
+                let index = submit(params, (list_count.div_ceil(64), 1));
+                done += 1;
+                list_begin += list_count;
+                if let Some(prev) = previous.replace(index) {
+                    wait(gpu, Some(prev))?;
+                }
+            }
+            wait(gpu, None)?;
+            let round_seconds = round_start.elapsed().as_secs_f64();
+            longest_pass = longest_pass.max(round_seconds);
+            seconds_per_sample = round_seconds / (active as f64 * step as f64);
+            passes += 1;
+            sample_begin += step;
+            progress(sample_begin as u64 * region_pixels, total);
+            if interrupted() {
+                stopped_by = StopReason::Interrupted;
+                break;
+            }
+            if let Some(path) = &options.checkpoint
+                && last_save.elapsed().as_secs_f64() >= options.checkpoint_seconds
+            {
+                snapshot(sample_begin, stopped_by, passes, longest_pass, done)?
+                    .checkpoint(key)
+                    .save(path)?;
+                last_save = Instant::now();
             }
         }
     }
@@ -605,6 +851,30 @@ pub fn render(
         acc.checkpoint(key).save(path)?;
     }
     Ok(acc)
+}
+
+/// Samples each adaptive round adds to the pixels that go on, after `n` per pixel: a
+/// quarter more (at least 4, and even, so the two replicates stay balanced). A round costs
+/// at most about a quarter of the render so far, and the rounds, each with its estimate
+/// over the whole image, number about 4·log2(spp / 8) + 2.
+pub fn adaptive_step(n: u32) -> u32 {
+    ((n / 4).max(4) + 1) & !1
+}
+
+/// The GPU buffers of one render's film and the bind groups over them.
+struct Film {
+    _info: wgpu::Buffer,
+    dispatch: wgpu::Buffer,
+    sum: wgpu::Buffer,
+    sq: wgpu::Buffer,
+    odd: wgpu::Buffer,
+    counters: wgpu::Buffer,
+    _poisson: Option<wgpu::Buffer>,
+    _active: Option<wgpu::Buffer>,
+    active_count: Option<wgpu::Buffer>,
+    partials: wgpu::Buffer,
+    bind0: wgpu::BindGroup,
+    estimate_bind: Option<wgpu::BindGroup>,
 }
 
 /// Counter words to start from: zero, or a checkpoint's counts.
@@ -633,20 +903,23 @@ fn wait(gpu: &Gpu, submission: Option<wgpu::SubmissionIndex>) -> Result<()> {
     gpu.check_lost()
 }
 
-/// The image's RMSE as the samples themselves estimate it: per pixel and channel the
-/// variance of the mean, s²/n with s² the unbiased sample variance, averaged over the
-/// image. Pixels with fewer than two samples carry no estimate and are left out.
-pub fn estimated_rmse(sum: &[[f32; 4]], sum_sq: &[[f32; 4]]) -> f64 {
+/// The image's RMSE as the samples themselves estimate it: per pixel the variance of its
+/// mean (averaged over channels), averaged over the image, and the square root of that.
+/// With the sequence samplers (`sequence`) the variance comes from the spread between the
+/// two replicates' means (randomised QMC, valid for stratified samples); otherwise it is
+/// s²/n with s² the unbiased sample variance (exact for independent samples, an upper bound
+/// for stratified ones). Pixels whose samples cannot tell are left out; NaN if none can.
+/// The estimate kernel (shaders/estimate.wgsl) computes the same per-pixel value.
+pub fn estimated_rmse(
+    sum: &[[f32; 4]],
+    sum_sq: &[[f32; 4]],
+    sum_odd: &[[f32; 4]],
+    sequence: bool,
+) -> f64 {
     let (mut total, mut count) = (0.0f64, 0usize);
-    for (s, q) in sum.iter().zip(sum_sq) {
-        let n = s[3] as f64;
-        if n < 2.0 {
-            continue;
-        }
-        for c in 0..3 {
-            let mean = s[c] as f64 / n;
-            let variance = ((q[c] as f64 - n * mean * mean) / (n - 1.0)).max(0.0);
-            total += variance / n;
+    for ((s, q), o) in sum.iter().zip(sum_sq).zip(sum_odd) {
+        if let Some(e) = pixel_variance(s, q, o, sequence) {
+            total += e;
             count += 1;
         }
     }
@@ -655,4 +928,40 @@ pub fn estimated_rmse(sum: &[[f32; 4]], sum_sq: &[[f32; 4]]) -> f64 {
     } else {
         (total / count as f64).sqrt()
     }
+}
+
+/// One pixel's estimated variance of its mean, averaged over channels (see
+/// [`estimated_rmse`]); `None` when its samples cannot tell.
+pub fn pixel_variance(
+    sum: &[f32; 4],
+    sq: &[f32; 4],
+    odd: &[f32; 4],
+    sequence: bool,
+) -> Option<f64> {
+    let n = sum[3] as f64;
+    if sequence {
+        let n_b = odd[3] as f64;
+        let n_a = n - n_b;
+        if n_a < 1.0 || n_b < 1.0 {
+            return None;
+        }
+        let scale = 0.5 * (n_a * n_a + n_b * n_b) / (n * n);
+        let e = (0..3)
+            .map(|c| {
+                let d = (sum[c] as f64 - odd[c] as f64) / n_a - odd[c] as f64 / n_b;
+                d * d * scale
+            })
+            .sum::<f64>();
+        return Some(e / 3.0);
+    }
+    if n < 2.0 {
+        return None;
+    }
+    let e = (0..3)
+        .map(|c| {
+            let mean = sum[c] as f64 / n;
+            ((sq[c] as f64 - n * mean * mean) / (n - 1.0)).max(0.0) / n
+        })
+        .sum::<f64>();
+    Some(e / 3.0)
 }

@@ -100,8 +100,37 @@ pub enum SamplerKind {
     Jittered,
     /// A Poisson-disk pattern, toroidally shifted per pixel.
     Poisson,
-    /// Random points until the pixel's error estimate is below the threshold.
+    /// The sobol sequence until the pixel's neighbourhood error is below the threshold.
     Adaptive,
+    /// Owen-scrambled Sobol' points in every dimension (the default).
+    Sobol,
+}
+
+impl SamplerKind {
+    /// Samplers drawing every dimension from the scrambled Sobol' sequence in two
+    /// replicates, whose error estimate is valid for stratified samples.
+    pub fn is_sequence(self) -> bool {
+        matches!(self, SamplerKind::Sobol | SamplerKind::Adaptive)
+    }
+
+    /// Samplers whose pattern is laid out for the render's whole sample count, so a
+    /// prefix of it is not the pattern and a larger count is another pattern.
+    pub fn pattern_depends_on_spp(self) -> bool {
+        matches!(
+            self,
+            SamplerKind::Grid | SamplerKind::Jittered | SamplerKind::Poisson
+        )
+    }
+}
+
+/// How a sphere light's shadow rays pick their points.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightSampling {
+    /// Points of the disk facing the shading point (the lecture's model).
+    Disk,
+    /// Directions of the cone the sphere subtends.
+    SolidAngle,
 }
 
 /// The pixel reconstruction filter, applied by importance sampling its footprint.
@@ -324,6 +353,8 @@ pub struct LightDesc {
     pub radius: Option<Spanned<f64>>,
     /// Sphere and spot lights: shadow rays per shadow test.
     pub rays: Option<Spanned<u32>>,
+    /// Sphere and spot lights: where the shadow rays go (disk or solid angle).
+    pub sampling: Option<Spanned<LightSampling>>,
     /// Spot: the axis S the light points along.
     pub direction: Option<Spanned<Vec3Desc>>,
     /// Spot: falloff exponent m of max(L·S, 0)^m (used when no cone is given).
@@ -356,6 +387,7 @@ macro_rules! named_enum {
 
 named_enum!(SamplerKind, "center" => SamplerKind::Center, "grid" => SamplerKind::Grid,
     "random" => SamplerKind::Random, "jittered" => SamplerKind::Jittered,
-    "poisson" => SamplerKind::Poisson, "adaptive" => SamplerKind::Adaptive);
+    "poisson" => SamplerKind::Poisson, "adaptive" => SamplerKind::Adaptive,
+    "sobol" => SamplerKind::Sobol);
 named_enum!(FilterKind, "box" => FilterKind::Box, "tent" => FilterKind::Tent,
     "gaussian" => FilterKind::Gaussian);

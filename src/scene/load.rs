@@ -2,8 +2,8 @@
 
 use super::format::{
     AnimationDesc, BumpDesc, CameraDesc, ColorSpaceDesc, FadeKind, FilterKind, FresnelKind,
-    LightDesc, LightKind, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc,
-    SceneFile, TextureDesc, TextureFilter, TextureKind, Vec3Desc,
+    LightDesc, LightKind, LightSampling, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc,
+    SamplerKind, ScaleDesc, SceneFile, TextureDesc, TextureFilter, TextureKind, Vec3Desc,
 };
 use super::image::{ColorSpace, Image};
 use super::mesh::load_obj;
@@ -426,7 +426,7 @@ impl Ctx<'_> {
         let sampler = r
             .sampler
             .as_ref()
-            .map_or(SamplerKind::Jittered, |s| *s.get_ref());
+            .map_or(SamplerKind::Sobol, |s| *s.get_ref());
         if sampler == SamplerKind::Grid {
             check_grid_spp(spp).map_err(|m| {
                 let span = match (&r.spp, &r.sampler) {
@@ -961,12 +961,13 @@ impl Ctx<'_> {
         let allowed: &[&str] = match d.kind {
             LightKind::Ambient => &[],
             LightKind::Point => &["position", "attenuation"],
-            LightKind::Sphere => &["position", "attenuation", "radius", "rays"],
+            LightKind::Sphere => &["position", "attenuation", "radius", "rays", "sampling"],
             LightKind::Spot => &[
                 "position",
                 "attenuation",
                 "radius",
                 "rays",
+                "sampling",
                 "direction",
                 "exponent",
                 "cone_deg",
@@ -978,6 +979,7 @@ impl Ctx<'_> {
             ("attenuation", d.attenuation.as_ref().map(Spanned::span)),
             ("radius", d.radius.as_ref().map(Spanned::span)),
             ("rays", d.rays.as_ref().map(Spanned::span)),
+            ("sampling", d.sampling.as_ref().map(Spanned::span)),
             ("direction", d.direction.as_ref().map(Spanned::span)),
             ("exponent", d.exponent.as_ref().map(Spanned::span)),
             ("cone_deg", d.cone_deg.as_ref().map(Spanned::span)),
@@ -1099,6 +1101,10 @@ impl Ctx<'_> {
             attenuation,
             radius,
             rays,
+            solid_angle: d
+                .sampling
+                .as_ref()
+                .is_some_and(|s| *s.get_ref() == LightSampling::SolidAngle),
             spot,
         })
     }

@@ -261,6 +261,8 @@ pub enum Light {
         attenuation: Vec3,
         radius: f32,
         rays: u32,
+        /// Shadow rays go to directions of the cone the sphere subtends, not to the disk.
+        solid_angle: bool,
         spot: Option<Spot>,
     },
     /// Light reaching every point from everywhere, scaled by the material's ambient colour.

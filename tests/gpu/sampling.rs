@@ -43,9 +43,10 @@ fn pattern(
     let body = format!(
         "fn probe(i: u32) -> vec4f {{
             let pixel = vec2u({}u, {}u);
-            var rng = rng_new(pixel, i, scene_info.seed);
-            let u = rng_next4(&rng);
-            return vec4f(pattern_point(pixel, i, u.xy), pixel_sample(pixel, i, u.xy));
+            var state = sample_state(pixel, i);
+            let u = sample_point(state, 0u, state.index);
+            var again = sample_state(pixel, i);
+            return vec4f(pattern_point(pixel, i, u), pixel_sample(&again));
         }}",
         pixel.0, pixel.1
     );
@@ -229,73 +230,80 @@ fn stratified_samplers_beat_random_at_equal_spp() {
     for seed in [1, 2, 3] {
         let rmse =
             |s| prism::metrics::rmse(&render_edges(s, 16, seed, 1.0).unwrap().mean(), reference);
-        let (random, jittered, poisson, grid) = (
+        let (random, jittered, poisson, sobol) = (
             rmse(SamplerKind::Random),
             rmse(SamplerKind::Jittered),
             rmse(SamplerKind::Poisson),
-            rmse(SamplerKind::Grid),
+            rmse(SamplerKind::Sobol),
         );
         eprintln!(
-            "seed {seed}, 16 spp RMSE: random {random:.5}, jittered {jittered:.5}, poisson {poisson:.5}, grid {grid:.5}"
+            "seed {seed}, 16 spp RMSE: random {random:.5}, jittered {jittered:.5}, poisson {poisson:.5}, sobol {sobol:.5}"
         );
-        assert!(
-            jittered < 0.85 * random,
-            "seed {seed}: jittered {jittered} vs random {random}"
-        );
-        assert!(
-            poisson < 0.85 * random,
-            "seed {seed}: poisson {poisson} vs random {random}"
-        );
+        for (name, e) in [
+            ("jittered", jittered),
+            ("poisson", poisson),
+            ("sobol", sobol),
+        ] {
+            assert!(
+                e < 0.85 * random,
+                "seed {seed}: {name} {e} vs random {random}"
+            );
+        }
     }
 }
 
 #[test]
-fn adaptive_spends_rays_on_edges_and_saves_rays_for_equal_error() {
+fn adaptive_spends_rays_on_edges_and_beats_uniform_sobol_at_equal_rays() {
     let Some(reference) = reference() else { return };
-    let adaptive = render_edges(SamplerKind::Adaptive, 256, 4, 0.02).unwrap();
+    let adaptive = render_edges(SamplerKind::Adaptive, 1024, 4, 0.004).unwrap();
     let adaptive_rmse = prism::metrics::rmse(&adaptive.mean(), reference);
 
-    // Flat pixels (all four neighbours equal in the reference) against edge pixels.
-    let n = EDGE_SIZE as usize;
-    let (mut flat, mut edge) = (Vec::new(), Vec::new());
-    for y in 1..n - 1 {
-        for x in 1..n - 1 {
-            let c = reference[y * n + x];
-            let same = [(0, 1), (2, 1), (1, 0), (1, 2)]
-                .iter()
-                .all(|(dx, dy)| reference[(y + dy - 1) * n + x + dx - 1] == c);
-            let spp = adaptive.sum[y * n + x][3] as f64;
-            if same { flat.push(spp) } else { edge.push(spp) }
+    // Edge pixels (a neighbour differs in the reference) against pixels at least three
+    // pixels from any edge, past the adaptive neighbourhood's reach.
+    let n = EDGE_SIZE as i64;
+    let at = |x: i64, y: i64| reference[(y.clamp(0, n - 1) * n + x.clamp(0, n - 1)) as usize];
+    let is_edge = |x: i64, y: i64| {
+        [(1, 0), (-1, 0), (0, 1), (0, -1)]
+            .iter()
+            .any(|(dx, dy)| at(x + dx, y + dy) != at(x, y))
+    };
+    let (mut far, mut edge) = (Vec::new(), Vec::new());
+    for y in 0..n {
+        for x in 0..n {
+            let spp = adaptive.sum[(y * n + x) as usize][3] as f64;
+            if is_edge(x, y) {
+                edge.push(spp);
+            } else if (-3..=3).all(|dy| (-3..=3).all(|dx| !is_edge(x + dx, y + dy))) {
+                far.push(spp);
+            }
         }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     eprintln!(
-        "adaptive: RMSE {adaptive_rmse:.5}, {} camera rays, mean spp flat {:.1} edge {:.1}",
+        "adaptive: RMSE {adaptive_rmse:.5}, {} camera rays, mean spp far from edges {:.1} ({} pixels), on edges {:.1} ({})",
         adaptive.rays.camera,
-        mean(&flat),
-        mean(&edge)
+        mean(&far),
+        far.len(),
+        mean(&edge),
+        edge.len()
     );
-    assert!(mean(&edge) > 3.0 * mean(&flat));
+    assert!(far.len() > 100 && edge.len() > 100);
+    assert!(mean(&edge) > 4.0 * mean(&far));
 
-    // The cheapest uniform (random, same pattern as adaptive) render reaching its error.
-    let mut uniform = None;
-    for spp in [8, 16, 32, 64, 128, 256] {
-        let u = render_edges(SamplerKind::Random, spp, 4, 1.0).unwrap();
-        let e = prism::metrics::rmse(&u.mean(), reference);
-        eprintln!(
-            "uniform random {spp} spp: RMSE {e:.5}, {} camera rays",
-            u.rays.camera
-        );
-        if e <= adaptive_rmse {
-            uniform = Some(u.rays.camera);
-            break;
-        }
-    }
-    let uniform =
-        uniform.expect("uniform sampling never reached the adaptive error within 256 spp");
-    let ratio = uniform as f64 / adaptive.rays.camera as f64;
-    eprintln!("uniform / adaptive rays at equal RMSE: {ratio:.2}");
-    assert!(ratio > 1.5, "adaptive saves too little: {ratio}");
+    // Uniform sobol with at least as many camera rays has the larger error.
+    let pixels = (EDGE_SIZE * EDGE_SIZE) as u64;
+    let spp = adaptive.rays.camera.div_ceil(pixels) as u32;
+    let uniform = render_edges(SamplerKind::Sobol, spp, 4, 1.0).unwrap();
+    let uniform_rmse = prism::metrics::rmse(&uniform.mean(), reference);
+    eprintln!(
+        "uniform sobol {spp} spp: RMSE {uniform_rmse:.5}, {} camera rays",
+        uniform.rays.camera
+    );
+    assert!(uniform.rays.camera >= adaptive.rays.camera);
+    assert!(
+        adaptive_rmse < 0.75 * uniform_rmse,
+        "adaptive {adaptive_rmse:.5} against uniform {uniform_rmse:.5} at equal rays"
+    );
 }
 
 /// Light disk of radius 2 at height 10 above x = 0; a thin occluder covers x < 0 at

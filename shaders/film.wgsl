@@ -1,0 +1,28 @@
+// The film: what a render dispatch is asked to do and the per-pixel sums it adds to. Samples
+// are added to each pixel in index order, so the sums do not depend on how a render is
+// split into dispatches.
+
+// A tile of pixels and samples `[sample_begin, sample_begin + sample_count)`; or, when
+// `list_count` > 0, the adaptive sampler's active pixels `[list_begin, list_begin +
+// list_count)` of `active_pixels`, each taking `sample_count` samples from its own count on.
+struct Dispatch {
+    tile_origin: vec2u,
+    tile_size: vec2u,
+    sample_begin: u32,
+    sample_count: u32,
+    list_begin: u32,
+    list_count: u32,
+}
+
+@group(0) @binding(1) var<storage, read> dispatch: Dispatch;
+// Per pixel: (sum of r, g, b, samples kept), (sum of r^2, g^2, b^2, sample indices
+// taken, kept or dropped as NaN) and (sum of r, g, b, samples kept) of the samples of
+// replicate 1 (odd sample indices); replicate 0's sums are the difference.
+@group(0) @binding(2) var<storage, read_write> accum_sum: array<vec4f>;
+@group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;
+@group(0) @binding(5) var<storage, read_write> accum_odd: array<vec4f>;
+//#if sampler_adaptive
+// The adaptive sampler's pixels that still need samples (indices y·width + x).
+@group(0) @binding(10) var<storage, read_write> active_pixels: array<u32>;
+//#endif
+

@@ -1,0 +1,215 @@
+//! Stop rules held to the truth: a render stopped by `--target-error` or `--time-limit` is
+//! compared with a high-spp reference of the same scene (another seed, so its own error is
+//! independent), and its self-estimated RMSE with the RMSE it really has.
+
+use crate::common::*;
+use crate::gpu;
+use prism::Prepared;
+use prism::render::{Accumulation, RenderOptions, StopReason};
+use prism::scene::SamplerKind;
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
+const SIZE: u32 = 48;
+/// Reference samples: its RMSE (about 1e-4 at these sizes) is under 3 % of the smallest
+/// target's in quadrature.
+const REFERENCE_SPP: u32 = 512;
+
+fn prepared(scene: &str) -> &'static Prepared {
+    static SCENES: OnceLock<Mutex<HashMap<String, &'static Prepared>>> = OnceLock::new();
+    let mut map = SCENES.get_or_init(Default::default).lock().unwrap();
+    map.entry(scene.to_string())
+        .or_insert_with(|| Box::leak(Box::new(Prepared::new(load_scene(scene)))))
+}
+
+fn options(scene: &str, sampler: SamplerKind, seed: u32) -> RenderOptions {
+    RenderOptions {
+        width: SIZE,
+        height: SIZE,
+        spp: 1 << 14,
+        seed,
+        sampler,
+        ..RenderOptions::from_scene(&prepared(scene).scene)
+    }
+}
+
+fn reference(scene: &str) -> Option<Vec<[f32; 3]>> {
+    static REFS: OnceLock<Mutex<HashMap<String, Vec<[f32; 3]>>>> = OnceLock::new();
+    let gpu = gpu()?;
+    let mut map = REFS.get_or_init(Default::default).lock().unwrap();
+    let image = map.entry(scene.to_string()).or_insert_with(|| {
+        let o = RenderOptions {
+            spp: REFERENCE_SPP,
+            ..options(scene, SamplerKind::Sobol, 7777)
+        };
+        prepared(scene)
+            .render(gpu, &o, &mut |_, _| {})
+            .unwrap()
+            .mean()
+    });
+    Some(image.clone())
+}
+
+/// Renders `o` and returns it with its true RMSE against the scene's reference.
+fn stopped(scene: &str, o: &RenderOptions) -> Option<(Accumulation, f64)> {
+    let reference = reference(scene)?;
+    let acc = prepared(scene).render(gpu()?, o, &mut |_, _| {}).unwrap();
+    let truth = prism::metrics::rmse(&acc.mean(), &reference);
+    Some((acc, truth))
+}
+
+/// The estimate is within a factor 1.5 of the truth, both ways.
+fn assert_estimate_honest(what: &str, acc: &Accumulation, truth: f64) {
+    let ratio = acc.estimated_rmse / truth;
+    eprintln!(
+        "{what}: {:.1} spp, estimated {:.5}, true {truth:.5}, ratio {ratio:.3}",
+        acc.mean_spp(),
+        acc.estimated_rmse
+    );
+    assert!(
+        (1.0 / 1.5..=1.5).contains(&ratio),
+        "{what}: estimated RMSE {:.5} against a true {truth:.5} (ratio {ratio:.3})",
+        acc.estimated_rmse
+    );
+}
+
+#[test]
+fn target_error_holds_against_the_reference_on_four_scenes() {
+    for scene in [
+        "scenes/soft_shadows_r1.toml",
+        "scenes/glass_sphere.toml",
+        "scenes/depth_of_field.toml",
+        "scenes/showcase.toml",
+    ] {
+        for target in [0.01f32, 0.003] {
+            let o = RenderOptions {
+                target_error: Some(target),
+                ..options(scene, SamplerKind::Sobol, 5)
+            };
+            let Some((acc, truth)) = stopped(scene, &o) else {
+                return;
+            };
+            assert_eq!(acc.stopped_by, StopReason::TargetError, "{scene}");
+            let what = format!("{scene} target {target}");
+            assert!(
+                truth <= 1.25 * target as f64,
+                "{what}: true RMSE {truth:.5} beyond 1.25 × the target"
+            );
+            assert_estimate_honest(&what, &acc, truth);
+        }
+    }
+}
+
+#[test]
+fn random_and_adaptive_estimates_are_honest_at_their_stops() {
+    let scene = "scenes/soft_shadows_r5.toml";
+    for (sampler, target) in [
+        (SamplerKind::Random, 0.01f32),
+        (SamplerKind::Adaptive, 0.004),
+    ] {
+        let o = RenderOptions {
+            target_error: Some(target),
+            adaptive_threshold: target,
+            ..options(scene, sampler, 9)
+        };
+        let Some((acc, truth)) = stopped(scene, &o) else {
+            return;
+        };
+        let what = format!("{scene} {sampler:?} target {target}");
+        assert!(
+            truth <= 1.25 * target as f64,
+            "{what}: true RMSE {truth:.5} beyond 1.25 × the target"
+        );
+        assert_estimate_honest(&what, &acc, truth);
+    }
+}
+
+#[test]
+fn a_time_limited_render_knows_its_error() {
+    let scene = "scenes/textures.toml";
+    let o = RenderOptions {
+        time_limit: Some(1.0),
+        ..options(scene, SamplerKind::Sobol, 3)
+    };
+    let Some((acc, truth)) = stopped(scene, &o) else {
+        return;
+    };
+    assert_eq!(acc.stopped_by, StopReason::TimeLimit);
+    assert_estimate_honest("textures, 1 s", &acc, truth);
+}
+
+#[test]
+fn resuming_to_more_samples_equals_rendering_them_at_once() {
+    let Some(gpu) = gpu() else { return };
+    let scene = "scenes/soft_shadows_r1.toml";
+    let dir = std::env::temp_dir().join(format!("prism-resume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let checkpoint = dir.join("ck.bin");
+    let first = RenderOptions {
+        spp: 6,
+        checkpoint: Some(checkpoint.clone()),
+        ..options(scene, SamplerKind::Sobol, 4)
+    };
+    prepared(scene).render(gpu, &first, &mut |_, _| {}).unwrap();
+    let saved = prism::render::checkpoint::Checkpoint::load(&checkpoint).unwrap();
+    let more = RenderOptions {
+        spp: 21,
+        resume: Some(std::sync::Arc::new(saved)),
+        ..options(scene, SamplerKind::Sobol, 4)
+    };
+    let resumed = prepared(scene).render(gpu, &more, &mut |_, _| {}).unwrap();
+    let whole = RenderOptions {
+        spp: 21,
+        ..options(scene, SamplerKind::Sobol, 4)
+    };
+    let whole = prepared(scene).render(gpu, &whole, &mut |_, _| {}).unwrap();
+    assert_eq!(resumed.sum, whole.sum);
+    assert_eq!(resumed.sum_sq, whole.sum_sq);
+    assert_eq!(resumed.sum_odd, whole.sum_odd);
+    assert_eq!(resumed.estimated_rmse, whole.estimated_rmse);
+
+    // A pattern laid out for 6 samples cannot become the one for 21.
+    let first = RenderOptions {
+        spp: 6,
+        checkpoint: Some(checkpoint.clone()),
+        ..options(scene, SamplerKind::Jittered, 4)
+    };
+    prepared(scene).render(gpu, &first, &mut |_, _| {}).unwrap();
+    let saved = prism::render::checkpoint::Checkpoint::load(&checkpoint).unwrap();
+    let more = RenderOptions {
+        spp: 21,
+        resume: Some(std::sync::Arc::new(saved)),
+        ..options(scene, SamplerKind::Jittered, 4)
+    };
+    let err = prepared(scene)
+        .render(gpu, &more, &mut |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("cannot continue to 21"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn stop_rules_refuse_patterns_made_for_a_fixed_count() {
+    let Some(gpu) = gpu() else { return };
+    let scene = "scenes/edges.toml";
+    for sampler in [
+        SamplerKind::Jittered,
+        SamplerKind::Grid,
+        SamplerKind::Poisson,
+    ] {
+        let o = RenderOptions {
+            spp: 16,
+            target_error: Some(0.01),
+            ..options(scene, sampler, 1)
+        };
+        let err = prepared(scene)
+            .render(gpu, &o, &mut |_, _| {})
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("lays its pattern out for exactly spp samples"),
+            "{sampler:?}: {err}"
+        );
+    }
+}
