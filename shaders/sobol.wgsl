@@ -23,16 +23,15 @@ fn owen_scramble(v: u32, seed: u32) -> u32 {
 
 // Sobol' dimensions 0 and 1 of point `index` as 32-bit fractions. Dimension 0 is the van
 // der Corput sequence; dimension 1's direction numbers are the rows of Pascal's triangle
-// mod 2 (v_0 = 1/2, v_k = v_(k-1) xor v_(k-1)/2).
+// mod 2 (v_0 = 1/2, v_k = v_(k-1) xor v_(k-1)/2). A fixed 32-step loop: with a loop that
+// ended when the index's remaining bits were zero, lavapipe (Mesa 22.3) stopped taking a
+// pixel's samples after about 1,700 shadow rays in one dispatch (seen, not understood;
+// tests/gpu/sampling.rs's solid-angle test renders 6,400 per pixel and caught it).
 fn sobol_2d(index: u32) -> vec2u {
     var y = 0u;
     var v = 0x80000000u;
-    var i = index;
-    while i != 0u {
-        if (i & 1u) != 0u {
-            y ^= v;
-        }
-        i >>= 1u;
+    for (var bit = 0u; bit < 32u; bit++) {
+        y ^= v * ((index >> bit) & 1u);
         v ^= v >> 1u;
     }
     return vec2u(reverseBits(index), y);

@@ -37,7 +37,12 @@ pub fn rel_mse(a: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
     sum / (3 * a.len().max(1)) as f64
 }
 
-/// Renders `prepared` with each sampler at each sample count and measures it.
+/// The adaptive sampler's threshold at the ladder's first step (1 spp); step k uses this
+/// over √(2^k).
+pub const ADAPTIVE_LADDER_START: f32 = 0.04;
+
+/// Renders `prepared` with each sampler at each sample count and measures it (the adaptive
+/// sampler at a threshold for each count instead; its row gives the mean spp it took).
 pub fn converge(
     gpu: &Gpu,
     prepared: &Prepared,
@@ -48,16 +53,23 @@ pub fn converge(
     progress: &mut dyn FnMut(&ConvergeRow),
 ) -> Result<Vec<ConvergeRow>> {
     let mut rows = Vec::new();
+    let largest = spps.iter().copied().max().unwrap_or(1);
     for &sampler in samplers {
         for &spp in spps {
             if sampler == SamplerKind::Grid && crate::scene::check_grid_spp(spp).is_err() {
                 continue;
             }
-            let options = RenderOptions {
+            let mut options = RenderOptions {
                 sampler,
                 spp,
                 ..base.clone()
             };
+            if sampler == SamplerKind::Adaptive {
+                // A ladder of thresholds instead of sample counts, so adaptive spans the
+                // same range of errors; the cap leaves room for the pixels that need it.
+                options.adaptive_threshold = ADAPTIVE_LADDER_START / (spp as f32).sqrt();
+                options.spp = (4 * largest).max(options.adaptive_min_spp);
+            }
             // Compile outside the timing: the study measures rendering.
             prepared.render(gpu, &options.warm_up(), &mut |_, _| {})?;
             let acc = prepared.render(gpu, &options, &mut |_, _| {})?;
@@ -70,7 +82,7 @@ pub fn converge(
             let rmse = metrics::rmse(&image, reference);
             let row = ConvergeRow {
                 sampler: sampler.name(),
-                spp,
+                spp: acc.mean_spp().round() as u32,
                 seconds: acc.seconds,
                 rays: acc.rays.total(),
                 rmse,

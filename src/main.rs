@@ -122,14 +122,14 @@ enum Command {
         /// Linear EXR reference; rendered (and saved to DIR/reference.exr) when absent.
         #[arg(long)]
         reference: Option<PathBuf>,
-        /// Samples per pixel of a rendered reference (jittered).
+        /// Samples per pixel of a rendered reference (sobol, another seed).
         #[arg(long, default_value_t = 4096)]
         reference_spp: u32,
         /// Comma-separated samplers.
         #[arg(
             long,
             value_delimiter = ',',
-            default_value = "random,jittered,poisson,adaptive"
+            default_value = "sobol,random,jittered,poisson,adaptive"
         )]
         samplers: Vec<prism::scene::SamplerKind>,
         /// Largest sample count (powers of two from 1).
@@ -511,12 +511,12 @@ fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
         }
         None => {
             eprintln!(
-                "rendering the reference at {} spp (jittered)...",
+                "rendering the reference at {} spp (sobol)...",
                 args.reference_spp
             );
             let options = RenderOptions {
                 spp: args.reference_spp,
-                sampler: prism::scene::SamplerKind::Jittered,
+                sampler: prism::scene::SamplerKind::Sobol,
                 seed: base.seed.wrapping_add(0x5eed),
                 ..base.clone()
             };

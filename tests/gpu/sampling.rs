@@ -404,6 +404,92 @@ fn soft_shadow_matches_analytic_visible_fraction() {
     );
 }
 
+/// Share of the directions in the cone that the light sphere (centre (0, 10), radius 2)
+/// subtends from ground point (x, 0, 0), uniform in solid angle, that pass y = 2 at x > 0
+/// (beside the occluder): a 300 × 300 midpoint rule over (cos θ, φ).
+fn visible_cone_fraction(x: f64) -> f64 {
+    let p = glam::DVec3::new(x, 0.0, 0.0);
+    let to_light = glam::DVec3::new(0.0, 10.0, 0.0) - p;
+    let d = to_light.length();
+    let axis = to_light / d;
+    let b1 = glam::DVec3::new(axis.y, -axis.x, 0.0);
+    let b2 = glam::DVec3::Z;
+    let cos_max = (1.0 - (2.0 / d).powi(2)).sqrt();
+    let n = 300;
+    let mut seen = 0;
+    for i in 0..n {
+        let cos_t = 1.0 - (i as f64 + 0.5) / n as f64 * (1.0 - cos_max);
+        let sin_t = (1.0 - cos_t * cos_t).sqrt();
+        for j in 0..n {
+            let phi = std::f64::consts::TAU * (j as f64 + 0.5) / n as f64;
+            let dir = cos_t * axis + sin_t * (phi.cos() * b1 + phi.sin() * b2);
+            seen += (p.x + dir.x * 2.0 / dir.y > 0.0) as usize;
+        }
+    }
+    seen as f64 / (n * n) as f64
+}
+
+#[test]
+fn solid_angle_soft_shadow_matches_the_visible_cone() {
+    let Some(gpu) = gpu() else { return };
+    let text = PENUMBRA.replace(
+        "rays = 100\n",
+        "rays = 100\n    sampling = \"solid_angle\"\n",
+    );
+    assert_ne!(text, PENUMBRA);
+    let prepared = Prepared::new(parse(&text));
+    assert!(
+        prepared
+            .gpu
+            .features
+            .contains(prism::gpu::Feature::SolidAngleLights)
+    );
+    for sampler in [SamplerKind::Center, SamplerKind::Sobol] {
+        let mut options = RenderOptions::from_scene(&prepared.scene);
+        options.spp = 64;
+        options.sampler = sampler;
+        let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+        // Every sample taken, in dispatches of up to 48 samples × 100 shadow rays a pixel.
+        assert_eq!(
+            acc.rays.camera,
+            41 * 64,
+            "{sampler:?}: samples went missing"
+        );
+        let mean = acc.mean();
+        let tan_half = (2.8f64 / 2.0).to_radians().tan();
+        let (mut worst, mut differs_from_disk) = (0.0f64, 0.0f64);
+        for (i, pixel) in mean.iter().enumerate() {
+            let x = (2.0 * (i as f64 + 0.5) / 41.0 - 1.0) * tan_half * 41.0;
+            let to_light = glam::DVec3::new(-x, 10.0, 0.0);
+            let measured = pixel[0] as f64 / (to_light.y / to_light.length());
+            // The sobol sampler spreads a pixel's samples over its footprint on the ground
+            // (0.049 wide): average the cone over it.
+            let expected = match sampler {
+                SamplerKind::Center => visible_cone_fraction(x),
+                _ => {
+                    let width = 2.0 * tan_half;
+                    (0..8)
+                        .map(|k| visible_cone_fraction(x + ((k as f64 + 0.5) / 8.0 - 0.5) * width))
+                        .sum::<f64>()
+                        / 8.0
+                }
+            };
+            worst = worst.max((measured - expected).abs());
+            differs_from_disk =
+                differs_from_disk.max((expected - analytic_visible_fraction(x)).abs());
+            // 6400 shadow rays per pixel, as in the disk test: 0.01 is 1.6 binomial sigmas
+            // at worst, and stratification only lowers the spread.
+            assert!(
+                (measured - expected).abs() < 0.01,
+                "{sampler:?}, x = {x:.3}: visible {measured:.4}, cone {expected:.4}"
+            );
+        }
+        eprintln!(
+            "solid angle, {sampler:?}: largest |visible − cone| {worst:.4}; the cone and the disk differ by up to {differs_from_disk:.4}"
+        );
+    }
+}
+
 #[test]
 fn sphere_light_of_radius_zero_is_the_point_light() {
     let Some(gpu) = gpu() else { return };
