@@ -11,7 +11,9 @@ the whole process's wall-clock seconds (what a user waits, start-up included) an
 them, each renderer's own render seconds (prism's --stats `seconds`, POV-Ray's Trace Time).
 Renders alternate between the renderers, so machine load hits both alike.
 
-usage: python3 bench/peers/equal_error.py [--targets 0.01,0.005] [--json out.json]
+prism renders with its default sampler (sobol).
+
+usage: python3 bench/peers/equal_error.py [--targets 0.01,0.005,0.002,0.001] [--json out.json]
 Run from the repository root after `cargo build --release`; needs povray (apt) and Pillow.
 """
 import argparse, json, os, re, subprocess, sys, tempfile, time
@@ -26,20 +28,21 @@ SCENES = {
     "soft_shadows_r1": {
         "prism": "scenes/soft_shadows_r1.toml", "pov": "soft_shadows_r1.pov", "size": (512, 384),
         # prism: shadow rays per light sample x samples per pixel.
-        "prism_ladder": [(r, s) for r in (4, 20) for s in (1, 2, 4, 8, 16)],
-        "prism_reference": (20, 64),
+        "prism_ladder": [(r, s) for r in (1, 4, 20) for s in (1, 2, 4, 8, 16, 32, 64)],
+        "prism_reference": (20, 256),
         # POV-Ray: area-light samples per axis, adaptive level, anti-aliasing options.
-        "pov_ladder": [(an, ad, aa) for an in (3, 4, 6, 8, 12) for ad in (-1, 1)
-                       for aa in ("", "+A0.3 +AM2 +R3")],
+        "pov_ladder": [(an, ad, aa) for an in (3, 4, 6, 8, 12, 16) for ad in (-1, 1)
+                       for aa in ("", "+A0.3 +AM2 +R3", "+A0.1 +AM2 +R4")],
         "pov_reference": (24, -1, "+A0.02 +AM2 +R3"),
     },
     "glass_sphere": {
         "prism": "scenes/glass_sphere.toml", "pov": "glass_sphere.pov", "size": (512, 320),
-        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32)],
-        "prism_reference": (None, 128),
+        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128)],
+        "prism_reference": (None, 512),
         "pov_ladder": [(0, -1, aa) for aa in ("", "+A0.3 +AM2 +R1", "+A0.3 +AM2 +R2",
                                                "+A0.3 +AM2 +R3", "+A0.1 +AM2 +R3",
-                                               "+A0.1 +AM2 +R4")],
+                                               "+A0.1 +AM2 +R4", "+A0.05 +AM2 +R4",
+                                               "+A0.03 +AM2 +R5")],
         "pov_reference": (0, -1, "+A0.01 +AM2 +R5"),
     },
 }
@@ -68,7 +71,7 @@ def render_prism(prism, scene, rays, spp, out, work):
             f.write(text)
     stats = out + ".json"
     t0 = time.perf_counter()
-    subprocess.run([prism, "render", path, "-o", out, "--spp", str(spp), "--sampler", "jittered",
+    subprocess.run([prism, "render", path, "-o", out, "--spp", str(spp),
                     "--stats", stats], check=True, cwd=ROOT, capture_output=True)
     wall = time.perf_counter() - t0
     with open(stats) as f:
@@ -88,7 +91,7 @@ def render_pov(pov, size, an, adapt, aa, out):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--targets", default="0.01,0.005")
+    ap.add_argument("--targets", default="0.01,0.005,0.002,0.001")
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--prism", default=os.path.join(target_dir(), "release", "prism"))
     ap.add_argument("--json", help="write every render and the ratios here")
