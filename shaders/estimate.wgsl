@@ -32,6 +32,15 @@ fn pixel_error2(index: u32) -> f32 {
         let scale = 0.5 * (n_a * n_a + n_b * n_b) / (n * n);
         return dot(d * d, vec3f(scale / 3.0));
     }
+    return pixel_iid_error2(index);
+}
+
+// The independent-sample variance s²/n of pixel `index`'s mean (averaged over channels):
+// an upper bound for stratified samples, but with n − 1 degrees of freedom instead of the
+// replicates' one. Negative when unknown.
+fn pixel_iid_error2(index: u32) -> f32 {
+    let sum = accum_sum[index];
+    let n = sum.w;
     if n < 2.0 {
         return -1.0;
     }
@@ -49,20 +58,6 @@ fn in_region(p: vec2i) -> bool {
 // Which of the workgroup's pixels go on, and where its run of the list starts.
 var<workgroup> workgroup_active: array<u32, 64>;
 var<workgroup> workgroup_base: u32;
-
-// The independent-sample variance s²/n of pixel `index`'s mean (averaged over channels):
-// an upper bound for stratified samples, but with n − 1 degrees of freedom instead of the
-// replicates' one. Negative when unknown.
-fn pixel_iid_error2(index: u32) -> f32 {
-    let sum = accum_sum[index];
-    let n = sum.w;
-    if n < 2.0 {
-        return -1.0;
-    }
-    let sq = accum_sq[index].xyz;
-    let variance = max(sq - sum.xyz * sum.xyz / n, vec3f(0.0)) / (n - 1.0);
-    return dot(variance, vec3f(1.0 / 3.0)) / n;
-}
 
 // The adaptive decision needs each pixel's error with little noise of its own: a stop
 // decided on the replicates' one degree of freedom picks the pixels whose two replicates

@@ -338,7 +338,13 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
     for (var sample_index = first; sample_index < end; sample_index++) {
         var state = sample_state(pixel, sample_index);
         let film = vec2f(pixel) + pixel_sample(&state);
-        let lens = next_2d(&state);
+        // Pair 1 is the lens's; without depth of field it is only reserved.
+        var lens = vec2f(0.5);
+//#if depth_of_field
+        lens = next_2d(&state);
+//#else
+        take_pairs(&state, 1u);
+//#endif
         let c = radiance(camera_ray(film, lens), &state, counts);
         sq.w += 1.0;
         // A NaN or Inf sample is dropped and counted, never averaged into the image.

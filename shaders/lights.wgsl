@@ -94,6 +94,7 @@ fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, state:
         let nx = light.strata_x;
         let ny = light.shadow_rays / nx;
         let first = state.index * light.shadow_rays;
+        let key = pair_key(state, pair);
 //#if solid_angle_lights
         // Uniform directions in the cone the sphere subtends (pbrt-v4's Sphere::Sample);
         // inside the sphere, or nearly so, the disk is used.
@@ -104,7 +105,7 @@ fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, state:
 //#endif
         var seen = vec3f(0.0);
         for (var i = 0u; i < light.shadow_rays; i++) {
-            var u = sample_point(state, pair, first + i);
+            var u = pair_point(key, first + i);
             if !uses_sequence() {
                 u = (vec2f(f32(i % nx), f32(i / nx)) + u) / vec2f(f32(nx), f32(ny));
             }

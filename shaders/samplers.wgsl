@@ -42,19 +42,35 @@ fn take_pairs(s: ptr<function, SampleState>, n: u32) -> u32 {
     return first;
 }
 
-// Point `index` of dimension pair `pair`, in [0, 1)^2: a point of the scrambled Sobol'
-// sequence, or with the other samplers two independent uniform numbers (pcg4d of the
-// pixel, seed, index and pair; the top 24 bits, since dividing a full u32 could round to 1).
-fn sample_point(s: SampleState, pair: u32, index: u32) -> vec2f {
+// What the points of dimension pair `pair` are drawn from, worked out once per pair so a
+// light's shadow-ray loop does not repeat it per ray: the pair's three scramble seeds
+// (sequence samplers), or the seed-mixed pixel and the pair (the others).
+fn pair_key(s: SampleState, pair: u32) -> vec4u {
 //#if sampler_sobol || sampler_adaptive
     if uses_sequence() {
-        let seeds = pcg4d(vec4u(s.pixel, scene_info.seed ^ (s.replicate * 0x9e3779b9u), pair)).xyz;
-        return sobol_point(index, seeds);
+        return vec4u(pcg4d(vec4u(s.pixel, scene_info.seed ^ (s.replicate * 0x9e3779b9u), pair)).xyz, 0u);
     }
 //#endif
     let seed_hash = pcg4d(vec4u(scene_info.seed, 0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u)).x;
-    let bits = pcg4d(vec4u(s.pixel.x ^ seed_hash, s.pixel.y, index, pair));
+    return vec4u(s.pixel.x ^ seed_hash, s.pixel.y, pair, 0u);
+}
+
+// Point `index` of the pair with `key`, in [0, 1)^2: a point of the scrambled Sobol'
+// sequence, or with the other samplers two independent uniform numbers (pcg4d of the key
+// and the index; the top 24 bits, since dividing a full u32 could round to 1).
+fn pair_point(key: vec4u, index: u32) -> vec2f {
+//#if sampler_sobol || sampler_adaptive
+    if uses_sequence() {
+        return sobol_point(index, key.xyz);
+    }
+//#endif
+    let bits = pcg4d(vec4u(key.x, key.y, index, key.z));
     return vec2f(bits.xy >> vec2u(8u)) * (1.0 / 16777216.0);
+}
+
+// Point `index` of dimension pair `pair` of this sample's pixel.
+fn sample_point(s: SampleState, pair: u32, index: u32) -> vec2f {
+    return pair_point(pair_key(s, pair), index);
 }
 
 // The next dimension pair of this sample.

@@ -22,19 +22,20 @@ fn owen_scramble(v: u32, seed: u32) -> u32 {
 }
 
 // Sobol' dimensions 0 and 1 of point `index` as 32-bit fractions. Dimension 0 is the van
-// der Corput sequence; dimension 1's direction numbers are the rows of Pascal's triangle
-// mod 2 (v_0 = 1/2, v_k = v_(k-1) xor v_(k-1)/2). A fixed 32-step loop: with a loop that
-// ended when the index's remaining bits were zero, lavapipe (Mesa 22.3) stopped taking a
-// pixel's samples after about 1,700 shadow rays in one dispatch (seen, not understood;
-// tests/gpu/sampling.rs's solid-angle test renders 6,400 per pixel and caught it).
+// der Corput sequence. Dimension 1's generator matrix is Pascal's triangle mod 2 (v_0 = 1/2,
+// v_k = v_(k-1) xor v_(k-1)/2): by Lucas's theorem its digit r (weight 2^-(r+1)) is the
+// xor of the index bits c whose positions contain r's bits (r & c == r), a superset sum
+// over the five bits of a bit position, done here in five masked shift-xors. (A loop over
+// the index's set bits, the textbook form, also made lavapipe on Mesa 22.3 stop taking a
+// pixel's samples after about 1,700 shadow rays in one dispatch; seen, not understood.)
 fn sobol_2d(index: u32) -> vec2u {
-    var y = 0u;
-    var v = 0x80000000u;
-    for (var bit = 0u; bit < 32u; bit++) {
-        y ^= v * ((index >> bit) & 1u);
-        v ^= v >> 1u;
-    }
-    return vec2u(reverseBits(index), y);
+    var digits = index;
+    digits ^= (digits >> 1u) & 0x55555555u;
+    digits ^= (digits >> 2u) & 0x33333333u;
+    digits ^= (digits >> 4u) & 0x0f0f0f0fu;
+    digits ^= (digits >> 8u) & 0x00ff00ffu;
+    digits ^= (digits >> 16u) & 0x0000ffffu;
+    return vec2u(reverseBits(index), reverseBits(digits));
 }
 
 // Point `index` of the scrambled sequence with `seeds` (index shuffle, x and y scrambles).

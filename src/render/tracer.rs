@@ -393,27 +393,18 @@ pub fn render(
         });
         let zeros = vec![[0.0f32; 4]; pixels as usize];
         let resume = options.resume.as_deref();
-        fn initial<'a>(saved: Option<&'a Vec<[f32; 4]>>, zeros: &'a [[f32; 4]]) -> &'a [[f32; 4]] {
-            saved.map_or(zeros, |v| &v[..])
-        }
-        let sum = storage(
-            gpu,
-            "accumulated sum",
-            initial(resume.map(|c| &c.sum), &zeros),
-            wgpu::BufferUsages::COPY_SRC,
-        )?;
-        let sq = storage(
-            gpu,
-            "accumulated squares",
-            initial(resume.map(|c| &c.sum_sq), &zeros),
-            wgpu::BufferUsages::COPY_SRC,
-        )?;
-        let odd = storage(
-            gpu,
-            "accumulated odd samples",
-            initial(resume.map(|c| &c.sum_odd), &zeros),
-            wgpu::BufferUsages::COPY_SRC,
-        )?;
+        // A per-pixel sum buffer, from the checkpoint being resumed or from zero.
+        let accumulation = |label: &str, saved: Option<&[[f32; 4]]>| {
+            storage(
+                gpu,
+                label,
+                saved.unwrap_or(&zeros),
+                wgpu::BufferUsages::COPY_SRC,
+            )
+        };
+        let sum = accumulation("accumulated sum", resume.map(|c| &c.sum[..]))?;
+        let sq = accumulation("accumulated squares", resume.map(|c| &c.sum_sq[..]))?;
+        let odd = accumulation("accumulated odd samples", resume.map(|c| &c.sum_odd[..]))?;
         let counters = storage(
             gpu,
             "ray counters",
@@ -666,6 +657,29 @@ pub fn render(
             region,
         })
     };
+    // The periodic checkpoint, between passes (and adaptive rounds).
+    let save_if_due = |last_save: &mut Instant,
+                       samples_done: u32,
+                       passes: u32,
+                       longest_pass: f64,
+                       dispatches: u32|
+     -> Result<()> {
+        if let Some(path) = &options.checkpoint
+            && last_save.elapsed().as_secs_f64() >= options.checkpoint_seconds
+        {
+            snapshot(
+                samples_done,
+                StopReason::SamplesDone,
+                passes,
+                longest_pass,
+                dispatches,
+            )?
+            .checkpoint(key)
+            .save(path)?;
+            *last_save = Instant::now();
+        }
+        Ok(())
+    };
     let interrupted = || {
         options
             .interrupt
@@ -741,14 +755,7 @@ pub fn render(
             stopped_by = StopReason::Interrupted;
             break;
         }
-        if let Some(path) = &options.checkpoint
-            && last_save.elapsed().as_secs_f64() >= options.checkpoint_seconds
-        {
-            snapshot(sample_begin, stopped_by, passes, longest_pass, done)?
-                .checkpoint(key)
-                .save(path)?;
-            last_save = Instant::now();
-        }
+        save_if_due(&mut last_save, sample_begin, passes, longest_pass, done)?;
         if let Some(limit) = options.time_limit {
             // Stop when the time is up; otherwise size the next pass to end at the limit.
             let remaining = limit - start.elapsed().as_secs_f64();
@@ -832,14 +839,7 @@ pub fn render(
                 stopped_by = StopReason::Interrupted;
                 break;
             }
-            if let Some(path) = &options.checkpoint
-                && last_save.elapsed().as_secs_f64() >= options.checkpoint_seconds
-            {
-                snapshot(sample_begin, stopped_by, passes, longest_pass, done)?
-                    .checkpoint(key)
-                    .save(path)?;
-                last_save = Instant::now();
-            }
+            save_if_due(&mut last_save, sample_begin, passes, longest_pass, done)?;
         }
     }
     if let Some(e) = pollster::block_on(validation.pop()) {

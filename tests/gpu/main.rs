@@ -22,7 +22,9 @@ mod stress;
 mod textures;
 mod trace;
 
+use prism::gpu::flatten::FrameSettings;
 use prism::render::{Gpu, GpuOptions};
+use prism::scene::{FilterKind, SamplerKind};
 use std::sync::OnceLock;
 
 /// The shared device. Without an adapter a local run skips with a reason; under CI
@@ -40,6 +42,30 @@ pub fn gpu() -> Option<&'static Gpu> {
         }
     })
     .as_ref()
+}
+
+/// Per-render constants for probe kernels of the sampling code: `sampler` with `filter`
+/// at `spp` on a `size`×`size` image, no secondary rays.
+pub fn probe_frame(
+    size: u32,
+    seed: u32,
+    spp: u32,
+    sampler: SamplerKind,
+    filter: FilterKind,
+) -> FrameSettings {
+    FrameSettings {
+        width: size,
+        height: size,
+        seed,
+        spp,
+        sampler,
+        filter,
+        adaptive_min_spp: 8,
+        adaptive_threshold: 0.01,
+        max_depth: 0,
+        min_weight: 0.0,
+        ray_stack_limit: 1,
+    }
 }
 
 /// The world-space ray (origin, unit direction) through the centre of pixel (x, y) of a

@@ -5,7 +5,7 @@
 use crate::common::*;
 use crate::gpu;
 use prism::Prepared;
-use prism::gpu::flatten::{FrameSettings, sampling_features, scene_info};
+use prism::gpu::flatten::{sampling_features, scene_info};
 use prism::render::{Accumulation, RenderOptions};
 use prism::scene::{FilterKind, SamplerKind};
 use std::sync::OnceLock;
@@ -25,19 +25,7 @@ fn pattern(
 ) -> Option<(Vec<[f32; 4]>, f32)> {
     let gpu = gpu()?;
     let prepared = Prepared::new(parse("[camera]\nwidth = 8\nheight = 8\n"));
-    let frame = FrameSettings {
-        width: 8,
-        height: 8,
-        seed: 3,
-        spp,
-        sampler,
-        filter,
-        adaptive_min_spp: 8,
-        adaptive_threshold: 0.01,
-        max_depth: 0,
-        min_weight: 0.0,
-        ray_stack_limit: 1,
-    };
+    let frame = crate::probe_frame(8, 3, spp, sampler, filter);
     let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
     let (table, eps) = prism::sampling::poisson_disk(spp, 3);
     let body = format!(

@@ -5,7 +5,7 @@
 
 use crate::gpu;
 use prism::Prepared;
-use prism::gpu::flatten::{FrameSettings, sampling_features, scene_info};
+use prism::gpu::flatten::{sampling_features, scene_info};
 use prism::scene::{FilterKind, SamplerKind};
 
 /// `sample_point` of dimension pair `pair` for indices 0..n of each pixel in `pixels`
@@ -20,19 +20,7 @@ fn points(sampler: SamplerKind, spp: u32, pair: u32, pixels: u32, n: u32) -> Opt
         )
         .unwrap(),
     );
-    let frame = FrameSettings {
-        width: 64,
-        height: 64,
-        seed: 11,
-        spp,
-        sampler,
-        filter: FilterKind::Box,
-        adaptive_min_spp: 8,
-        adaptive_threshold: 0.01,
-        max_depth: 0,
-        min_weight: 0.0,
-        ray_stack_limit: 1,
-    };
+    let frame = crate::probe_frame(64, 11, spp, sampler, FilterKind::Box);
     let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
     let body = format!(
         "fn probe(i: u32) -> vec4f {{

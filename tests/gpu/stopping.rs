@@ -73,6 +73,15 @@ fn assert_estimate_honest(what: &str, acc: &Accumulation, truth: f64) {
     );
 }
 
+/// A target-error stop: the true RMSE at most 1.25 × the target, the estimate honest.
+fn assert_target_held(what: &str, acc: &Accumulation, truth: f64, target: f32) {
+    assert!(
+        truth <= 1.25 * target as f64,
+        "{what}: true RMSE {truth:.5} beyond 1.25 × the target"
+    );
+    assert_estimate_honest(what, acc, truth);
+}
+
 #[test]
 fn target_error_holds_against_the_reference_on_four_scenes() {
     for scene in [
@@ -90,12 +99,7 @@ fn target_error_holds_against_the_reference_on_four_scenes() {
                 return;
             };
             assert_eq!(acc.stopped_by, StopReason::TargetError, "{scene}");
-            let what = format!("{scene} target {target}");
-            assert!(
-                truth <= 1.25 * target as f64,
-                "{what}: true RMSE {truth:.5} beyond 1.25 × the target"
-            );
-            assert_estimate_honest(&what, &acc, truth);
+            assert_target_held(&format!("{scene} target {target}"), &acc, truth, target);
         }
     }
 }
@@ -115,12 +119,12 @@ fn random_and_adaptive_estimates_are_honest_at_their_stops() {
         let Some((acc, truth)) = stopped(scene, &o) else {
             return;
         };
-        let what = format!("{scene} {sampler:?} target {target}");
-        assert!(
-            truth <= 1.25 * target as f64,
-            "{what}: true RMSE {truth:.5} beyond 1.25 × the target"
+        assert_target_held(
+            &format!("{scene} {sampler:?} target {target}"),
+            &acc,
+            truth,
+            target,
         );
-        assert_estimate_honest(&what, &acc, truth);
     }
 }
 
