@@ -75,35 +75,92 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
     let ns = s.ns * flip;
     var c = scene_info.ambient * m.ambient;
 //#if point_lights
-    // One dimension pair per light at every shaded point, used or not.
-    let first_pair = take_pairs(state, scene_info.light_count);
     let origin = offset_ray_origin(s.p, s.error, ng);
-    for (var i = 0u; i < scene_info.light_count; i++) {
-        let light = lights[i];
-        let to_light = light.position - origin;
-        let distance = length(to_light);
-        let l = to_light / distance;
-        if dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
-            continue;
+    // One dimension pair per light at every shaded point, used or not, and with light
+    // selection one more for the choice.
+    let selecting = scene_info.light_selection != 0u && scene_info.light_count > 1u;
+    let first_pair = take_pairs(state, scene_info.light_count + select(0u, 1u, selecting));
+//#if light_selection
+    if selecting {
+        // One light, chosen with probability w_i / Σw (w: its unshadowed contribution,
+        // summed over channels), its shadowed contribution divided by that probability.
+        var total = 0.0;
+        for (var i = 0u; i < scene_info.light_count; i++) {
+            total += light_weight(unshadowed_light(lights[i], origin, ns, ng, v, m, s.tangent).value);
         }
-        var spot = 1.0;
-//#if spot_lights
-        if (light.flags & LIGHT_SPOT) != 0u {
-            spot = spot_factor(light, -l);
-            if spot <= 0.0 {
-                continue;
+        if total <= 0.0 {
+            return c;
+        }
+        let u = sample_point(*state, first_pair + scene_info.light_count, (*state).index).x * total;
+        var chosen = NONE;
+        var last = NONE;
+        var below = 0.0;
+        for (var i = 0u; i < scene_info.light_count; i++) {
+            let w = light_weight(unshadowed_light(lights[i], origin, ns, ng, v, m, s.tangent).value);
+            if w > 0.0 {
+                last = i;
+                below += w;
+                if u < below {
+                    chosen = i;
+                    break;
+                }
             }
         }
+        // Rounding can leave u at the top of the last interval.
+        chosen = select(chosen, last, chosen == NONE);
+        let light = lights[chosen];
+        let ls = unshadowed_light(light, origin, ns, ng, v, m, s.tangent);
+        let visible = light_visibility(light, origin, ls.l, ls.distance, *state, first_pair + chosen, counts);
+        return c + ls.value * visible * (total / light_weight(ls.value));
+    }
 //#endif
-        let visible = light_visibility(light, origin, l, distance, *state, first_pair + i, counts);
-        if max3(visible) <= 0.0 {
+    for (var i = 0u; i < scene_info.light_count; i++) {
+        let light = lights[i];
+        let ls = unshadowed_light(light, origin, ns, ng, v, m, s.tangent);
+        if max3(ls.value) <= 0.0 {
             continue;
         }
-        c += light.radiance * visible * (light_attenuation(light, distance) * spot) * phong_reflectance(m, ns, l, v, s.tangent);
+        let visible = light_visibility(light, origin, ls.l, ls.distance, *state, first_pair + i, counts);
+        c += ls.value * visible;
     }
 //#endif
     return c;
 }
+
+//#if point_lights
+// A light as a shaded point sees it before shadows: its unit direction and distance, and
+// its Phong contribution; zero where the point is behind it or outside its spot.
+struct LightSample {
+    value: vec3f,
+    l: vec3f,
+    distance: f32,
+}
+
+fn unshadowed_light(light: Light, origin: vec3f, ns: vec3f, ng: vec3f, v: vec3f, m: Material, tangent: vec3f) -> LightSample {
+    let to_light = light.position - origin;
+    let distance = length(to_light);
+    let l = to_light / distance;
+    var out = LightSample(vec3f(0.0), l, distance);
+    if dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
+        return out;
+    }
+    var spot = 1.0;
+//#if spot_lights
+    if (light.flags & LIGHT_SPOT) != 0u {
+        spot = spot_factor(light, -l);
+        if spot <= 0.0 {
+            return out;
+        }
+    }
+//#endif
+    out.value = light.radiance * (light_attenuation(light, distance) * spot) * phong_reflectance(m, ns, l, v, tangent);
+    return out;
+}
+
+fn light_weight(value: vec3f) -> f32 {
+    return value.x + value.y + value.z;
+}
+//#endif
 
 fn max3(v: vec3f) -> f32 {
     return max(max(v.x, v.y), v.z);

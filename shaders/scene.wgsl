@@ -36,6 +36,7 @@ struct SceneInfo {
     min_weight: f32,
     camera_medium: u32,
     ray_stack_limit: u32,
+    light_selection: u32,
 }
 
 @group(0) @binding(0) var<storage, read> scene_info: SceneInfo;

@@ -147,6 +147,7 @@ fn expected() -> Vec<Expected> {
                 min_weight,
                 camera_medium,
                 ray_stack_limit,
+                light_selection,
             ]
         ),
         fields!(

@@ -19,6 +19,8 @@ pub enum Feature {
     SpotLights,
     /// Sphere lights sampled by solid angle (the cone they subtend) instead of the disk.
     SolidAngleLights,
+    /// One light per shaded point, chosen by its unshadowed contribution.
+    LightSelection,
     DepthOfField,
     SamplerCenter,
     SamplerGrid,
@@ -61,7 +63,7 @@ pub enum Feature {
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 34] = [
+    pub const ALL: [Feature; 35] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -72,6 +74,7 @@ impl Feature {
         Feature::SoftShadows,
         Feature::SpotLights,
         Feature::SolidAngleLights,
+        Feature::LightSelection,
         Feature::DepthOfField,
         Feature::SamplerCenter,
         Feature::SamplerGrid,
@@ -111,6 +114,7 @@ impl Feature {
             Feature::SoftShadows => "soft_shadows",
             Feature::SpotLights => "spot_lights",
             Feature::SolidAngleLights => "solid_angle_lights",
+            Feature::LightSelection => "light_selection",
             Feature::DepthOfField => "depth_of_field",
             Feature::SamplerCenter => "sampler_center",
             Feature::SamplerGrid => "sampler_grid",
@@ -147,6 +151,7 @@ impl Feature {
             }
             Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
             Feature::SolidAngleLights => Some(Feature::SoftShadows),
+            Feature::LightSelection => Some(Feature::PointLights),
             Feature::Noise => Some(Feature::Textures),
             Feature::Bumps => Some(Feature::Noise),
             Feature::ImageTextures | Feature::MeshUvs => Some(Feature::Textures),

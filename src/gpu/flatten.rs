@@ -4,8 +4,8 @@ use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
-    Bump, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light, SamplerKind, Scene,
-    ShapeKind, Texture, TextureFilter, TextureKind,
+    Bump, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light, LightSelection, SamplerKind,
+    Scene, ShapeKind, Texture, TextureFilter, TextureKind,
 };
 use bytemuck::Zeroable;
 use glam::{DAffine3, DVec3, Vec3};
@@ -187,6 +187,14 @@ pub fn scene_features(scene: &Scene) -> Features {
     }
     if scene.camera.aperture > 0.0 {
         f.insert(Feature::DepthOfField);
+    }
+    let shadowed_lights = scene
+        .lights
+        .iter()
+        .filter(|l| !matches!(l, Light::Ambient { .. }))
+        .count();
+    if scene.render.light_selection == LightSelection::Contribution && shadowed_lights > 1 {
+        f.insert(Feature::LightSelection);
     }
     for m in &scene.materials {
         if m.anisotropy.is_some() {
@@ -703,5 +711,7 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
         min_weight: frame.min_weight,
         camera_medium: scene.camera.medium.unwrap_or(NONE),
         ray_stack_limit: frame.ray_stack_limit.clamp(1, RAY_STACK_SIZE),
+        light_selection: (scene.render.light_selection == LightSelection::Contribution) as u32,
+        _pad4: [0; 3],
     }
 }

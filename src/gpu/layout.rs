@@ -312,6 +312,9 @@ pub struct GpuSceneInfo {
     pub camera_medium: u32, // 168
     /// Pending rays kept at once (≤ `RAY_STACK_SIZE`); fuller stacks drop the lightest.
     pub ray_stack_limit: u32, // 172
+    /// 1: each shaded point shadow-tests one light chosen by contribution; 0: every light.
+    pub light_selection: u32, // 176
+    pub _pad4: [u32; 3],           // 180
 }
 
 /// `Dispatch` in film.wgsl: which tile and which samples one dispatch renders.

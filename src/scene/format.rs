@@ -75,8 +75,8 @@ pub struct RenderDesc {
     pub background: Option<Spanned<Vec3Desc>>,
     pub sampler: Option<Spanned<SamplerKind>>,
     pub filter: Option<FilterKind>,
-    /// Adaptive sampler: stop a pixel once the standard error of its mean luminance is
-    /// at most this (linear radiance units).
+    /// Adaptive sampler: stop a pixel once its neighbourhood's estimated standard error
+    /// (root mean square over channels) is at most this (linear radiance units).
     pub adaptive_threshold: Option<Spanned<f64>>,
     /// Adaptive sampler: samples every pixel gets before its error is estimated.
     pub adaptive_min_spp: Option<Spanned<u32>>,
@@ -84,6 +84,18 @@ pub struct RenderDesc {
     pub max_depth: Option<Spanned<u32>>,
     /// Secondary rays whose weight (largest channel) falls below this are left out.
     pub min_weight: Option<Spanned<f64>>,
+    /// Shadow-test every light at each shaded point, or one chosen by its contribution.
+    pub light_selection: Option<LightSelection>,
+}
+
+/// Which lights a shaded point tests for shadows.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightSelection {
+    /// Every light (the lecture's model).
+    All,
+    /// One light, chosen with probability proportional to its unshadowed contribution.
+    Contribution,
 }
 
 /// Where in the pixel the samples go.

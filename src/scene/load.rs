@@ -2,8 +2,9 @@
 
 use super::format::{
     AnimationDesc, BumpDesc, CameraDesc, ColorSpaceDesc, FadeKind, FilterKind, FresnelKind,
-    LightDesc, LightKind, LightSampling, MaterialDesc, ObjectDesc, ObjectKind, RenderDesc,
-    SamplerKind, ScaleDesc, SceneFile, TextureDesc, TextureFilter, TextureKind, Vec3Desc,
+    LightDesc, LightKind, LightSampling, LightSelection, MaterialDesc, ObjectDesc, ObjectKind,
+    RenderDesc, SamplerKind, ScaleDesc, SceneFile, TextureDesc, TextureFilter, TextureKind,
+    Vec3Desc,
 };
 use super::image::{ColorSpace, Image};
 use super::mesh::load_obj;
@@ -21,6 +22,13 @@ use toml::Spanned;
 
 /// Deepest reflection/refraction tree the renderer accepts.
 pub const MAX_DEPTH: u32 = 16;
+
+/// Shadow rays per shadow test where a light does not say. Measured on
+/// scenes/soft_shadows_r1.toml against 1 and 20 (bench/peers/equal_error.py's ladder, sobol):
+/// 4 rays had the lowest MSE × render time at 16, 32 and 64 spp, 1.25–1.6× lower than 20 and
+/// 1.8–2.4× lower than 1, because a pixel's shadow rays are stratified together across its
+/// samples, so more camera samples buy more than more rays per sample.
+pub const DEFAULT_SHADOW_RAYS: u32 = 4;
 
 /// Most shadow rays one light may fire per shadow test.
 pub const MAX_SHADOW_RAYS: u32 = 1024;
@@ -459,6 +467,7 @@ impl Ctx<'_> {
         };
         Ok(RenderSettings {
             max_depth,
+            light_selection: r.light_selection.unwrap_or(LightSelection::All),
             min_weight: self.number_or(
                 &r.min_weight,
                 "render.min_weight",
@@ -1036,7 +1045,7 @@ impl Ctx<'_> {
             "a radius ≥ 0",
         )? as f32;
         let rays = match &d.rays {
-            None => 16,
+            None => DEFAULT_SHADOW_RAYS,
             Some(r) if !(1..=MAX_SHADOW_RAYS).contains(r.get_ref()) => {
                 return Err(self.error(
                     r.span(),

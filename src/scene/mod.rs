@@ -6,7 +6,9 @@ pub mod image;
 mod load;
 mod mesh;
 
-pub use format::{FadeKind, FilterKind, FresnelKind, SamplerKind, TextureFilter, TextureKind};
+pub use format::{
+    FadeKind, FilterKind, FresnelKind, LightSelection, SamplerKind, TextureFilter, TextureKind,
+};
 pub use image::{ColorSpace, Image};
 pub use load::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str};
 
@@ -50,7 +52,8 @@ pub struct RenderSettings {
     pub background: Vec3,
     pub sampler: SamplerKind,
     pub filter: FilterKind,
-    /// Adaptive sampler: stop at this standard error of the pixel's mean luminance.
+    /// Adaptive sampler: stop once the neighbourhood's estimated standard error (root mean
+    /// square over channels) is at most this.
     pub adaptive_threshold: f32,
     /// Adaptive sampler: samples before the first error estimate (≥ 2).
     pub adaptive_min_spp: u32,
@@ -58,6 +61,8 @@ pub struct RenderSettings {
     pub max_depth: u32,
     /// Branches lighter than this (largest channel) are left out.
     pub min_weight: f32,
+    /// Every light shadow-tested at each shaded point, or one chosen by contribution.
+    pub light_selection: LightSelection,
 }
 
 /// A Phong material with Whitted-style secondary rays: a node's colour is

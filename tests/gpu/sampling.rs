@@ -276,7 +276,8 @@ fn adaptive_spends_rays_on_edges_and_beats_uniform_sobol_at_equal_rays() {
         edge.len()
     );
     assert!(far.len() > 100 && edge.len() > 100);
-    assert!(mean(&edge) > 4.0 * mean(&far));
+    // Measured 62× (497 against 8.0 spp).
+    assert!(mean(&edge) > 20.0 * mean(&far));
 
     // Uniform sobol with at least as many camera rays has the larger error.
     let pixels = (EDGE_SIZE * EDGE_SIZE) as u64;
@@ -288,8 +289,9 @@ fn adaptive_spends_rays_on_edges_and_beats_uniform_sobol_at_equal_rays() {
         uniform.rays.camera
     );
     assert!(uniform.rays.camera >= adaptive.rays.camera);
+    // Measured 0.35 (0.00086 against 0.00243).
     assert!(
-        adaptive_rmse < 0.75 * uniform_rmse,
+        adaptive_rmse < 0.5 * uniform_rmse,
         "adaptive {adaptive_rmse:.5} against uniform {uniform_rmse:.5} at equal rays"
     );
 }
@@ -597,4 +599,44 @@ fn hard_cone_is_one_inside_and_zero_outside() {
         inside > 20 && outside > 100,
         "{inside} inside, {outside} outside"
     );
+}
+
+#[test]
+fn light_selection_by_contribution_is_unbiased_and_tests_one_light() {
+    let Some(gpu) = gpu() else { return };
+    let mut scene = load_scene("scenes/many_lights.toml");
+    let render = |scene: &prism::scene::Scene, spp: u32, seed: u32| {
+        let prepared = Prepared::new(scene.clone());
+        let options = RenderOptions {
+            width: 48,
+            height: 36,
+            spp,
+            seed,
+            ..RenderOptions::from_scene(&prepared.scene)
+        };
+        prepared.render(gpu, &options, &mut |_, _| {}).unwrap()
+    };
+    let all = render(&scene, 256, 1);
+    scene.render.light_selection = prism::scene::LightSelection::Contribution;
+    assert!(
+        prism::gpu::flatten::scene_features(&scene).contains(prism::gpu::Feature::LightSelection)
+    );
+    let chosen = render(&scene, 1024, 2);
+    // Independent unbiased estimates of one image differ by their errors in quadrature.
+    let expected = (all.estimated_rmse.powi(2) + chosen.estimated_rmse.powi(2)).sqrt();
+    let difference = prism::metrics::rmse(&all.mean(), &chosen.mean());
+    eprintln!(
+        "all lights {:.5}, one by contribution {:.5}: difference {difference:.5}, expected {expected:.5}; shadow rays per camera ray {:.2} and {:.2}",
+        all.estimated_rmse,
+        chosen.estimated_rmse,
+        all.rays.shadow as f64 / all.rays.camera as f64,
+        chosen.rays.shadow as f64 / chosen.rays.camera as f64
+    );
+    assert!(
+        (0.7..1.4).contains(&(difference / expected)),
+        "difference {difference:.5} against the errors' {expected:.5}"
+    );
+    // One shadow ray (point lights) per shaded point, against up to thirteen.
+    assert!(chosen.rays.shadow <= chosen.rays.camera);
+    assert!(all.rays.shadow > 5 * all.rays.camera);
 }

@@ -83,12 +83,14 @@ fn assert_target_held(what: &str, acc: &Accumulation, truth: f64, target: f32) {
 }
 
 #[test]
-fn target_error_holds_against_the_reference_on_four_scenes() {
+fn target_error_holds_against_the_reference_on_six_scenes() {
     for scene in [
         "scenes/soft_shadows_r1.toml",
+        "scenes/soft_shadows_r5.toml",
         "scenes/glass_sphere.toml",
         "scenes/depth_of_field.toml",
         "scenes/showcase.toml",
+        "scenes/textures.toml",
     ] {
         for target in [0.01f32, 0.003] {
             let o = RenderOptions {
