@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Time to equal error, prism vs POV-Ray 3.7, on the soft-shadow and glass scenes.
+"""Time to equal error, prism vs POV-Ray 3.7, on the soft-shadow, glass and depth-of-field scenes.
 
-Each renderer renders its scene (prism: scenes/soft_shadows_r1.toml and
-scenes/glass_sphere.toml; POV-Ray: their twins soft_shadows_r1.pov and glass_sphere.pov
-here: same geometry, lights, camera and resolution) at a ladder of quality settings, and
+Each renderer renders its scene (prism: scenes/soft_shadows_r1.toml,
+scenes/glass_sphere.toml and scenes/depth_of_field.toml; POV-Ray: their twins
+soft_shadows_r1.pov, glass_sphere.pov and depth_of_field.pov here: same geometry, lights,
+camera and resolution) at a ladder of quality settings, and
 each image's error is the RMSE over 8-bit sRGB channels in [0, 1] against that renderer's
 own converged reference. For a target error E, a renderer's time is the least time of any
 setting whose RMSE is at most E (no interpolation: the setting must reach E). Times are
@@ -44,6 +45,14 @@ SCENES = {
                                                "+A0.1 +AM2 +R4", "+A0.05 +AM2 +R4",
                                                "+A0.03 +AM2 +R5")],
         "pov_reference": (0, -1, "+A0.01 +AM2 +R5"),
+    },
+    "depth_of_field": {
+        "prism": "scenes/depth_of_field.toml", "pov": "depth_of_field.pov", "size": (512, 320),
+        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128, 256)],
+        "prism_reference": (None, 1024),
+        # POV-Ray: focal-blur samples (maximum), adaptive variance 1/2^k, no anti-aliasing.
+        "pov_ladder": [(n, k, "") for n in (8, 16, 32, 64, 128, 256) for k in (7, 10)],
+        "pov_reference": (1024, 14, ""),
     },
 }
 
