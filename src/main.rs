@@ -845,6 +845,9 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         options.spp = EARLY_STOP_SPP_CAP;
     }
     options.validate()?;
+    if let Some(message) = prepared.scene.chain_gain_error(options.max_depth) {
+        return Err(Error::Usage(message).into());
+    }
     let spp_image = match args.aov {
         [] => None,
         [kind, file] if kind == "spp" => Some(PathBuf::from(file)),

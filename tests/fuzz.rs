@@ -46,6 +46,14 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
         "radius = 1e-45",
         "rays = 0",
         "file = \"/dev/null\"",
+        // Finite values that overflow f32 once converted or multiplied, and arrays one too
+        // long: the classes a hostile test once found accepted.
+        "1e30",
+        "3.4e38",
+        "1e-30",
+        "1e300",
+        ", 7]",
+        ", 0.5",
     ];
     let mut s: Vec<char> = text.chars().collect();
     for _ in 0..1 + rng.next_u64() % 4 {
@@ -75,8 +83,26 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
             }
             _ => {
                 // Replace a number with an extreme one.
+                const EXTREME: &[&str] = &[
+                    "nan",
+                    "inf",
+                    "-inf",
+                    "1e309",
+                    "-1e-320",
+                    "0",
+                    "-0",
+                    "4294967296",
+                    "-1",
+                    "1e38",
+                    "1e30",
+                    "1e20",
+                    "1e16",
+                    "1e-30",
+                    "3.4e38",
+                    "1e300",
+                ];
                 if let Some(p) = s[at..].iter().position(|c| c.is_ascii_digit()) {
-                    let w = SPLICE[(rng.next_u64() % 10) as usize];
+                    let w = EXTREME[(rng.next_u64() % EXTREME.len() as u64) as usize];
                     s.splice(at + p..at + p + 1, w.chars());
                 }
             }
@@ -85,11 +111,70 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
     s.into_iter().collect()
 }
 
+/// What a scene that loads promises the GPU (docs/scene-format.md, "Numbers"): every number
+/// finite in f32, no colour or light past `MAX_SAMPLE_VALUE`, no light whose radiance at
+/// distance 1 is past it, and no material whose chain of `max_depth` bounces is.
+fn assert_representable(scene: &prism::scene::Scene, input: &str) {
+    use prism::scene::{Light, MAX_SAMPLE_VALUE};
+    let limit = MAX_SAMPLE_VALUE as f32;
+    let ok = |v: glam::Vec3| v.is_finite() && v.max_element() <= limit;
+    for m in &scene.materials {
+        for (name, c) in [
+            ("diffuse", m.diffuse),
+            ("specular", m.specular),
+            ("ambient", m.ambient),
+            ("reflectivity", m.reflectivity),
+            ("transmission", m.transmission),
+        ] {
+            assert!(ok(c), "{name} {c} accepted in:\n{input}");
+        }
+        let k = m
+            .reflectivity
+            .max_element()
+            .max(m.transmission.max_element()) as f64;
+        assert!(
+            k <= 1.0 || k.powi(scene.render.max_depth as i32) <= MAX_SAMPLE_VALUE,
+            "a bounce gain {k} over {} bounces accepted in:\n{input}",
+            scene.render.max_depth
+        );
+    }
+    for light in &scene.lights {
+        let (radiance, attenuation) = match light {
+            Light::Point {
+                radiance,
+                attenuation,
+                ..
+            }
+            | Light::Sphere {
+                radiance,
+                attenuation,
+                ..
+            } => (*radiance, *attenuation),
+            Light::Ambient { radiance } => (*radiance, glam::Vec3::X),
+        };
+        assert!(
+            ok(radiance),
+            "light radiance {radiance} accepted in:\n{input}"
+        );
+        assert!(
+            radiance.max_element() as f64 / attenuation.element_sum() as f64 <= MAX_SAMPLE_VALUE,
+            "radiance {radiance} / attenuation {attenuation} accepted in:\n{input}"
+        );
+    }
+    for shape in &scene.shapes {
+        let m = shape.world_from_object.as_affine3a();
+        assert!(
+            m.matrix3.is_finite() && m.translation.is_finite(),
+            "a transform that is not finite in f32 accepted in:\n{input}"
+        );
+    }
+}
+
 fn iterations() -> u64 {
     std::env::var("PRISM_FUZZ_ITERATIONS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(3000)
+        .unwrap_or(20000)
 }
 
 #[test]
@@ -116,7 +201,10 @@ fn mutated_scene_files_never_panic() {
             prism::scene::parse_str(&input, &dir.join("fuzz.toml"), &dir)
         }));
         match result {
-            Ok(Ok(_)) => ok += 1,
+            Ok(Ok(scene)) => {
+                ok += 1;
+                assert_representable(&scene, &input);
+            }
             Ok(Err(e)) => {
                 errors += 1;
                 let text = e.to_string();

@@ -18,6 +18,117 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        name: "colour with a fourth number",
+        scene: "[materials.red]\ndiffuse = [0.8, 0.15, 0.1, 0.5]\n",
+        files: &[],
+        expect: &["scene.toml:2:11", "expected an array of 3 numbers", "got 4"],
+    },
+    Case {
+        name: "colour with a string in it",
+        scene: "[[lights]]\ntype = \"point\"\nposition = [0, 5, 0]\ncolor = [1, 1, 1, \"alpha\"]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:19",
+            "invalid type: string \"alpha\", expected f64",
+        ],
+    },
+    Case {
+        name: "normal with four numbers",
+        scene: "[[objects]]\ntype = \"plane\"\nnormal = [0, 0, 0, 1]\n",
+        files: &[],
+        expect: &["scene.toml:3:10", "expected an array of 3 numbers", "got 4"],
+    },
+    Case {
+        name: "position with two numbers",
+        scene: "[[objects]]\ntype = \"sphere\"\ncenter = [1, 0]\n",
+        files: &[],
+        expect: &["scene.toml:3:10", "expected an array of 3 numbers", "got 2"],
+    },
+    Case {
+        name: "texture repeat with three numbers",
+        scene: "[materials.t]\ntexture = { type = \"checker\", repeat = [1, 2, 3] }\n",
+        files: &[],
+        expect: &["scene.toml:2:40", "expected an array of 2 numbers", "got 3"],
+    },
+    Case {
+        name: "attenuation that divides by 1e-30",
+        scene: "[[lights]]\ntype = \"point\"\nposition = [0, 5, 0]\nattenuation = [0, 0, 1e-30]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:15",
+            "lights[0].attenuation: [0, 0, 1e-30] divides the light's colour × intensity (1) by 1e-30 at distance 1, giving 1e30, past 1e15",
+        ],
+    },
+    Case {
+        name: "colour × intensity past f32",
+        scene: "[[lights]]\ntype = \"point\"\nposition = [0, 5, 0]\ncolor = [1e10, 1, 1]\nintensity = 1e10\n",
+        files: &[],
+        expect: &[
+            "scene.toml:5:13",
+            "lights[0].intensity: colour × intensity = 1e20, past 1e15",
+        ],
+    },
+    Case {
+        name: "colour beyond f32",
+        scene: "[[lights]]\ntype = \"point\"\nposition = [0, 5, 0]\ncolor = [1e38, 1, 1]\nintensity = 1e38\n",
+        files: &[],
+        expect: &["scene.toml:4:9", "lights[0].color: 1e38 is beyond ±1e30"],
+    },
+    Case {
+        name: "reflectivity compounding past f32",
+        scene: "[render]\nmax_depth = 16\n[materials.m]\nreflectivity = [1e30, 0, 0]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:16",
+            "materials.m.reflectivity: 1e30 over render.max_depth = 16 bounces",
+            "keep it at most 8.659643",
+        ],
+    },
+    Case {
+        name: "transmission compounding past f32",
+        scene: "[materials.m]\ntransmission = [1e30, 1, 1]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:16",
+            "materials.m.transmission: 1e30 over render.max_depth = 3 bounces multiplies a sample by up to 1e90",
+        ],
+    },
+    Case {
+        name: "wood frequency past the lattice",
+        scene: "[materials.m]\ntexture = { type = \"wood\", frequency = 1e30 }\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:40",
+            "materials.m.texture.frequency: expected a number in (0, 1e6]",
+            "got 1e30",
+        ],
+    },
+    Case {
+        name: "bump frequency past the lattice",
+        scene: "[materials.m]\nbump = { frequency = 1e7 }\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:22",
+            "materials.m.bump.frequency: expected a number in (0, 1e6]",
+            "got 1e7",
+        ],
+    },
+    Case {
+        name: "scale beyond f32",
+        scene: "[[objects]]\ntype = \"sphere\"\nscale = [1e300, 1, 1]\n",
+        files: &[],
+        expect: &["scene.toml:3:9", "got [1e300, 1, 1]"],
+    },
+    Case {
+        name: "position beyond f32",
+        scene: "[[objects]]\ntype = \"sphere\"\ncenter = [1e35, 0, 0]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:10",
+            "objects[0] (sphere).center: 1e35 is beyond ±1e30",
+        ],
+    },
+    Case {
         name: "unknown field",
         scene: "[camera]\nposition = [0, 0, 5]\nzoom = 2\n",
         files: &[],
@@ -181,7 +292,10 @@ const CASES: &[Case] = &[
         name: "singular transform",
         scene: "[[objects]]\ntype = \"box\"\nscale = [1, 0, 1]\n",
         files: &[],
-        expect: &["scene.toml:3:9", "scale: expected finite non-zero factors"],
+        expect: &[
+            "scene.toml:3:9",
+            "scale: expected factors of magnitude 1e-30 ..= 1e30 (a zero factor makes the transform singular",
+        ],
     },
     Case {
         name: "degenerate camera",

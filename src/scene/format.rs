@@ -8,8 +8,35 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use toml::Spanned;
 
+/// Exactly `N` numbers. serde reads a fixed-size array by taking its first `N` elements
+/// and ignoring the rest, so `[0.8, 0.1, 0.1, 0.5]` would pass as a colour; this refuses
+/// any other length, and the loader reports the array's line and column.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Numbers<const N: usize>(pub [f64; N]);
+
+impl<'de, const N: usize> Deserialize<'de> for Numbers<N> {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let values = Vec::<f64>::deserialize(deserializer)?;
+        let names = match N {
+            2 => " ([u, v] or [x, y])",
+            3 => " ([x, y, z] or [r, g, b])",
+            _ => "",
+        };
+        <[f64; N]>::try_from(values.as_slice())
+            .map(Numbers)
+            .map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "expected an array of {N} numbers{names}, got {}",
+                    values.len()
+                ))
+            })
+    }
+}
+
 /// Three numbers: a point, a direction or an RGB colour.
-pub type Vec3Desc = [f64; 3];
+pub type Vec3Desc = Numbers<3>;
+/// Two numbers: a pair of roughnesses, a repeat count or an offset.
+pub type Vec2Desc = Numbers<2>;
 
 /// The whole scene file.
 #[derive(Debug, Deserialize, Default)]
@@ -197,7 +224,7 @@ pub struct MaterialDesc {
     /// A pattern or image that replaces the specular colour.
     pub specular_map: Option<Spanned<TextureDesc>>,
     /// Ward anisotropic specular roughness [along the tangent, across it].
-    pub anisotropy: Option<Spanned<[f64; 2]>>,
+    pub anisotropy: Option<Spanned<Vec2Desc>>,
 }
 
 /// `[materials.NAME.bump]`: the shading normal tilted by the gradient of fBm noise.
@@ -271,9 +298,9 @@ pub struct TextureDesc {
     /// The second colour (mortar, late wood, veins); the first is the material's diffuse.
     pub color: Option<Spanned<Vec3Desc>>,
     /// Pattern repeats along u and v (the uv scale).
-    pub repeat: Option<Spanned<[f64; 2]>>,
+    pub repeat: Option<Spanned<Vec2Desc>>,
     /// Added to (u, v) after `repeat` and `rotation`.
-    pub offset: Option<Spanned<[f64; 2]>>,
+    pub offset: Option<Spanned<Vec2Desc>>,
     /// Turns (u, v) about the uv origin, degrees counter-clockwise, after `repeat`.
     pub rotation: Option<Spanned<f64>>,
     /// Image: the file, relative to the scene file.

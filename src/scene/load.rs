@@ -4,7 +4,7 @@ use super::format::{
     AnimationDesc, BumpDesc, BvhKind, CameraDesc, ColorSpaceDesc, FadeKind, FilterKind,
     FresnelKind, LightDesc, LightKind, LightSampling, LightSelection, MaterialDesc, ObjectDesc,
     ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, TextureDesc, TextureFilter,
-    TextureKind, Vec3Desc,
+    TextureKind, Vec2Desc, Vec3Desc,
 };
 use super::image::{ColorSpace, Image};
 use super::mesh::load_obj;
@@ -38,6 +38,36 @@ pub const MAX_SHADOW_RAYS: u32 = 1024;
 pub const MAX_OCTAVES: u32 = 8;
 /// Thinnest torus tube, relative to the ring radius, that the f32 root finder resolves.
 pub const MIN_TORUS_RATIO: f64 = 1e-3;
+
+/// The brightest value any sample may carry. Its square, summed over 65536 samples (the
+/// early-stop cap) in the f32 film, stays finite: 1e15² × 2^16 ≈ 6.6e34 < 3.4e38. Colours,
+/// light radiance (colour × intensity, divided by the attenuation at distance 1) and the
+/// gain of a full reflection/refraction chain are held to it where they are read.
+pub const MAX_SAMPLE_VALUE: f64 = 1e15;
+/// Largest texture or bump frequency. Noise and patterns take `floor(p × frequency)`: f32
+/// keeps fractional lattice positions only below 2^23, so at 1e6 a point may lie 8 units
+/// from its frame before the pattern falls apart.
+pub const MAX_TEXTURE_FREQUENCY: f64 = 1e6;
+/// Largest magnitude of any number the GPU receives (f32 holds up to 3.4e38; positions and
+/// scales beyond this overflow once multiplied).
+pub const MAX_MAGNITUDE: f64 = 1e30;
+
+/// A figure for a message: `1e30`, `2.5e-7`, `0.8`, not `999999999999999900000000`.
+pub fn figure(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        return format!("{}", (x * 1e6).round() / 1e6);
+    }
+    let text = format!("{x:.4e}");
+    match text.split_once('e') {
+        Some((mantissa, exponent)) if mantissa.contains('.') => {
+            format!(
+                "{}e{exponent}",
+                mantissa.trim_end_matches('0').trim_end_matches('.')
+            )
+        }
+        _ => text,
+    }
+}
 
 /// The grid sampler needs a square sample count.
 pub fn check_grid_spp(spp: u32) -> std::result::Result<(), String> {
@@ -102,28 +132,39 @@ impl Ctx<'_> {
         }
     }
 
+    /// A number the GPU can hold: finite, and at most [`MAX_MAGNITUDE`] in size.
     fn finite(&self, v: &Spanned<f64>, what: &str) -> Result<f64> {
         let x = *v.get_ref();
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            Err(self.error(
+        if !x.is_finite() {
+            return Err(self.error(
                 v.span(),
                 format!("{what}: expected a finite number, got {x}"),
-            ))
+            ));
         }
+        if x.abs() > MAX_MAGNITUDE {
+            return Err(self.error(
+                v.span(),
+                format!("{what}: {} is beyond ±{MAX_MAGNITUDE:e}, past what f32 arithmetic on the GPU holds", figure(x)),
+            ));
+        }
+        Ok(x)
     }
 
     fn vec3(&self, v: &Spanned<Vec3Desc>, what: &str) -> Result<DVec3> {
-        let a = *v.get_ref();
-        if a.iter().all(|x| x.is_finite()) {
-            Ok(DVec3::from_array(a))
-        } else {
-            Err(self.error(
+        let a = v.get_ref().0;
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err(self.error(
                 v.span(),
                 format!("{what}: expected finite numbers, got {a:?}"),
-            ))
+            ));
         }
+        if let Some(x) = a.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
+            return Err(self.error(
+                v.span(),
+                format!("{what}: {} is beyond ±{MAX_MAGNITUDE:e}, past what f32 arithmetic on the GPU holds", figure(*x)),
+            ));
+        }
+        Ok(DVec3::from_array(a))
     }
 
     fn vec3_or(&self, v: &Option<Spanned<Vec3Desc>>, what: &str, default: DVec3) -> Result<DVec3> {
@@ -135,6 +176,15 @@ impl Ctx<'_> {
         let c = self.vec3(v, what)?;
         if c.min_element() < 0.0 {
             return Err(self.error(v.span(), format!("{what}: expected colour components ≥ 0")));
+        }
+        if c.max_element() > MAX_SAMPLE_VALUE {
+            return Err(self.error(
+                v.span(),
+                format!(
+                    "{what}: {} is past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry (its square summed over the samples must stay finite in f32)",
+                    figure(c.max_element())
+                ),
+            ));
         }
         Ok(c.as_vec3())
     }
@@ -153,7 +203,10 @@ impl Ctx<'_> {
         if ok(x) {
             Ok(x)
         } else {
-            Err(self.error(v.span(), format!("{what}: expected {expected}, got {x}")))
+            Err(self.error(
+                v.span(),
+                format!("{what}: expected {expected}, got {}", figure(x)),
+            ))
         }
     }
 
@@ -174,7 +227,7 @@ impl Ctx<'_> {
         let mut material_ids = HashMap::new();
         for (name, desc) in &file.materials {
             material_ids.insert(name.clone(), materials.len() as u32);
-            materials.push(self.material(desc.get_ref(), name)?);
+            materials.push(self.material(desc.get_ref(), name, render.max_depth)?);
         }
 
         let mut camera = camera;
@@ -494,10 +547,31 @@ impl Ctx<'_> {
         })
     }
 
-    fn material(&self, m: &MaterialDesc, name: &str) -> Result<Material> {
+    fn material(&self, m: &MaterialDesc, name: &str, max_depth: u32) -> Result<Material> {
         let what = |f: &str| format!("materials.{name}.{f}");
         let d = Material::default();
         let diffuse = self.colour_or(&m.diffuse, &what("diffuse"), d.diffuse)?;
+        for (field, v) in [
+            ("reflectivity", &m.reflectivity),
+            ("transmission", &m.transmission),
+        ] {
+            if let Some(v) = v {
+                let k = self.vec3(v, &what(field))?.max_element();
+                let gain = k.powi(max_depth as i32);
+                if k > 1.0 && gain > MAX_SAMPLE_VALUE {
+                    return Err(self.error(
+                        v.span(),
+                        format!(
+                            "{}: {} over render.max_depth = {max_depth} bounces multiplies a sample by up to {}, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32; at this depth keep it at most {}",
+                            what(field),
+                            figure(k),
+                            if gain.is_finite() { figure(gain) } else { "more than f64 holds".into() },
+                            figure(MAX_SAMPLE_VALUE.powf(1.0 / max_depth as f64))
+                        ),
+                    ));
+                }
+            }
+        }
         Ok(Material {
             diffuse,
             specular: self.colour_or(&m.specular, &what("specular"), d.specular)?,
@@ -566,7 +640,7 @@ impl Ctx<'_> {
                             format!("{}: an anisotropic (Ward) material has no Phong exponent; remove `shininess`", what("shininess")),
                         ));
                     }
-                    let [x, y] = *a.get_ref();
+                    let [x, y] = a.get_ref().0;
                     let ok = |v: f64| v.is_finite() && (1e-3..=1.0).contains(&v);
                     if !(ok(x) && ok(y)) {
                         return Err(self.error(
@@ -588,8 +662,10 @@ impl Ctx<'_> {
             &b.frequency,
             &format!("{what}.frequency"),
             1.0,
-            |x| x > 0.0,
-            "a number > 0",
+            |x| x > 0.0 && x <= MAX_TEXTURE_FREQUENCY,
+            &format!(
+                "a number in (0, {MAX_TEXTURE_FREQUENCY:e}] (past it f32 loses the noise lattice)"
+            ),
         )? as f32;
         let amplitude = self.number_or(
             &b.amplitude,
@@ -678,7 +754,7 @@ impl Ctx<'_> {
 
     fn pair(
         &self,
-        v: &Option<Spanned<[f64; 2]>>,
+        v: &Option<Spanned<Vec2Desc>>,
         what: &str,
         default: [f64; 2],
         ok: fn(f64) -> bool,
@@ -687,7 +763,7 @@ impl Ctx<'_> {
         match v {
             None => Ok(default.map(|x| x as f32)),
             Some(r) => {
-                let [u, w] = *r.get_ref();
+                let [u, w] = r.get_ref().0;
                 if !(ok(u) && ok(w)) {
                     return Err(self.error(
                         r.span(),
@@ -760,13 +836,13 @@ impl Ctx<'_> {
         } else {
             None
         };
-        let positive = |v: &Option<Spanned<f64>>, name: &str, default: f64| {
+        let frequency = |v: &Option<Spanned<f64>>, name: &str, default: f64| {
             self.number_or(
                 v,
                 &format!("{what}.{name}"),
                 default,
-                |x| x > 0.0,
-                "a number > 0",
+                |x| x > 0.0 && x <= MAX_TEXTURE_FREQUENCY,
+                &format!("a number in (0, {MAX_TEXTURE_FREQUENCY:e}] (past it f32 loses the pattern's lattice)"),
             )
         };
         let repeat = self.pair(
@@ -792,8 +868,8 @@ impl Ctx<'_> {
             kind: t.kind,
             color: self.colour_or(&t.color, &format!("{what}.color"), Vec3::ONE)?,
             uv_transform: Texture::uv_transform(repeat, rotation, offset),
-            frequency: positive(&t.frequency, "frequency", 1.0)? as f32,
-            noise_frequency: positive(&t.noise_frequency, "noise_frequency", 1.0)? as f32,
+            frequency: frequency(&t.frequency, "frequency", 1.0)? as f32,
+            noise_frequency: frequency(&t.noise_frequency, "noise_frequency", 1.0)? as f32,
             noise_amplitude: self.number_or(
                 &t.noise_amplitude,
                 &format!("{what}.noise_amplitude"),
@@ -862,15 +938,18 @@ impl Ctx<'_> {
             Some(s) => {
                 let v = match *s.get_ref() {
                     ScaleDesc::Uniform(x) => DVec3::splat(x),
-                    ScaleDesc::PerAxis(a) => DVec3::from_array(a),
+                    ScaleDesc::PerAxis(a) => DVec3::from_array(a.0),
                 };
                 (v, s.span())
             }
         };
-        if !s.is_finite() || s.abs().min_element() < 1e-30 {
+        if !s.is_finite()
+            || s.abs().min_element() < 1.0 / MAX_MAGNITUDE
+            || s.abs().max_element() > MAX_MAGNITUDE
+        {
             return Err(self.error(
                 s_span,
-                format!("{what}.scale: expected finite non-zero factors (a zero factor makes the transform singular), got {s:?}"),
+                format!("{what}.scale: expected factors of magnitude {} ..= {} (a zero factor makes the transform singular, a huge one overflows f32), got [{}]", figure(1.0 / MAX_MAGNITUDE), figure(MAX_MAGNITUDE), s.to_array().map(figure).join(", ")),
             ));
         }
         let rotation = DQuat::from_euler(
@@ -968,6 +1047,18 @@ impl Ctx<'_> {
             |x| x >= 0.0,
             "a number ≥ 0",
         )?;
+        let brightest = colour.max_element() as f64 * intensity;
+        if brightest > MAX_SAMPLE_VALUE {
+            let span = d.intensity.as_ref().map_or(l.span(), Spanned::span);
+            return Err(self.error(
+                span,
+                format!(
+                    "{}: colour × intensity = {}, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32",
+                    what("intensity"),
+                    figure(brightest)
+                ),
+            ));
+        }
         let radiance = colour * intensity as f32;
         // Fields each kind accepts besides color and intensity.
         let allowed: &[&str] = match d.kind {
@@ -1023,6 +1114,20 @@ impl Ctx<'_> {
                         format!(
                             "{}: expected [constant, linear, quadratic] ≥ 0, not all 0",
                             what("attenuation")
+                        ),
+                    ));
+                }
+                let at_unit_distance = brightest / v.element_sum();
+                if at_unit_distance > MAX_SAMPLE_VALUE {
+                    return Err(self.error(
+                        a.span(),
+                        format!(
+                            "{}: [{}] divides the light's colour × intensity ({}) by {} at distance 1, giving {}, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32",
+                            what("attenuation"),
+                            v.to_array().map(figure).join(", "),
+                            figure(brightest),
+                            figure(v.element_sum()),
+                            figure(at_unit_distance)
                         ),
                     ));
                 }

@@ -12,7 +12,8 @@ pub use format::{
 };
 pub use image::{ColorSpace, Image};
 pub use load::{
-    DEFAULT_BVH, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SHADOW_RAYS, check_grid_spp, load, parse_str,
+    DEFAULT_BVH, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_MAGNITUDE, MAX_SAMPLE_VALUE, MAX_SHADOW_RAYS,
+    MAX_TEXTURE_FREQUENCY, check_grid_spp, load, parse_str,
 };
 
 use glam::{DAffine3, DVec3, Vec3};
@@ -350,6 +351,29 @@ impl Scene {
 }
 
 impl Scene {
+    /// Why `max_depth` bounces would carry a sample past [`MAX_SAMPLE_VALUE`] through some
+    /// material's reflectivity or transmission (the loader checks the scene's own depth; this
+    /// is for a depth given on the command line).
+    pub fn chain_gain_error(&self, max_depth: u32) -> Option<String> {
+        let k = self
+            .materials
+            .iter()
+            .map(|m| {
+                m.reflectivity
+                    .max_element()
+                    .max(m.transmission.max_element()) as f64
+            })
+            .fold(0.0, f64::max);
+        let gain = k.powi(max_depth as i32);
+        (k > 1.0 && gain > MAX_SAMPLE_VALUE).then(|| {
+            format!(
+                "max depth {max_depth}: a reflectivity or transmission of {} multiplies a sample by up to {} over {max_depth} bounces, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32",
+                load::figure(k),
+                if gain.is_finite() { load::figure(gain) } else { "more than f64 holds".into() }
+            )
+        })
+    }
+
     /// Number of triangles in the image: every mesh, every instance counted.
     pub fn triangle_count(&self) -> usize {
         let instanced: usize = self
