@@ -80,7 +80,7 @@ fn load_tile_error(group_origin: vec2i, local: u32) {
         let q = group_origin + vec2i(i32(k % TILE_ERROR_SIDE) - margin, i32(k / TILE_ERROR_SIDE) - margin);
         var e = vec2f(-1.0);
         if in_region(q) {
-            let index = u32(q.y) * scene_info.width + u32(q.x);
+            let index = film_index(vec2u(q));
             e = vec2f(pixel_error2(index), pixel_iid_error2(index));
         }
         tile_error[k] = e;
@@ -139,7 +139,7 @@ fn needs_samples(index: u32, local: u32) -> bool {
 fn estimate(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) group: vec3u, @builtin(num_workgroups) groups: vec3u, @builtin(local_invocation_index) local: u32) {
     let p = vec2i(dispatch.tile_origin + gid.xy);
     let inside = all(gid.xy < dispatch.tile_size);
-    let index = u32(p.y) * scene_info.width + u32(p.x);
+    let index = film_index(vec2u(p));
 //#if sampler_adaptive
     let group_origin = vec2i(dispatch.tile_origin + group.xy * 8u);
     load_tile_error(group_origin, local);

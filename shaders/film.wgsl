@@ -12,9 +12,25 @@ struct Dispatch {
     sample_count: u32,
     list_begin: u32,
     list_count: u32,
+    // The film covers the render's region only (a tile of a larger image allocates the
+    // tile): film_index below maps an image pixel into it.
+    film_origin: vec2u,
+    film_width: u32,
+    _pad: u32,
 }
 
 @group(0) @binding(1) var<storage, read> dispatch: Dispatch;
+
+// Where image pixel `pixel` (inside the render's region) keeps its sums.
+fn film_index(pixel: vec2u) -> u32 {
+    let q = pixel - dispatch.film_origin;
+    return q.y * dispatch.film_width + q.x;
+}
+
+// The image pixel whose sums are at `index`: film_index's inverse.
+fn film_pixel(index: u32) -> vec2u {
+    return dispatch.film_origin + vec2u(index % dispatch.film_width, index / dispatch.film_width);
+}
 // Per pixel: (sum of r, g, b, samples kept), (sum of r^2, g^2, b^2, sample indices
 // taken, kept or dropped as NaN) and (sum of r, g, b, samples kept) of the samples of
 // replicate 1 (odd sample indices); replicate 0's sums are the difference.
@@ -22,7 +38,7 @@ struct Dispatch {
 @group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;
 @group(0) @binding(5) var<storage, read_write> accum_odd: array<vec4f>;
 //#if sampler_adaptive
-// The adaptive sampler's pixels that still need samples (indices y·width + x).
+// The adaptive sampler's pixels that still need samples (film indices: film_index).
 @group(0) @binding(10) var<storage, read_write> active_pixels: array<u32>;
 //#endif
 

@@ -387,7 +387,7 @@ fn radiance(ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, R
 
 // Adds samples `first .. first + count` (capped at the render's spp) to `pixel`.
 fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayCounts>) {
-    let index = pixel.y * scene_info.width + pixel.x;
+    let index = film_index(pixel);
     var sum = accum_sum[index];
     var sq = accum_sq[index];
     var odd = accum_odd[index];
@@ -437,7 +437,7 @@ fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u
             return false;
         }
         let index = active_pixels[dispatch.list_begin + k];
-        *pixel = vec2u(index % scene_info.width, index / scene_info.width);
+        *pixel = film_pixel(index);
         *first = u32(accum_sq[index].w);
         return true;
     }

@@ -3,6 +3,7 @@
 
 use prism::bench::{bigmesh, suite, trace};
 use prism::render::{Gpu, GpuOptions};
+use prism::{report, say};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Clone)]
@@ -73,7 +74,7 @@ fn ensure_bigmesh_for(paths: &[&Path]) -> prism::Result<()> {
         p.ends_with("bigmesh.toml") || p.ends_with(Path::new(suite::BIGMESH).file_name().unwrap())
     });
     if needed && !Path::new(suite::BIGMESH).is_file() {
-        eprintln!(
+        report!(
             "generating {} ({} triangles)",
             suite::BIGMESH,
             bigmesh::TRIANGLES
@@ -91,21 +92,21 @@ pub fn suite(gpu_options: &GpuOptions, args: &SuiteArgs) -> anyhow::Result<()> {
     let paths: Vec<&Path> = args.scenes.iter().map(PathBuf::as_path).collect();
     ensure_bigmesh_for(&paths)?;
     let gpu = bench_gpu(gpu_options)?;
-    eprintln!("adapter: {}", gpu.adapter_name());
+    report!("adapter: {}", gpu.adapter_name());
     let rows = suite::run(&gpu, &paths, args.size, args.spp, args.repeats.max(1))?;
-    println!(
+    say!(
         "{}² pixels, {} spp (jittered), median of {}; adapter {}",
         args.size,
         args.spp,
         args.repeats.max(1),
         gpu.adapter_name()
     );
-    println!(
+    say!(
         "| scene | triangles | BVH build s | SAH cost | pipeline s | render s | Mrays/s | camera | shadow | secondary | rays c/s/2nd | GPU scene MB | B/triangle | peak host MB |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|");
+    say!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|");
     for r in &rows {
-        println!(
+        say!(
             "| {} | {} | {:.3} | {:.1} | {:.2} | {:.3} | {:.2} | {} | {} | {} | {}/{}/{} | {:.1} | {} | {} |",
             r.scene,
             r.triangles,
@@ -159,13 +160,13 @@ pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
         &args.bvh,
         args.dump_rays.as_deref(),
     )?;
-    println!("adapter {}, median of {}", report.adapter, report.repeats);
-    println!(
+    say!("adapter {}, median of {}", report.adapter, report.repeats);
+    say!(
         "| mesh | bvh | triangles | BVH build s | SAH cost | nodes | depth | GPU scene MB | B/triangle |"
     );
-    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    say!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
     for m in &report.meshes {
-        println!(
+        say!(
             "| {} | {} | {} | {:.3} | {:.1} | {} | {} | {:.1} | {:.1} |",
             m.mesh,
             m.bvh,
@@ -178,11 +179,11 @@ pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
             m.bytes_per_triangle
         );
     }
-    println!();
-    println!("| mesh | bvh | rays | query | workgroup | rays | s | Mrays/s | hits | sum t |");
-    println!("|---|---|---|---|---:|---:|---:|---:|---:|---:|");
+    say!();
+    say!("| mesh | bvh | rays | query | workgroup | rays | s | Mrays/s | hits | sum t |");
+    say!("|---|---|---|---|---:|---:|---:|---:|---:|---:|");
     for r in &report.rows {
-        println!(
+        say!(
             "| {} | {} | {} | {} | {} | {} | {:.4} | {:.2} | {} | {:.2} |",
             r.mesh,
             r.bvh,

@@ -15,6 +15,26 @@
 //! # Ok::<(), prism::Error>(())
 //! ```
 
+/// A line on stderr (progress, summaries, warnings). A closed pipe (`prism … 2>&1 | head`)
+/// or a hung-up terminal must not turn finished work into a panic, so a failed write is
+/// ignored: the files are what matters.
+#[macro_export]
+macro_rules! report {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// A line on stdout (tables, figures), a closed pipe ignored like [`report!`].
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stdout(), $($arg)*);
+    }};
+}
+
 pub mod bench;
 pub mod bvh;
 pub mod converge;

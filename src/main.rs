@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use prism::render::{Gpu, GpuOptions, RenderOptions};
 use prism::shader::Kernel;
 use prism::{Error, Prepared};
+use prism::{report, say};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -39,6 +40,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file to an image (.png: 8-bit sRGB, .exr: linear float).
+    // A negative value reaches the option (and its check), not the scene argument.
+    #[command(allow_negative_numbers = true)]
     Render {
         scene: PathBuf,
         #[arg(short, long, default_value = "out.png")]
@@ -70,13 +73,13 @@ enum Command {
         /// Adaptive sampler: a pixel stops once its neighbourhood's estimated standard error
         /// is at most this (default: --target-error if given, else the scene's).
         #[arg(long)]
-        adaptive_threshold: Option<f32>,
+        adaptive_threshold: Option<f64>,
         /// Reconstruction filter: box, tent or gaussian.
         #[arg(long)]
         filter: Option<prism::scene::FilterKind>,
         /// Keep adding passes until the estimated RMSE is at most this (--spp is the cap).
         #[arg(long)]
-        target_error: Option<f32>,
+        target_error: Option<f64>,
         /// Keep adding passes until this many seconds have passed (--spp is the cap).
         #[arg(long)]
         time_limit: Option<f64>,
@@ -120,6 +123,7 @@ enum Command {
     Info,
     /// Error against time: render at 1, 2, 4, ... spp per sampler against a reference and
     /// write DIR/convergence.csv and DIR/convergence.png.
+    #[command(allow_negative_numbers = true)]
     Converge {
         scene: PathBuf,
         /// Linear EXR reference; rendered (and saved to DIR/reference.exr) when absent.
@@ -155,6 +159,8 @@ enum Command {
         stats: Option<PathBuf>,
     },
     /// Compare two images (PNG or EXR); exit status 1 when the difference passes the threshold.
+    // A negative value reaches the option (and its check), not the scene argument.
+    #[command(allow_negative_numbers = true)]
     Diff {
         a: PathBuf,
         b: PathBuf,
@@ -170,6 +176,8 @@ enum Command {
         heatmap: Option<PathBuf>,
     },
     /// A window that refines the render while you move the camera (X11; see README).
+    // A negative value reaches the option (and its check), not the scene argument.
+    #[command(allow_negative_numbers = true)]
     Preview {
         scene: PathBuf,
         #[arg(long, default_value_t = 640)]
@@ -229,21 +237,21 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            if e.downcast_ref::<Interrupted>().is_some() {
-                return ExitCode::from(130);
+            if let Some(Interrupted(signal)) = e.downcast_ref::<Interrupted>() {
+                return ExitCode::from((128 + signal) as u8);
             }
             if let Some(failed) = e.downcast_ref::<DiffFailed>() {
-                eprintln!("{failed}");
+                report!("{failed}");
                 return ExitCode::from(1);
             }
             match e.downcast_ref::<Error>() {
                 // Library errors carry their whole story (path, position, cause) already.
                 Some(lib) => {
-                    eprintln!("error: {lib}");
+                    report!("error: {lib}");
                     ExitCode::from(lib.exit_code() as u8)
                 }
                 None => {
-                    eprintln!("error: {e:#}");
+                    report!("error: {e:#}");
                     ExitCode::from(1)
                 }
             }
@@ -312,6 +320,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ))
                 .into());
             }
+            prism::output::check_outputs(&[("--screenshot", screenshot.as_path())])?;
             prism::preview::run(
                 open_gpu(&gpu_options)?,
                 prism::preview::PreviewOptions {
@@ -412,7 +421,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 fn open_gpu(options: &GpuOptions) -> prism::Result<Gpu> {
     let gpu = Gpu::new(options)?;
     if let Some(warning) = prism::render::device::outdated_driver_warning(&gpu.info) {
-        eprintln!("warning: {warning}");
+        report!("warning: {warning}");
     }
     Ok(gpu)
 }
@@ -424,48 +433,60 @@ fn info(options: &GpuOptions) -> anyhow::Result<()> {
     }
     for a in adapters {
         let i = &a.info;
-        println!(
+        say!(
             "{} ({:?}, {:?}) driver {} {}",
-            i.name, i.device_type, i.backend, i.driver, i.driver_info
+            i.name,
+            i.device_type,
+            i.backend,
+            i.driver,
+            i.driver_info
         );
         if let Some(warning) = prism::render::device::outdated_driver_warning(i) {
-            println!("  warning: {warning}");
+            say!("  warning: {warning}");
         }
         let l = &a.limits;
-        println!(
+        say!(
             "  max_storage_buffer_binding_size {}",
             l.max_storage_buffer_binding_size
         );
-        println!("  max_buffer_size {}", l.max_buffer_size);
-        println!(
+        say!("  max_buffer_size {}", l.max_buffer_size);
+        say!(
             "  max_compute_workgroup_size {}x{}x{}, invocations {}",
             l.max_compute_workgroup_size_x,
             l.max_compute_workgroup_size_y,
             l.max_compute_workgroup_size_z,
             l.max_compute_invocations_per_workgroup
         );
-        println!(
+        say!(
             "  max_compute_workgroups_per_dimension {}",
             l.max_compute_workgroups_per_dimension
         );
-        println!("  max_texture_dimension_2d {}", l.max_texture_dimension_2d);
-        println!("  features {:?}", a.features);
+        say!("  max_texture_dimension_2d {}", l.max_texture_dimension_2d);
+        let most = prism::render::tracer::max_film_pixels(l);
+        let side = (most as f64).sqrt().floor();
+        say!(
+            "  largest render: {most} pixels (e.g. {side}x{side}; larger images as --tile-region shards)"
+        );
+        say!("  features {:?}", a.features);
     }
     Ok(())
 }
 
 fn merge(parts: &[PathBuf], output: &Path, stats: Option<&Path>) -> anyhow::Result<()> {
+    let mut outputs = vec![("-o", output)];
+    outputs.extend(stats.map(|p| ("--stats", p)));
+    prism::output::check_outputs(&outputs)?;
     let loaded = parts
         .iter()
         .map(|p| prism::render::checkpoint::Checkpoint::load(p))
         .collect::<prism::Result<Vec<_>>>()?;
     let merged = prism::render::merge::merge(&loaded, parts)?;
     for gap in &merged.gaps {
-        eprintln!("warning: {gap}");
+        report!("warning: {gap}");
     }
     let acc = &merged.accumulation;
     prism::output::write_image(output, acc.width, acc.height, &acc.mean())?;
-    eprintln!(
+    report!(
         "merged {} partials: {}x{}, {} rays, estimated RMSE {:.5}",
         parts.len(),
         acc.width,
@@ -503,15 +524,27 @@ struct ConvergeArgs<'a> {
 }
 
 fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
+    if args.max_spp == 0 {
+        return Err(Error::Usage("--max-spp must be at least 1".into()).into());
+    }
+    // The study's folder first: its files are checked before hours of rendering.
+    std::fs::create_dir_all(args.out).map_err(|e| Error::Output {
+        path: args.out.to_path_buf(),
+        message: format!("--out: cannot create the folder: {e}"),
+    })?;
+    let csv = args.out.join("convergence.csv");
+    let plot = args.out.join("convergence.png");
+    let reference_out = args.out.join("reference.exr");
+    let mut outputs = vec![("--out", csv.as_path()), ("--out", plot.as_path())];
+    if args.reference.is_none() {
+        outputs.push(("--out", reference_out.as_path()));
+    }
+    prism::output::check_outputs(&outputs)?;
     let prepared = Prepared::new(prism::scene::load(args.scene)?);
     let gpu = open_gpu(args.gpu_options)?;
     let mut base = RenderOptions::from_scene(&prepared.scene);
     base.width = args.width.unwrap_or(base.width);
     base.height = args.height.unwrap_or(base.height);
-    std::fs::create_dir_all(args.out).map_err(|e| Error::Io {
-        path: args.out.to_path_buf(),
-        source: e,
-    })?;
     let reference = match args.reference {
         Some(path) => {
             let (w, h, pixels) = prism::output::read_image(path)?;
@@ -527,7 +560,7 @@ fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
             pixels
         }
         None => {
-            eprintln!(
+            report!(
                 "rendering the reference at {} spp (sobol)...",
                 args.reference_spp
             );
@@ -539,12 +572,7 @@ fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
             };
             let acc = prepared.render(&gpu, &options, &mut |_, _| {})?;
             let pixels = acc.mean();
-            prism::output::write_image(
-                &args.out.join("reference.exr"),
-                base.width,
-                base.height,
-                &pixels,
-            )?;
+            prism::output::write_image(&reference_out, base.width, base.height, &pixels)?;
             pixels
         }
     };
@@ -559,29 +587,38 @@ fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
         args.samplers,
         &spps,
         &mut |r| {
-            eprintln!(
+            report!(
                 "{:>9} {:>5} spp  {:>8.3} s  RMSE {:.5}  estimated {:.5}",
-                r.sampler, r.spp, r.seconds, r.rmse, r.estimated_rmse
+                r.sampler,
+                r.spp,
+                r.seconds,
+                r.rmse,
+                r.estimated_rmse
             );
         },
     )?;
-    prism::converge::write_csv(&args.out.join("convergence.csv"), &rows)?;
+    prism::converge::write_csv(&csv, &rows)?;
     let title = format!(
         "{}: error against time ({}x{})",
         args.scene.display(),
         base.width,
         base.height
     );
-    prism::converge::plot(&args.out.join("convergence.png"), &rows, &title)?;
-    println!("| sampler | spp | seconds | RMSE | estimated RMSE | efficiency 1/(MSE·s) |");
-    println!("|---|---:|---:|---:|---:|---:|");
+    prism::converge::plot(&plot, &rows, &title)?;
+    say!("| sampler | spp | seconds | RMSE | estimated RMSE | efficiency 1/(MSE·s) |");
+    say!("|---|---:|---:|---:|---:|---:|");
     for r in rows.iter().filter(|r| [1, 4, 16, 64, 256].contains(&r.spp)) {
-        println!(
+        say!(
             "| {} | {} | {:.3} | {:.5} | {:.5} | {:.3e} |",
-            r.sampler, r.spp, r.seconds, r.rmse, r.estimated_rmse, r.efficiency
+            r.sampler,
+            r.spp,
+            r.seconds,
+            r.rmse,
+            r.estimated_rmse,
+            r.efficiency
         );
     }
-    eprintln!(
+    report!(
         "wrote {}/convergence.csv and convergence.png",
         args.out.display()
     );
@@ -608,7 +645,37 @@ fn diff(
     heatmap: Option<&Path>,
 ) -> anyhow::Result<()> {
     use prism::metrics::{Metric, psnr, rmse};
+    if let Some(t) = threshold.filter(|t| !t.is_finite()) {
+        return Err(Error::Usage(format!(
+            "--threshold {t}: expected a finite number (a NaN threshold would pass every image)"
+        ))
+        .into());
+    }
+    if let Some(path) = heatmap {
+        prism::output::check_outputs(&[("--heatmap", path)])?;
+    }
     let input = prism::metrics::load_pair(a, b)?;
+    // An image holding NaN or Inf is broken whatever it is compared with: it fails, rather
+    // than passing a threshold test that NaN always passes.
+    for (path, pixels) in [(a, &input.a), (b, &input.b)] {
+        let bad: Vec<usize> = pixels
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| !p.iter().all(|c| c.is_finite()))
+            .map(|(i, _)| i)
+            .collect();
+        if let Some(&first) = bad.first() {
+            let w = input.width as usize;
+            return Err(DiffFailed(format!(
+                "{}: {} pixels hold NaN or Inf (the first at {}, {}); a broken image fails every comparison",
+                path.display(),
+                bad.len(),
+                first % w,
+                first / w
+            ))
+            .into());
+        }
+    }
     let e = rmse(&input.a, &input.b);
     let flip = (metric == Metric::Flip).then(|| {
         // FLIP judges displayed images: linear (EXR) values are shown as a PNG would be.
@@ -642,9 +709,11 @@ fn diff(
         _ => ("RMSE", e, threshold.is_some_and(|t| e > t)),
     };
     let unit = if metric == Metric::Psnr { " dB" } else { "" };
-    println!(
+    say!(
         "{name} {value:.6}{unit} ({}x{}, {} values)",
-        input.width, input.height, input.space
+        input.width,
+        input.height,
+        input.space
     );
     if let Some(path) = heatmap {
         let scale = match (metric, threshold) {
@@ -661,6 +730,14 @@ fn diff(
             None => prism::metrics::heatmap(&input.a, &input.b, scale),
         };
         prism::output::write_image(path, input.width, input.height, &map)?;
+    }
+    // PSNR is +inf for identical images; anything else not finite means a broken input.
+    let identical = metric == Metric::Psnr && value == f64::INFINITY;
+    if !value.is_finite() && !identical {
+        return Err(DiffFailed(format!(
+            "{name} is {value}: the comparison has no meaning, so it fails"
+        ))
+        .into());
     }
     if over {
         return Err(DiffFailed(format!(
@@ -682,17 +759,21 @@ fn bench(
 ) -> anyhow::Result<()> {
     let paths: Vec<&Path> = scenes.iter().map(PathBuf::as_path).collect();
     let rows = prism::bench::specialisation(&paths, gpu_options, size, spp, repeats)?;
-    println!("| scene | shader | WGSL bytes | compile s | render s ({size}², {spp} spp) |");
-    println!("|---|---|---:|---:|---:|");
+    say!("| scene | shader | WGSL bytes | compile s | render s ({size}², {spp} spp) |");
+    say!("|---|---|---:|---:|---:|");
     for r in &rows {
-        println!(
+        say!(
             "| {} | {} | {} | {:.3} | {:.3} |",
-            r.scene, r.shader, r.wgsl_bytes, r.compile_seconds, r.render_seconds
+            r.scene,
+            r.shader,
+            r.wgsl_bytes,
+            r.compile_seconds,
+            r.render_seconds
         );
     }
     for pair in rows.chunks(2) {
         if let [s, f] = pair {
-            println!(
+            say!(
                 "{}: full / specialised = {:.2}× compile, {:.2}× render",
                 s.scene,
                 f.compile_seconds / s.compile_seconds,
@@ -704,6 +785,28 @@ fn bench(
         write_json(path, &rows)?;
     }
     Ok(())
+}
+
+/// Smallest error a render may be asked to reach: the film's f32 sums round each sample by
+/// about 6e-8 of its value, so estimates below about 1e-6 of a unit-bright image say more
+/// about rounding than about noise, and such a target would only ever stop at the cap.
+const MIN_ERROR_TARGET: f64 = 1e-6;
+
+/// Checks an error target (`--target-error`, `--adaptive-threshold`) and makes it f32.
+fn error_target(option: &'static str) -> impl Fn(f64) -> prism::Result<f32> {
+    move |e| {
+        if !(e > 0.0 && e.is_finite()) {
+            return Err(Error::Usage(format!(
+                "{option} {e}: expected a positive number"
+            )));
+        }
+        if e < MIN_ERROR_TARGET {
+            return Err(Error::Usage(format!(
+                "{option} {e:e}: below {MIN_ERROR_TARGET:e}, where the f32 film's rounding (about 6e-8 per sample) outweighs the noise an estimate could measure; ask for at least {MIN_ERROR_TARGET:e}"
+            )));
+        }
+        Ok(e as f32)
+    }
 }
 
 /// The sample cap of a render that stops on --target-error or --time-limit.
@@ -721,11 +824,11 @@ struct RenderArgs<'a> {
     full_shader: bool,
     sampler: Option<prism::scene::SamplerKind>,
     bvh: Option<prism::scene::BvhKind>,
-    adaptive_threshold: Option<f32>,
+    adaptive_threshold: Option<f64>,
     filter: Option<prism::scene::FilterKind>,
     max_depth: Option<u32>,
     aov: &'a [String],
-    target_error: Option<f32>,
+    target_error: Option<f64>,
     time_limit: Option<f64>,
     checkpoint: Option<&'a Path>,
     checkpoint_every: f64,
@@ -737,6 +840,35 @@ struct RenderArgs<'a> {
 }
 
 fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
+    let spp_image = match args.aov {
+        [] => None,
+        [kind, file] if kind == "spp" => Some(PathBuf::from(file)),
+        [kind, _] => {
+            return Err(Error::Usage(format!("--aov: unknown kind {kind:?}: expected spp")).into());
+        }
+        _ => return Err(Error::Usage("--aov takes a kind and a file".into()).into()),
+    };
+    // Every file this render will write, checked before any work: a render that could
+    // only fail at the end is refused at the start. With --frames the first frame's names
+    // stand for all (they share folders).
+    let first_frame = args
+        .frames
+        .and_then(|r| r.split_once(".."))
+        .and_then(|(a, _)| a.trim().parse::<u32>().ok());
+    let named = |p: &Path| match first_frame {
+        Some(frame) => frame_path(p, frame),
+        None => p.to_path_buf(),
+    };
+    let mut outputs: Vec<(&str, PathBuf)> = Vec::new();
+    match args.partial {
+        Some(p) => outputs.push(("--partial", named(p))),
+        None => outputs.push(("-o", named(args.output))),
+    }
+    outputs.extend(args.stats.map(|p| ("--stats", named(p))));
+    outputs.extend(spp_image.as_deref().map(|p| ("--aov spp", named(p))));
+    outputs.extend(args.checkpoint.map(|p| ("--checkpoint", p.to_path_buf())));
+    let outputs: Vec<(&str, &Path)> = outputs.iter().map(|(o, p)| (*o, p.as_path())).collect();
+    prism::output::check_outputs(&outputs)?;
     let ext = args
         .output
         .extension()
@@ -813,31 +945,23 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             prism::render::checkpoint::Checkpoint::load(path)?,
         ));
     }
-    // Ctrl-C finishes the current pass, then saves the checkpoint and the image.
-    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let flag = interrupt.clone();
-    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
+    // Ctrl-C, SIGTERM (timeout, docker stop, schedulers) and SIGHUP finish the current
+    // pass, then save the checkpoint and the image.
+    let (interrupt, stop_signal) = install_stop_signals()?;
     options.interrupt = Some(interrupt);
-    options.target_error = args.target_error;
-    options.time_limit = args.time_limit;
-    if args
+    options.target_error = args
         .target_error
-        .is_some_and(|e| !(e > 0.0 && e.is_finite()))
-    {
-        return Err(Error::Usage("--target-error must be a positive number".into()).into());
-    }
+        .map(error_target("--target-error"))
+        .transpose()?;
+    options.time_limit = args.time_limit;
     if args.time_limit.is_some_and(|t| !(t > 0.0 && t.is_finite())) {
         return Err(
             Error::Usage("--time-limit must be a positive number of seconds".into()).into(),
         );
     }
-    if let Some(t) = args.adaptive_threshold.or(args.target_error) {
-        if !(t > 0.0 && t.is_finite()) {
-            return Err(
-                Error::Usage("--adaptive-threshold must be a positive number".into()).into(),
-            );
-        }
+    if let Some(t) = args.adaptive_threshold {
+        options.adaptive_threshold = error_target("--adaptive-threshold")(t)?;
+    } else if let Some(t) = options.target_error {
         options.adaptive_threshold = t;
     }
     if (args.target_error.is_some() || args.time_limit.is_some()) && args.spp.is_none() {
@@ -848,14 +972,11 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     if let Some(message) = prepared.scene.chain_gain_error(options.max_depth) {
         return Err(Error::Usage(message).into());
     }
-    let spp_image = match args.aov {
-        [] => None,
-        [kind, file] if kind == "spp" => Some(PathBuf::from(file)),
-        [kind, _] => {
-            return Err(Error::Usage(format!("--aov: unknown kind {kind:?}: expected spp")).into());
-        }
-        _ => return Err(Error::Usage("--aov takes a kind and a file".into()).into()),
-    };
+    if let (Some(path), Some(checkpoint)) = (args.resume, &options.resume) {
+        options
+            .check_resume(&prepared.scene, checkpoint)
+            .map_err(|e| Error::Usage(format!("--resume {}: {e}", path.display())))?;
+    }
 
     let gpu = open_gpu(gpu_options)?;
     let max_side = gpu
@@ -925,13 +1046,14 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         bar.finish_and_clear();
 
         match partial.as_deref() {
-            Some(path) => image.checkpoint(options.key(&prepared.scene)).save(path)?,
-            None => prism::output::write_image(
-                output.as_path(),
-                image.width,
-                image.height,
-                &image.mean(),
-            )?,
+            Some(path) => image
+                .checkpoint(&options.identity(&prepared.scene))
+                .save(path)?,
+            // A tile writes its own pixels (the region's size), an image the whole.
+            None => {
+                let (w, h) = image.film_size();
+                prism::output::write_image(output.as_path(), w, h, &image.mean())?
+            }
         }
         if let Some(path) = &spp_frame {
             // Sample count per pixel, scaled so the render's maximum spp is white.
@@ -942,11 +1064,12 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
                 .iter()
                 .map(|s| [prism::output::srgb_to_linear(s[3] * scale); 3])
                 .collect();
-            prism::output::write_image(path, image.width, image.height, &counts)?;
+            let (w, h) = image.film_size();
+            prism::output::write_image(path, w, h, &counts)?;
         }
         let rays = image.rays.total();
         let mrays = rays as f64 / image.seconds.max(1e-9) / 1e6;
-        eprintln!(
+        report!(
             "{}x{}, {} spp, {:.3} s, {:.2} Mrays/s ({} rays), setup {:.3} s, {}",
             image.width,
             image.height,
@@ -957,17 +1080,24 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             setup_seconds,
             gpu.adapter_name()
         );
-        eprintln!(
+        report!(
             "estimated RMSE {:.5}, mean {:.1} spp; stopped: {}",
             image.estimated_rmse,
             image.mean_spp(),
             image.stopped_by.describe()
         );
         if image.stopped_by == prism::render::StopReason::Interrupted {
-            eprintln!(
-                "interrupted after {} samples per pixel; image written{}",
+            let signal = stop_signal.load(std::sync::atomic::Ordering::Relaxed) as i32;
+            report!(
+                "interrupted by {} after {} samples per pixel; {} written{}",
+                signal_name(signal),
                 image.samples_done,
-                if options.checkpoint.is_some() {
+                if partial.is_some() {
+                    "partial"
+                } else {
+                    "image"
+                },
+                if options.checkpoint.is_some() && image.checkpoint_error.is_none() {
                     ", checkpoint saved (continue with --resume)"
                 } else {
                     ""
@@ -978,7 +1108,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             let first = image.rays.first_nan_pixel.map_or(String::new(), |[x, y]| {
                 format!(" (first at pixel {x}, {y})")
             });
-            eprintln!(
+            report!(
                 "warning: {} samples were NaN/Inf and left out of the image{first}",
                 image.rays.nan_samples
             );
@@ -1022,8 +1152,19 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             });
             write_json(path, &stats)?;
         }
+        if let Some(error) = &image.checkpoint_error {
+            return Err(Error::Output {
+                path: options.checkpoint.clone().unwrap_or_default(),
+                message: format!(
+                    "the checkpoint could not be saved ({error}); the image was written"
+                ),
+            }
+            .into());
+        }
         if image.stopped_by == prism::render::StopReason::Interrupted {
-            return Err(Interrupted.into());
+            return Err(
+                Interrupted(stop_signal.load(std::sync::atomic::Ordering::Relaxed) as i32).into(),
+            );
         }
     }
     Ok(())
@@ -1064,14 +1205,50 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> 
     Ok(())
 }
 
-/// The render was stopped by Ctrl-C after saving its work: exit status 130, as shells do.
+/// The render was stopped by a signal after saving its work: exit status 128 + the signal
+/// (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP), as shells report it.
 #[derive(Debug)]
-struct Interrupted;
+struct Interrupted(i32);
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("interrupted")
+        write!(f, "interrupted by signal {}", self.0)
     }
+}
+
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        2 => "Ctrl-C (SIGINT)",
+        15 => "SIGTERM",
+        1 => "SIGHUP",
+        _ => "a signal",
+    }
+}
+
+/// The signals that stop a render the way Ctrl-C does: the flag the render polls between
+/// passes, and which signal set it. A second signal while the render is saving exits at
+/// once (128 + the signal), for a user who really means it.
+fn install_stop_signals() -> anyhow::Result<(
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::sync::Arc<std::sync::atomic::AtomicUsize>,
+)> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let which = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(SIGINT as usize));
+    #[cfg(unix)]
+    let signals = [SIGINT, SIGTERM, signal_hook::consts::SIGHUP];
+    #[cfg(not(unix))]
+    let signals = [SIGINT, SIGTERM];
+    for signal in signals {
+        // Registered first, so it sees the flag as the previous signal left it.
+        signal_hook::flag::register_conditional_shutdown(signal, 128 + signal, flag.clone())
+            .context("installing the signal handlers")?;
+        signal_hook::flag::register_usize(signal, which.clone(), signal as usize)
+            .context("installing the signal handlers")?;
+        signal_hook::flag::register(signal, flag.clone())
+            .context("installing the signal handlers")?;
+    }
+    Ok((flag, which))
 }
 
 impl std::error::Error for Interrupted {}

@@ -52,7 +52,75 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result
+    // Whatever went wrong with the temporary file, the user asked for `path`: name it, and
+    // report it as the output failure it is.
+    result.map_err(|e| match e {
+        Error::Io { source, .. } => Error::Output {
+            path: path.to_path_buf(),
+            message: format!("cannot write: {source}"),
+        },
+        Error::Output { message, .. } => Error::Output {
+            path: path.to_path_buf(),
+            message,
+        },
+        other => other,
+    })
+}
+
+/// Checks, before any work starts, that every file a command will write can be written:
+/// the name is a file name, not a folder; its folder exists and takes new files; and no two
+/// outputs are the same file. `outputs` pairs each path with the option that named it.
+/// A render that would fail only at the end is refused before it begins.
+pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<()> {
+    let mut seen: Vec<(&str, std::path::PathBuf)> = Vec::new();
+    for &(option, path) in outputs {
+        let fail = |message: String| Error::Output {
+            path: path.to_path_buf(),
+            message: format!("{option}: {message}"),
+        };
+        if path.is_dir() {
+            return Err(fail("is a folder; expected a file name".into()));
+        }
+        let Some(name) = path.file_name() else {
+            return Err(fail("not a file name".into()));
+        };
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if dir.exists() && !dir.is_dir() {
+            return Err(fail(format!("{} is a file, not a folder", dir.display())));
+        }
+        if !dir.is_dir() {
+            return Err(fail(format!(
+                "the folder {} does not exist (create it first)",
+                dir.display()
+            )));
+        }
+        // The only sure test of "may I create files here" is creating one.
+        let probe = dir.join(format!(".prism-probe-{}", std::process::id()));
+        match std::fs::File::create(&probe) {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => {
+                return Err(fail(format!(
+                    "cannot create files in {}: {e}",
+                    dir.display()
+                )));
+            }
+        }
+        let canonical = std::fs::canonicalize(dir)
+            .map_err(|e| fail(format!("{}: {e}", dir.display())))?
+            .join(name);
+        if let Some((other, _)) = seen.iter().find(|(_, p)| *p == canonical) {
+            return Err(fail(format!(
+                "{other} writes the same file; give each output its own name"
+            )));
+        }
+        seen.push((option, canonical));
+    }
+    Ok(())
 }
 
 /// Writes a linear RGB image; the format follows the extension (.png or .exr).

@@ -50,7 +50,7 @@ pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
     if let Some(first) = app.first_frame {
         let seconds = first.elapsed().as_secs_f64().max(1e-9);
         let (spp, rmse) = app.status();
-        eprintln!(
+        crate::report!(
             "{} frames; after the first, {:.1} frames/s ({:.0} % of the time in render calls), {:.2} Mrays/s; {spp:.2} spp, estimated RMSE {}",
             app.frames,
             (app.frames - 1) as f64 / seconds,
@@ -240,11 +240,12 @@ impl App {
         p.sequence = acc.sequence;
         let first = (p.row * w) as usize;
         let last = ((p.row + rows) * w) as usize;
+        // The band's sums come back for the band alone.
         for i in first..last {
             for c in 0..4 {
-                p.sum[i][c] += acc.sum[i][c];
-                p.sum_sq[i][c] += acc.sum_sq[i][c];
-                p.sum_odd[i][c] += acc.sum_odd[i][c];
+                p.sum[i][c] += acc.sum[i - first][c];
+                p.sum_sq[i][c] += acc.sum_sq[i - first][c];
+                p.sum_odd[i][c] += acc.sum_odd[i - first][c];
             }
         }
         self.mrays_per_s = acc.rays.total() as f64 / seconds.max(1e-9) / 1e6;
@@ -318,14 +319,14 @@ impl App {
         self.scene_mtime = now;
         match crate::scene::load(&self.options.scene_path) {
             Ok(scene) => {
-                eprintln!("reloaded {}", self.options.scene_path.display());
+                crate::report!("reloaded {}", self.options.scene_path.display());
                 self.error = None;
                 self.camera = scene.camera.clone();
                 self.loaded = scene;
                 self.rebuild()
             }
             Err(e) => {
-                eprintln!("reload failed, keeping the last good scene: {e}");
+                crate::report!("reload failed, keeping the last good scene: {e}");
                 self.error = Some(e.to_string());
                 Ok(())
             }
@@ -351,7 +352,7 @@ impl App {
         crate::output::write_atomically(&toml_path, |tmp| {
             std::fs::write(tmp, &text).map_err(|e| crate::Error::io(&toml_path, e))
         })?;
-        eprintln!(
+        crate::report!(
             "saved {} ({}) and {}",
             path.display(),
             if from_surface {
@@ -381,7 +382,7 @@ impl App {
         self.frames += 1;
         if self.first_frame.is_none() {
             self.first_frame = Some(Instant::now());
-            eprintln!(
+            crate::report!(
                 "preview: {}x{} on {}. Mouse: left orbit, right pan, wheel zoom; WASD QE fly, \
                  R reset, N sampler, [ ] bounces, L soft shadows, P screenshot",
                 self.options.width,
@@ -562,7 +563,7 @@ impl App {
                     .position(|&s| s == self.settings.sampler)
                     .unwrap_or(0);
                 self.settings.sampler = SAMPLERS[(i + 1) % SAMPLERS.len()];
-                eprintln!("sampler: {}", self.settings.sampler.name());
+                crate::report!("sampler: {}", self.settings.sampler.name());
                 true
             }
             KeyCode::BracketRight | KeyCode::BracketLeft => {
@@ -572,12 +573,12 @@ impl App {
                 } else {
                     d.saturating_sub(1)
                 };
-                eprintln!("max bounces: {d}");
+                crate::report!("max bounces: {d}");
                 true
             }
             KeyCode::KeyL => {
                 self.settings.soft_shadows = !self.settings.soft_shadows;
-                eprintln!("soft shadows: {}", self.settings.soft_shadows);
+                crate::report!("soft shadows: {}", self.settings.soft_shadows);
                 self.rebuild()?;
                 false
             }

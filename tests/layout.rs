@@ -176,7 +176,10 @@ fn expected() -> Vec<Expected> {
                 sample_begin,
                 sample_count,
                 list_begin,
-                list_count
+                list_count,
+                film_origin,
+                film_width,
+                _pad
             ]
         ),
         fields!(GpuRay, "TraceRay", [origin, t_min, direction, t_max]),

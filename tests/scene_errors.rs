@@ -18,6 +18,39 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        name: "keyframe looking at itself",
+        scene: "[animation]\nframes = 2\n[[animation.camera]]\nframe = 0\nposition = [0, 1, 5]\nlook_at = [0, 1, 5]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:6:11",
+            "animation.camera[0]: look_at must differ from position",
+        ],
+    },
+    Case {
+        name: "mtllib naming a folder",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"m.obj\"\n",
+        files: &[
+            ("m.obj", "mtllib sub\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+            ("sub/keep", ""),
+        ],
+        expect: &[
+            "sub: named by `mtllib` in",
+            "is a folder; expected an .mtl file",
+        ],
+    },
+    Case {
+        name: "MTL colour past f32",
+        scene: "[[objects]]\ntype = \"mesh\"\nfile = \"m.obj\"\n",
+        files: &[
+            (
+                "m.obj",
+                "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+            ),
+            ("m.mtl", "newmtl a\nKd 1e300 0 0\n"),
+        ],
+        expect: &["m.mtl: line 2: `Kd` 1e300 is past ±1e15"],
+    },
+    Case {
         name: "colour with a fourth number",
         scene: "[materials.red]\ndiffuse = [0.8, 0.15, 0.1, 0.5]\n",
         files: &[],
@@ -365,7 +398,9 @@ fn bad_scenes_fail_with_location_message_and_exit_code_2() {
         let dir = scratch_dir(case.name);
         std::fs::write(dir.join("scene.toml"), case.scene).unwrap();
         for (name, text) in case.files {
-            std::fs::write(dir.join(name), text).unwrap();
+            let path = dir.join(name);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, text).unwrap();
         }
         let out_png = dir.join("out.png");
         let out = Command::new(env!("CARGO_BIN_EXE_prism"))

@@ -381,6 +381,12 @@ pub struct GpuDispatch {
     /// (each from its own sample count on) instead of the tile.
     pub list_begin: u32, // 24
     pub list_count: u32,       // 28
+    /// The film (the accumulation buffers) covers the render's region only: pixel p's sums
+    /// are at `(p.y - film_origin.y) · film_width + p.x - film_origin.x`, so a small tile of
+    /// a huge image allocates the tile.
+    pub film_origin: [u32; 2], // 32
+    pub film_width: u32,       // 40
+    pub _pad: u32,             // 44
 }
 
 /// `Ray` in trace_api.wgsl: one query of the `trace` API.

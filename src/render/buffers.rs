@@ -32,8 +32,15 @@ pub fn storage<T: bytemuck::Pod>(
     let bytes: &[u8] = bytemuck::cast_slice(data);
     let limit = gpu.device.limits().max_storage_buffer_binding_size;
     if bytes.len() as u64 > limit {
+        let advice = match label {
+            "image texels" => "lower the textures' max_size (or use smaller images)",
+            "triangles" | "triangle normals" | "triangle uvs" | "bvh nodes" | "wide bvh nodes"
+            | "primitive refs" => "use smaller meshes",
+            "rays" => "trace fewer rays per call",
+            _ => "use a smaller scene",
+        };
         return Err(Error::Usage(format!(
-            "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); use smaller meshes or images (a texture's max_size) or a GPU with larger limits",
+            "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); {advice}, or a GPU with larger limits",
             bytes.len(),
             gpu.info.name
         )));

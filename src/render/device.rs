@@ -206,7 +206,9 @@ impl Gpu {
         });
         // Errors outside an error scope must not abort the process; they surface through
         // the scopes around each operation, this only keeps wgpu from panicking.
-        device.on_uncaptured_error(Arc::new(|e| eprintln!("prism: uncaptured GPU error: {e}")));
+        device.on_uncaptured_error(Arc::new(|e| {
+            crate::report!("prism: uncaptured GPU error: {e}")
+        }));
         let disk_cache = cache_file.map(|file| {
             let data = std::fs::read(&file).ok();
             // SAFETY: the data was written by `get_data` of a cache for an adapter with the
@@ -305,7 +307,7 @@ impl Gpu {
                 std::fs::write(&tmp, &data).and_then(|_| std::fs::rename(&tmp, &c.file))
             });
         if let Err(e) = saved {
-            eprintln!(
+            crate::report!(
                 "prism: could not save the pipeline cache to {}: {e}",
                 c.file.display()
             );

@@ -33,13 +33,22 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
             .map_or_else(|| format!("part {i}"), |p| p.display().to_string())
     };
     for (i, p) in parts.iter().enumerate() {
-        if p.key != first.key
-            || (p.width, p.height, p.spp) != (first.width, first.height, first.spp)
-        {
+        if p.identity.key != first.identity.key || p.spp != first.spp {
+            let mut what = first.identity.differences(&p.identity, &name(0), &name(i));
+            if p.spp != first.spp {
+                what = format!(
+                    "spp {} in {}, {} in {}; {what}",
+                    first.spp,
+                    name(0),
+                    p.spp,
+                    name(i)
+                );
+            }
             return Err(Error::Usage(format!(
-                "{} comes from another scene or other settings than {} (size, seed, sampler, depth must match)",
+                "{} comes from another render than {} (scene and settings must match): {}",
                 name(i),
-                name(0)
+                name(0),
+                what.trim_end_matches("; ")
             )));
         }
     }
@@ -81,10 +90,12 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
         for y in y0 as usize..(y0 + rh) as usize {
             for x in x0 as usize..(x0 + rw) as usize {
                 let k = y * w + x;
+                // A part's sums cover its region only.
+                let j = (y - y0 as usize) * rw as usize + x - x0 as usize;
                 for c in 0..4 {
-                    sum[k][c] += p.sum[k][c];
-                    sum_sq[k][c] += p.sum_sq[k][c];
-                    sum_odd[k][c] += p.sum_odd[k][c];
+                    sum[k][c] += p.sum[j][c];
+                    sum_sq[k][c] += p.sum_sq[j][c];
+                    sum_odd[k][c] += p.sum_odd[j][c];
                 }
                 covered[k] += (p.samples_done - p.sample_begin) as u64;
             }
@@ -129,6 +140,7 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
             sample_begin: 0,
             samples_done: samples,
             region: [0, 0, first.width, first.height],
+            checkpoint_error: None,
         },
         samples,
         gaps,

@@ -2,7 +2,7 @@
 //! per-pixel running sums; the host reads the sums back at the end.
 
 use super::buffers::{SceneBuffers, entry, read_back, storage};
-use super::checkpoint::{Checkpoint, stable_hash};
+use super::checkpoint::{Checkpoint, RenderIdentity, stable_hash};
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
@@ -115,21 +115,69 @@ impl RenderOptions {
 
     /// Identifies the samples a render takes: the scene and every setting that changes
     /// them (the sample count only extends them). Checkpoints and partials carry it.
-    pub fn key(&self, scene: &Scene) -> u64 {
+    /// Whether checkpoint `c` can continue into this render: same scene and settings,
+    /// same tile and first sample, and an spp its sampler can go on to.
+    pub fn check_resume(&self, scene: &Scene, c: &Checkpoint) -> Result<()> {
+        let identity = self.identity(scene);
+        let region = self.region.unwrap_or([0, 0, self.width, self.height]);
+        let mut differences = Vec::new();
+        if c.identity.key != identity.key {
+            differences.push(
+                c.identity
+                    .differences(&identity, "the checkpoint", "this render"),
+            );
+        }
+        if c.region != region {
+            differences.push(format!(
+                "tile region {:?} in the checkpoint, {region:?} in this render",
+                c.region
+            ));
+        }
+        if c.sample_begin != self.first_sample {
+            differences.push(format!(
+                "first sample {} in the checkpoint, {} in this render",
+                c.sample_begin, self.first_sample
+            ));
+        }
+        if !differences.is_empty() {
+            return Err(Error::Usage(format!(
+                "the checkpoint comes from another scene or other settings ({}); resume with the ones it was made with",
+                differences.join("; ")
+            )));
+        }
+        if c.spp != self.spp && self.sampler.pattern_depends_on_spp() {
+            return Err(Error::Usage(format!(
+                "the checkpoint was rendered with {} spp and the {} sampler lays its pattern out for the whole sample count, so it cannot continue to {}; resume with --spp {}, or render with sampler sobol (the default) or random",
+                c.spp,
+                self.sampler.name(),
+                self.spp,
+                c.spp
+            )));
+        }
+        Ok(())
+    }
+
+    /// What this render's samples depend on (everything but spp and the sample range).
+    pub fn identity(&self, scene: &Scene) -> RenderIdentity {
+        let scene_text = format!("{scene:?}");
         let settings = format!(
-            "{scene:?}|{}x{}|seed {}|{:?} {:?}|depth {} weight {}|adaptive {} {}|stack {}",
+            "size {}x{}|seed {}|sampler {}|filter {}|max depth {}|min weight {}|adaptive {} {}|ray stack {}",
             self.width,
             self.height,
             self.seed,
-            self.sampler,
-            self.filter,
+            self.sampler.name(),
+            self.filter.name(),
             self.max_depth,
             self.min_weight,
             self.adaptive_min_spp,
             self.adaptive_threshold,
             self.ray_stack_limit
         );
-        stable_hash(&settings)
+        RenderIdentity {
+            key: stable_hash(&format!("{scene_text}|{settings}")),
+            scene_key: stable_hash(&scene_text),
+            settings,
+        }
     }
 
     /// A one-pixel, one-sample copy that compiles and runs the same pipeline without
@@ -259,7 +307,8 @@ impl RayCounts {
 pub struct Accumulation {
     pub width: u32,
     pub height: u32,
-    /// Per pixel: sum of r, g, b and the sample count.
+    /// Per pixel of `region` (row by row; the whole image unless it is a tile): sum of r,
+    /// g, b and the sample count.
     pub sum: Vec<[f32; 4]>,
     /// Per pixel: sum of r², g², b² and the sample indices taken (kept or dropped as NaN).
     pub sum_sq: Vec<[f32; 4]>,
@@ -284,6 +333,9 @@ pub struct Accumulation {
     pub samples_done: u32,
     pub region: [u32; 4],
     pub longest_pass_seconds: f64,
+    /// Why the checkpoint (`RenderOptions::checkpoint`) could not be saved, if it could
+    /// not: the render goes on and its image is still written; the caller reports this.
+    pub checkpoint_error: Option<String>,
 }
 
 /// What ended a render.
@@ -312,10 +364,10 @@ impl StopReason {
 }
 
 impl Accumulation {
-    /// The accumulation as a checkpoint of the render identified by `key`.
-    pub fn checkpoint(&self, key: u64) -> Checkpoint {
+    /// The accumulation as a checkpoint of the render `identity` describes.
+    pub fn checkpoint(&self, identity: &RenderIdentity) -> Checkpoint {
         Checkpoint {
-            key,
+            identity: identity.clone(),
             width: self.width,
             height: self.height,
             sample_begin: self.sample_begin,
@@ -336,7 +388,13 @@ impl Accumulation {
         self.sum.iter().map(|s| s[3] as f64).sum::<f64>() / self.sum.len().max(1) as f64
     }
 
-    /// Per-pixel mean radiance (linear RGB); black where no sample survived.
+    /// Width and height of the pixels held (and of [`Accumulation::mean`]'s image): the
+    /// region's, which is the image's unless the render was a tile.
+    pub fn film_size(&self) -> (u32, u32) {
+        (self.region[2], self.region[3])
+    }
+
+    /// Per-pixel mean radiance (linear RGB) over the region; black where no sample survived.
     pub fn mean(&self) -> Vec<[f32; 3]> {
         self.sum
             .iter()
@@ -381,11 +439,18 @@ pub fn render(
         None
     };
     let scene_buffers = SceneBuffers::upload(gpu, gpu_scene, shader_features)?;
-    let pixels = w as u64 * h as u64;
     let info = scene_info(scene, gpu_scene, &options.frame());
     let region = options.region.unwrap_or([0, 0, w, h]);
     let [rx, ry, rw, rh] = region;
     let region_groups = (rw.div_ceil(8), rh.div_ceil(8));
+    // The film holds the region's pixels only.
+    let pixels = rw as u64 * rh as u64;
+    check_film_size(gpu, rw, rh, options.region.is_some())?;
+    let film_params = GpuDispatch {
+        film_origin: [rx, ry],
+        film_width: rw,
+        ..GpuDispatch::zeroed()
+    };
 
     let film = gpu.scoped("allocating the image", || -> Result<_> {
         let info_buf = gpu
@@ -547,7 +612,7 @@ pub fn render(
         let params = GpuDispatch {
             tile_origin: [rx, ry],
             tile_size: [rw, rh],
-            ..GpuDispatch::zeroed()
+            ..film_params
         };
         gpu.queue
             .write_buffer(&film.dispatch, 0, bytemuck::bytes_of(&params));
@@ -594,28 +659,11 @@ pub fn render(
     let region_pixels = rw as u64 * rh as u64;
     let total = options.spp as u64 * region_pixels;
 
-    let key = options.key(scene);
+    let identity = options.identity(scene);
     let (mut sample_begin, earlier_seconds) = match &options.resume {
         None => (options.first_sample, 0.0),
         Some(c) => {
-            if c.key != key
-                || (c.width, c.height) != (w, h)
-                || c.region != region
-                || c.sample_begin != options.first_sample
-            {
-                return Err(Error::Usage(
-                    "the checkpoint comes from another scene or other settings (size, seed, sampler, depth); render it with the ones it was made with".into(),
-                ));
-            }
-            if c.spp != options.spp && options.sampler.pattern_depends_on_spp() {
-                return Err(Error::Usage(format!(
-                    "the checkpoint was rendered with {} spp and the {} sampler lays its pattern out for the whole sample count, so it cannot continue to {}; resume with --spp {}, or render with sampler sobol (the default) or random",
-                    c.spp,
-                    options.sampler.name(),
-                    options.spp,
-                    c.spp
-                )));
-            }
+            options.check_resume(scene, c)?;
             (c.samples_done, c.seconds)
         }
     };
@@ -665,8 +713,11 @@ pub fn render(
             sample_begin: options.first_sample,
             samples_done,
             region,
+            checkpoint_error: None,
         })
     };
+    // A periodic checkpoint that cannot be saved (disk full, folder gone) must not cost the
+    // render: it goes on, and the final save below says whether the checkpoint is current.
     // The periodic checkpoint, between passes (and adaptive rounds).
     let save_if_due = |last_save: &mut Instant,
                        samples_done: u32,
@@ -677,15 +728,15 @@ pub fn render(
         if let Some(path) = &options.checkpoint
             && last_save.elapsed().as_secs_f64() >= options.checkpoint_seconds
         {
-            snapshot(
+            let _ = snapshot(
                 samples_done,
                 StopReason::SamplesDone,
                 passes,
                 longest_pass,
                 dispatches,
             )?
-            .checkpoint(key)
-            .save(path)?;
+            .checkpoint(&identity)
+            .save(path);
             *last_save = Instant::now();
         }
         Ok(())
@@ -725,8 +776,7 @@ pub fn render(
                 tile_size: [tile.min(rx + rw - x), tile.min(ry + rh - y)],
                 sample_begin,
                 sample_count,
-                list_begin: 0,
-                list_count: 0,
+                ..film_params
             };
             let index = submit(
                 params,
@@ -829,7 +879,7 @@ pub fn render(
                     sample_count: step,
                     list_begin,
                     list_count,
-                    ..GpuDispatch::zeroed()
+                    ..film_params
                 };
                 let index = submit(params, (list_count.div_ceil(64), 1));
                 done += 1;
@@ -856,9 +906,13 @@ pub fn render(
         return Err(Error::Gpu(format!("rendering: {e}")));
     }
     progress(total, total);
-    let acc = snapshot(sample_begin, stopped_by, passes, longest_pass, done)?;
+    let mut acc = snapshot(sample_begin, stopped_by, passes, longest_pass, done)?;
+    // The final save decides: once it succeeds, an earlier failed save no longer matters.
     if let Some(path) = &options.checkpoint {
-        acc.checkpoint(key).save(path)?;
+        acc.checkpoint_error = match acc.checkpoint(&identity).save(path) {
+            Ok(()) => None,
+            Err(e) => Some(e.to_string()),
+        };
     }
     Ok(acc)
 }
@@ -900,6 +954,41 @@ fn initial_counters(resume: Option<&Checkpoint>) -> [u32; COUNTER_WORDS] {
         words[13] = r.max_weight_sum.to_bits();
     }
     words
+}
+
+/// Bytes of one accumulation buffer per pixel (a vec4f).
+const FILM_BYTES_PER_PIXEL: u64 = 16;
+
+/// The most pixels one render's film may hold on this device: each of its accumulation
+/// buffers (a vec4f per pixel) must fit one storage binding. On lavapipe (128 MiB) that is
+/// 8,388,608 pixels, a 2896×2896 image; larger images render as `--tile-region` shards.
+pub fn max_film_pixels(limits: &wgpu::Limits) -> u64 {
+    limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size)
+        / FILM_BYTES_PER_PIXEL
+}
+
+/// Refuses a film the device cannot bind, naming the size and what to do instead.
+fn check_film_size(gpu: &Gpu, width: u32, height: u32, is_tile: bool) -> Result<()> {
+    let most = max_film_pixels(&gpu.device.limits());
+    let pixels = width as u64 * height as u64;
+    if pixels <= most {
+        return Ok(());
+    }
+    let side = (most as f64).sqrt().floor() as u64;
+    Err(Error::Usage(format!(
+        "a {width}x{height} {} needs {} bytes per accumulated sum buffer, but {} binds at most {} bytes per buffer: at most {most} pixels (e.g. {side}x{side}) per render; {}",
+        if is_tile { "tile" } else { "image" },
+        pixels * FILM_BYTES_PER_PIXEL,
+        gpu.info.name,
+        most * FILM_BYTES_PER_PIXEL,
+        if is_tile {
+            "use smaller tiles"
+        } else {
+            "render it in tiles (--tile-region X,Y,W,H --partial FILE each) and join them with prism merge"
+        }
+    )))
 }
 
 /// Blocks until `submission` (or everything submitted) has finished.

@@ -51,7 +51,8 @@ impl Image {
         let rgba = decoded.to_rgba8();
         let (width, height) = rgba.dimensions();
         let side = super::MAX_IMAGE_SIDE;
-        if width > side || height > side {
+        // With a max_size the larger levels are dropped below, so only its own bound counts.
+        if max_size.is_none_or(|m| m > side) && (width > side || height > side) {
             return Err(Error::Asset {
                 path: path.to_path_buf(),
                 message: format!(

@@ -89,7 +89,33 @@ pub const MAX_IMAGE_SIDE: u32 = 16384;
 
 /// Reads and validates a scene file. Relative asset paths resolve against its folder.
 pub fn load(path: &Path) -> Result<Scene> {
-    let source = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    if path.is_dir() {
+        return Err(Error::Asset {
+            path: path.to_path_buf(),
+            message: "is a folder; expected a scene file (.toml)".into(),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let source = match String::from_utf8(bytes) {
+        Ok(text) => text,
+        Err(e) => {
+            // Point at the first bad byte: the valid text before it gives line and column.
+            let valid = e.utf8_error().valid_up_to();
+            let bytes = e.into_bytes();
+            let before = std::str::from_utf8(&bytes[..valid]).expect("valid up to here");
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            return Err(Error::Scene {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: format!(
+                    "byte 0x{:02x} is not UTF-8 text (scene files are UTF-8)",
+                    bytes[valid]
+                ),
+            });
+        }
+    };
     let base = path.parent().unwrap_or(Path::new("."));
     parse_str(&source, path, base)
 }
@@ -399,8 +425,9 @@ impl Ctx<'_> {
             if forward.length_squared() == 0.0
                 || forward.normalize().cross(camera.up.normalize()).length() < 1e-6
             {
+                // At the value that makes the view impossible: look_at, given position.
                 return Err(self.error(
-                    k.span(),
+                    d.look_at.span(),
                     format!("{what}: look_at must differ from position and not be along camera.up"),
                 ));
             }

@@ -164,6 +164,15 @@ fn check_mtl_colours(obj: &Path) -> Result<()> {
         .filter_map(|l| l.trim().strip_prefix("mtllib "))
     {
         let mtl = dir.join(lib.trim());
+        if mtl.is_dir() {
+            return Err(Error::Asset {
+                path: mtl,
+                message: format!(
+                    "named by `mtllib` in {}, is a folder; expected an .mtl file",
+                    obj.display()
+                ),
+            });
+        }
         let Ok(mtl_bytes) = std::fs::read(&mtl) else {
             continue;
         };
@@ -171,11 +180,22 @@ fn check_mtl_colours(obj: &Path) -> Result<()> {
         for (n, line) in mtl_text.lines().enumerate() {
             let mut words = line.split_whitespace();
             if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke" | "Tf")) = words.next() {
-                let numbers = words.take(3).filter(|w| w.parse::<f32>().is_ok()).count();
-                if numbers < 3 {
+                let numbers: Vec<f64> = words.take(3).filter_map(|w| w.parse().ok()).collect();
+                if numbers.len() < 3 {
                     return Err(Error::Asset {
                         path: mtl.clone(),
                         message: format!("line {}: `{key}` needs three numbers (r g b)", n + 1),
+                    });
+                }
+                let limit = super::MAX_SAMPLE_VALUE;
+                if let Some(x) = numbers.iter().find(|x| !x.is_finite() || x.abs() > limit) {
+                    return Err(Error::Asset {
+                        path: mtl.clone(),
+                        message: format!(
+                            "line {}: `{key}` {} is past ±{limit:e}, the brightest value a sample may carry in f32",
+                            n + 1,
+                            super::load::figure(*x)
+                        ),
                     });
                 }
             }

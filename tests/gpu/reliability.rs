@@ -85,16 +85,27 @@ fn resumed_render_equals_uninterrupted_bit_for_bit() {
         .render(gpu, &other, &mut |_, _| {})
         .unwrap_err()
         .to_string();
-    assert!(err.contains("another scene or other settings"), "{err}");
+    assert!(
+        err.contains("another scene or other settings") && err.contains("seed 99 in this render"),
+        "{err}"
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// Ctrl-C, and the SIGTERM and SIGHUP that `timeout`, `docker stop` and batch schedulers
+/// send, all finish the pass, write the image and the checkpoint and exit with 128 + n.
 #[test]
-fn ctrl_c_saves_a_valid_checkpoint_and_image() {
+fn stop_signals_save_a_valid_checkpoint_and_image() {
     if gpu().is_none() {
         return;
     }
-    let dir = scratch("sigint");
+    for (signal, code) in [("INT", 130), ("TERM", 143), ("HUP", 129)] {
+        stopped_by_signal(signal, code);
+    }
+}
+
+fn stopped_by_signal(signal: &str, code: i32) {
+    let dir = scratch(&format!("sig{signal}"));
     let (image, ck) = (dir.join("out.exr"), dir.join("ck.bin"));
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_prism"))
         .arg("render")
@@ -126,14 +137,14 @@ fn ctrl_c_saves_a_valid_checkpoint_and_image() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     let kill = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
     let out = wait_output_within(child, 60);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{stderr}");
-    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_eq!(out.status.code(), Some(code), "SIG{signal}: {stderr}");
+    assert!(stderr.contains("interrupted by"), "SIG{signal}: {stderr}");
     let (w, h, pixels) = prism::output::read_image(&image).unwrap();
     assert_eq!((w, h), (48, 32));
     assert!(pixels.iter().flatten().all(|x| x.is_finite()));
@@ -152,6 +163,31 @@ fn ctrl_c_saves_a_valid_checkpoint_and_image() {
         .count();
     assert_eq!(leftovers, 0, "temporary files left behind");
     std::fs::remove_dir_all(dir).ok();
+}
+
+/// A checkpoint that can no longer be saved (its folder removed mid-render) costs the
+/// checkpoint, not the render: the accumulation comes back, with the reason.
+#[test]
+fn a_failed_checkpoint_save_keeps_the_render() {
+    let Some(gpu) = gpu() else { return };
+    let prepared = Prepared::new(load_scene("scenes/minimal.toml"));
+    let dir = scratch("gone");
+    let options = RenderOptions {
+        width: 24,
+        height: 16,
+        spp: 8,
+        checkpoint: Some(dir.join("ck.bin")),
+        ..RenderOptions::from_scene(&prepared.scene)
+    };
+    let acc = prepared
+        .render(gpu, &options, &mut |_, _| {
+            let _ = std::fs::remove_dir_all(&dir);
+        })
+        .expect("the render itself succeeds");
+    assert_eq!(acc.samples_done, 8);
+    assert!(acc.sum.iter().all(|s| s[3] == 8.0));
+    let why = acc.checkpoint_error.expect("the failed save is reported");
+    assert!(why.contains("ck.bin"), "{why}");
 }
 
 #[test]

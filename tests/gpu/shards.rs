@@ -30,7 +30,7 @@ fn part(
     prepared
         .render(gpu().unwrap(), &o, &mut |_, _| {})
         .unwrap()
-        .checkpoint(o.key(&prepared.scene))
+        .checkpoint(&o.identity(&prepared.scene))
 }
 
 #[test]
@@ -116,7 +116,11 @@ fn mismatched_overlapping_and_incomplete_partials() {
         .err()
         .expect("mismatched partials merged")
         .to_string();
-    assert!(err.contains("another scene or other settings"), "{err}");
+    // The message says what differs, not only that something does.
+    assert!(
+        err.contains("another render") && err.contains("seed 0 in part 0, seed 77 in part 1"),
+        "{err}"
+    );
     let overlapping = part(&prepared, &options, |o| {
         o.first_sample = 4;
         o.sample_end = Some(9);
@@ -132,5 +136,72 @@ fn mismatched_overlapping_and_incomplete_partials() {
         merged.gaps[0].contains("1008 of 1008 pixels") && merged.gaps[0].contains("fewest: 6"),
         "{:?}",
         merged.gaps
+    );
+}
+
+/// A tile's film holds the tile only: a 32×32 tile of a 16384² image (whose whole film,
+/// 4 GiB per buffer, no device here binds) renders, and its pixels equal the same pixels
+/// of a larger tile around it, bit for bit (the film's origin and width map each pixel).
+#[test]
+fn a_tile_of_a_huge_image_allocates_the_tile() {
+    let Some((prepared, options)) = setup() else {
+        return;
+    };
+    let huge = RenderOptions {
+        width: 16384,
+        height: 16384,
+        spp: 2,
+        ..options
+    };
+    let render = |region: [u32; 4]| {
+        prepared
+            .render(
+                gpu().unwrap(),
+                &RenderOptions {
+                    region: Some(region),
+                    ..huge.clone()
+                },
+                &mut |_, _| {},
+            )
+            .unwrap()
+    };
+    let small = render([8200, 8100, 32, 32]);
+    assert_eq!(small.sum.len(), 32 * 32);
+    assert_eq!(small.film_size(), (32, 32));
+    let large = render([8180, 8090, 64, 48]);
+    assert_eq!(large.sum.len(), 64 * 48);
+    for y in 0..32 {
+        for x in 0..32 {
+            let inside = (y + 10) * 64 + x + 20;
+            assert_eq!(small.sum[y * 32 + x], large.sum[inside], "pixel {x},{y}");
+            assert_eq!(
+                small.sum_sq[y * 32 + x],
+                large.sum_sq[inside],
+                "pixel {x},{y}"
+            );
+        }
+    }
+    // Some of the tile is lit: the comparison is not between two black images.
+    assert!(small.mean().iter().any(|p| p[0] > 0.01));
+
+    // The adaptive sampler's list holds film indices: every pixel of an offset tile gets
+    // at least its minimum samples, none lands outside.
+    let adaptive = prepared
+        .render(
+            gpu().unwrap(),
+            &RenderOptions {
+                region: Some([8200, 8100, 24, 16]),
+                sampler: prism::scene::SamplerKind::Adaptive,
+                spp: 64,
+                ..huge.clone()
+            },
+            &mut |_, _| {},
+        )
+        .unwrap();
+    assert_eq!(adaptive.sum.len(), 24 * 16);
+    let least = adaptive.sum.iter().map(|s| s[3]).fold(f32::MAX, f32::min);
+    assert!(
+        least >= huge.adaptive_min_spp as f32,
+        "a pixel has {least} samples"
     );
 }
