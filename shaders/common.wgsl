@@ -48,6 +48,13 @@ fn affine_point_error(m: Affine, p: vec3f) -> f32 {
     return HIT_ERROR * max(max(e.x, e.y), e.z);
 }
 
+// Largest component of m's linear part applied to a vector of components up to `e` in
+// size: how far an error of `e` per component moves affine_point(m, p).
+fn affine_vector_bound(m: Affine, e: f32) -> f32 {
+    let row = vec3f(dot(abs(m.r0.xyz), vec3f(1.0)), dot(abs(m.r1.xyz), vec3f(1.0)), dot(abs(m.r2.xyz), vec3f(1.0)));
+    return e * max(max(row.x, row.y), row.z);
+}
+
 // The next representable f32 above x (below for next_float_down); WGSL has no nextafter.
 fn next_float_up(x: f32) -> f32 {
     if x == 0.0 {

@@ -57,12 +57,14 @@ fn expected() -> Vec<Expected> {
             GpuShape,
             "Shape",
             [
-                object_from_world,
-                world_from_object,
+                frame_from_world,
+                world_from_frame,
                 kind,
                 material,
                 id,
-                param
+                param,
+                anchor,
+                frame_exponent
             ]
         ),
         fields!(

@@ -1,9 +1,17 @@
-// The cube [-1, 1]^3: slab test in object space (safe_inverse is in common.wgsl).
+// The cube [-1, 1]^3 in its anchored frame (shape.wgsl): slabs [-1 - a, 1 - a] scaled by
+// 2^e. The anchor is the camera clamped into the cube, so the faces nearest the camera
+// are the slab bounds it was clamped to, where 1 - a is exactly 0. Slab test in the frame
+// (safe_inverse is in common.wgsl).
 
-fn intersect_unit_box(o: vec3f, d: vec3f, t_min: f32, t_max: f32) -> f32 {
+// The cube's slab bounds in the frame: (lower, upper).
+fn unit_box_slabs(a: vec3f, e: i32) -> array<vec3f, 2> {
+    return array<vec3f, 2>(ldexp(vec3f(-1.0) - a, vec3i(e)), ldexp(vec3f(1.0) - a, vec3i(e)));
+}
+
+fn intersect_unit_box(o: vec3f, d: vec3f, lo_slab: vec3f, hi_slab: vec3f, t_min: f32, t_max: f32) -> f32 {
     let inv = safe_inverse(d);
-    let t0 = (vec3f(-1.0) - o) * inv;
-    let t1 = (vec3f(1.0) - o) * inv;
+    let t0 = (lo_slab - o) * inv;
+    let t1 = (hi_slab - o) * inv;
     let lo = min(t0, t1);
     let hi = max(t0, t1);
     let t_near = max(max(lo.x, lo.y), lo.z);
@@ -20,16 +28,21 @@ fn intersect_unit_box(o: vec3f, d: vec3f, t_min: f32, t_max: f32) -> f32 {
     return -1.0;
 }
 
-// The face normal: the axis on which the point lies furthest out.
-fn unit_box_normal(p: vec3f) -> vec3f {
-    let a = abs(p);
-    if a.x >= a.y && a.x >= a.z {
-        return vec3f(sign(p.x), 0.0, 0.0);
+// The face normal: the axis on which the point lies nearest a slab bound (in object space
+// the axis where it lies furthest out), measured in the frame so that it stays exact
+// next to the anchor.
+fn unit_box_normal(p: vec3f, lo_slab: vec3f, hi_slab: vec3f) -> vec3f {
+    let to_lo = abs(p - lo_slab);
+    let to_hi = abs(hi_slab - p);
+    let gap = min(to_lo, to_hi);
+    let side = select(vec3f(-1.0), vec3f(1.0), to_hi <= to_lo);
+    if gap.x <= gap.y && gap.x <= gap.z {
+        return vec3f(side.x, 0.0, 0.0);
     }
-    if a.y >= a.z {
-        return vec3f(0.0, sign(p.y), 0.0);
+    if gap.y <= gap.z {
+        return vec3f(0.0, side.y, 0.0);
     }
-    return vec3f(0.0, 0.0, sign(p.z));
+    return vec3f(0.0, 0.0, side.z);
 }
 
 // Per face: |x| = 1 -> ((z+1)/2, (y+1)/2); |y| = 1 -> ((x+1)/2, (z+1)/2); else ((x+1)/2, (y+1)/2).

@@ -5,10 +5,10 @@ use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
     Bump, BvhKind, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light, LightSelection,
-    SamplerKind, Scene, ShapeKind, Texture, TextureFilter, TextureKind,
+    SamplerKind, Scene, Shape, ShapeKind, Texture, TextureFilter, TextureKind,
 };
 use bytemuck::Zeroable;
-use glam::{DAffine3, DVec3, Vec3};
+use glam::{DAffine3, DMat3, DVec3, Vec3};
 
 /// The scene as the GPU sees it. Buffers that a scene's features do not need are empty and
 /// never bound.
@@ -79,6 +79,98 @@ fn shape_param(kind: ShapeKind) -> f32 {
         ShapeKind::Torus { minor_radius } => minor_radius,
         _ => 0.0,
     }
+}
+
+/// The frame a shape is intersected in (`GpuShape`): object space moved to `anchor` and
+/// scaled by 2^`exponent`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShapeFrame {
+    pub frame_from_world: DAffine3,
+    pub world_from_frame: DAffine3,
+    /// The frame's origin in object space, as the shader gets it (f32).
+    pub anchor: Vec3,
+    pub exponent: i32,
+}
+
+/// The frame of `shape` (render space: the camera is at the origin). The anchor is the
+/// point of the shape nearest the camera in object space: the camera's direction on the
+/// unit sphere, the camera clamped into the cube, its foot on the plane. Rays near the
+/// camera then meet the shape near the frame's origin, where f32 coordinates are finest:
+/// a ground sphere of radius 10⁷ under the camera gets a frame in which the camera sits at
+/// (0, h, 0), not at (0, 1 + h/10⁷, 0) where h is lost. The scale 2^e, e = round(log2 of
+/// the longest axis), makes frame units about world units, so neither the anchored
+/// coordinates nor the direction underflow for huge shapes.
+///
+/// The anchor's render-space position `W(anchor)` is a small number made of huge ones
+/// (centre −10⁷ − h plus radius times 1), so it is summed as if in twice f64's precision:
+/// the products split exactly by `mul_add`, the sums in double-double, with the shape's
+/// `translation_error` put back (Ogita, Rump and Oishi, "Accurate Sum and Dot Product",
+/// SIAM J. Sci. Comput. 26(6), 2005). `frame_from_world` is the f64 inverse of the
+/// resulting `world_from_frame`, so the two agree to f64 rounding of small numbers. The
+/// torus keeps its object space (anchor 0, e = 0): its solver works on the unit torus.
+pub fn shape_frame(shape: &Shape) -> ShapeFrame {
+    let world_from_object = shape.world_from_object;
+    if let ShapeKind::Torus { .. } = shape.kind {
+        return ShapeFrame {
+            frame_from_world: world_from_object.inverse(),
+            world_from_frame: world_from_object,
+            anchor: Vec3::ZERO,
+            exponent: 0,
+        };
+    }
+    let camera = world_from_object.inverse().translation;
+    let anchor = match shape.kind {
+        ShapeKind::Sphere => camera.try_normalize().unwrap_or(DVec3::Y),
+        ShapeKind::Box => camera.clamp(DVec3::splat(-1.0), DVec3::ONE),
+        _ => DVec3::new(camera.x, 0.0, camera.z),
+    }
+    .as_vec3();
+    let a = anchor.as_dvec3();
+    let m = world_from_object.matrix3;
+    let t = world_from_object.translation;
+    let r = shape.translation_error;
+    let anchor_in_render_space = DVec3::from_array(std::array::from_fn(|i| {
+        exact_sum(&[
+            t[i],
+            r[i],
+            m.x_axis[i] * a.x,
+            m.x_axis[i].mul_add(a.x, -(m.x_axis[i] * a.x)),
+            m.y_axis[i] * a.y,
+            m.y_axis[i].mul_add(a.y, -(m.y_axis[i] * a.y)),
+            m.z_axis[i] * a.z,
+            m.z_axis[i].mul_add(a.z, -(m.z_axis[i] * a.z)),
+        ])
+    }));
+    let size = m
+        .x_axis
+        .length()
+        .max(m.y_axis.length())
+        .max(m.z_axis.length());
+    // Within f32's normal range either way (the loader bounds shape sizes far inside it).
+    let exponent = (size.log2().round() as i32).clamp(-120, 120);
+    let world_from_frame = DAffine3::from_mat3_translation(
+        m * DMat3::from_diagonal(DVec3::splat(2f64.powi(-exponent))),
+        anchor_in_render_space,
+    );
+    ShapeFrame {
+        frame_from_world: world_from_frame.inverse(),
+        world_from_frame,
+        anchor,
+        exponent,
+    }
+}
+
+/// The sum of `terms` as if computed in twice f64's precision and then rounded: TwoSum
+/// cascaded, its errors summed apart (Ogita–Rump–Oishi's Sum2).
+fn exact_sum(terms: &[f64]) -> f64 {
+    let (mut sum, mut error) = (0.0f64, 0.0f64);
+    for &x in terms {
+        let s = sum + x;
+        let back = s - sum;
+        error += (sum - (s - back)) + (x - back);
+        sum = s;
+    }
+    sum + error
 }
 
 /// World bounds of a bounded shape, rounded outward so f32 traversal never culls a hit.
@@ -293,13 +385,18 @@ pub fn flatten(scene: &Scene) -> GpuScene {
     let shapes: Vec<GpuShape> = bounded
         .iter()
         .chain(planes.iter())
-        .map(|&(id, s)| GpuShape {
-            object_from_world: affine(&s.world_from_object.inverse()),
-            world_from_object: affine(&s.world_from_object),
-            kind: shape_kind_code(s.kind),
-            material: s.material,
-            id: id as u32,
-            param: shape_param(s.kind),
+        .map(|&(id, s)| {
+            let frame = shape_frame(s);
+            GpuShape {
+                frame_from_world: affine(&frame.frame_from_world),
+                world_from_frame: affine(&frame.world_from_frame),
+                kind: shape_kind_code(s.kind),
+                material: s.material,
+                id: id as u32,
+                param: shape_param(s.kind),
+                anchor: frame.anchor.to_array(),
+                frame_exponent: frame.exponent,
+            }
         })
         .collect();
 

@@ -167,19 +167,30 @@ pub struct GpuAffine {
     pub r2: [f32; 4], // 32
 }
 
-/// `Shape` in shapes/shape.wgsl: an analytic shape intersected in its object space.
+/// `Shape` in shapes/shape.wgsl: an analytic shape intersected in its own frame. The frame
+/// is object space (the unit sphere, the cube [-1, 1]³, the plane y = 0, the unit torus)
+/// moved so that `anchor` is its origin and scaled by 2^`frame_exponent`:
+/// `p_frame = 2^e (p_object − anchor)`. The anchor is the point of the shape nearest the
+/// camera (`flatten::shape_frame`), so where the camera looks the frame's coordinates are
+/// small and keep f32 precision however large the shape, and the scale keeps them near
+/// world size however large or small it is.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuShape {
-    pub object_from_world: GpuAffine, // 0
-    pub world_from_object: GpuAffine, // 48
+    pub frame_from_world: GpuAffine, // 0
+    pub world_from_frame: GpuAffine, // 48
     /// `SHAPE_*` constant of shape.wgsl.
     pub kind: u32, // 96
-    pub material: u32,                // 100
+    pub material: u32,               // 100
     /// Primitive id reported by `trace` (the shape's index in the scene).
     pub id: u32, // 104
     /// Torus: minor radius in object space (the major radius is 1).
     pub param: f32, // 108
+    /// The frame's origin in object space: on the unit sphere, in the cube, on y = 0;
+    /// zero for the torus, which keeps its object space.
+    pub anchor: [f32; 3], // 112
+    /// e of the frame's scale 2^e: about log2 of the shape's size; 0 for the torus.
+    pub frame_exponent: i32, // 124
 }
 
 /// `Material` in materials/phong.wgsl.

@@ -287,11 +287,13 @@ impl Ctx<'_> {
                 }
                 kind => {
                     let (kind, local) = self.shape_local(desc, kind, &what, obj.span())?;
-                    shapes.push(Shape {
+                    let shape = Shape::in_render_space(
                         kind,
-                        world_from_object: render_from_world * world_from_object * local,
-                        material: material.unwrap_or(0),
-                    });
+                        world_from_object * local,
+                        origin,
+                        material.unwrap_or(0),
+                    );
+                    shapes.push(shape);
                 }
             }
         }

@@ -225,7 +225,40 @@ pub struct Shape {
     pub kind: ShapeKind,
     /// Invertible; `load` rejects singular transforms.
     pub world_from_object: DAffine3,
+    /// What f64 rounded off `world_from_object`'s translation when the shape was moved into
+    /// render space (world − `render_origin`): the exact translation is the sum of the two.
+    /// It matters only for shapes far larger than their distance from the camera: the
+    /// centre of a ground sphere of radius 1e18 under a camera at height 3 lies at
+    /// y = −1e18 − 3 in render space, which f64 rounds to −1e18; `gpu::flatten` anchors
+    /// the shape's frame with the 3 put back.
+    pub translation_error: DVec3,
     pub material: u32,
+}
+
+impl Shape {
+    /// The shape placed by `world_from_object` in the scene file's world space, moved into
+    /// render space (relative to `render_origin`) with the rounding of that move kept.
+    pub fn in_render_space(
+        kind: ShapeKind,
+        world_from_object: DAffine3,
+        render_origin: DVec3,
+        material: u32,
+    ) -> Shape {
+        let t = world_from_object.translation;
+        let shifted = t - render_origin;
+        // Knuth's TwoSum: the exact rounding error of t + (−render_origin).
+        let back = shifted - t;
+        let error = (t - (shifted - back)) + (-render_origin - back);
+        Shape {
+            kind,
+            world_from_object: DAffine3 {
+                matrix3: world_from_object.matrix3,
+                translation: shifted,
+            },
+            translation_error: error,
+            material,
+        }
+    }
 }
 
 /// A triangle mesh already transformed to world space.

@@ -1,8 +1,9 @@
 //! Numerical stress: self-shadowing and light leaks (with their positive control) at scene
 //! scales from 1e-3 to 1e5 and far from the origin, a scene 10⁷ off the origin against the
-//! same scene at the origin, the torus at extreme scales, cracks in fine meshes, the stress
-//! scenes of scenes/stress/ rendering without a NaN, and the specialised shader against the
-//! full one on every scene of scenes/.
+//! same scene at the origin, the torus at extreme scales, ground spheres and boxes up to the
+//! largest accepted size and a tilted plane named by a far point against the plane y = 0,
+//! cracks in fine meshes, the stress scenes of scenes/stress/ rendering without a NaN, and
+//! the specialised shader against the full one on every scene of scenes/.
 
 use crate::common::image_compare::{Producer, Tolerance, assert_images_match};
 use crate::common::*;
@@ -885,4 +886,185 @@ fn far_offset_scene_renders_like_the_scene_at_the_origin() {
         },
     );
     eprintln!("scene 1e7 off vs at the origin: {d:?}");
+}
+
+/// A unit ball resting on `ground` (one `[[objects]]` entry) at the origin, lit by a point
+/// light that casts its shadow on the ground, seen from above at a slant so the ground
+/// fills the view up to about 10 units away and no horizon shows.
+fn ball_on_ground(ground: &str) -> prism::scene::Scene {
+    parse_in(
+        &repo_path("scenes"),
+        &format!(
+            r#"
+            [camera]
+            position = [0, 3, 4]
+            look_at = [0, 0.3, 0]
+            fov_deg = 50
+            [render]
+            background = [0.2, 0.3, 0.5]
+            [materials.floor]
+            diffuse = [0.8, 0.8, 0.8]
+            [materials.ball]
+            diffuse = [0.8, 0.3, 0.2]
+            [[objects]]
+            type = "sphere"
+            center = [0, 1, 0]
+            radius = 1
+            material = "ball"
+            [[objects]]
+            {ground}
+            material = "floor"
+            [[lights]]
+            type = "point"
+            position = [3, 6, 4]
+            intensity = 0.9
+            [[lights]]
+            type = "ambient"
+            intensity = 0.1
+            "#
+        ),
+    )
+}
+
+/// 48×32 at 4 spp (the scene's sobol sampler and seed, so every ground gets the same
+/// camera rays).
+fn render_ground(scene: &prism::scene::Scene) -> Vec<[f32; 3]> {
+    let gpu = gpu().unwrap();
+    let prepared = Prepared::new(scene.clone());
+    let options = RenderOptions {
+        width: 48,
+        height: 32,
+        spp: 4,
+        ..RenderOptions::from_scene(&prepared.scene)
+    };
+    let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+    assert_eq!(acc.rays.nan_samples, 0);
+    acc.mean()
+}
+
+/// Renders the ball on the ground of each size of `GROUND_SIZES` (`ground(size)` is its
+/// TOML) and holds it to the ball on the plane y = 0 within `tolerance(size)`; every size
+/// is measured and reported before the test fails.
+fn grounds_render_like_a_plane(
+    what: &str,
+    ground: impl Fn(f64) -> String,
+    tolerance: impl Fn(f64) -> Tolerance,
+) {
+    let plane = render_ground(&ball_on_ground("type = \"plane\""));
+    let mut failures = Vec::new();
+    for size in GROUND_SIZES {
+        let image = render_ground(&ball_on_ground(&ground(size)));
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            assert_images_match(
+                &format!("{what}-{size:e}"),
+                &Producer::of(crate::gpu().unwrap()),
+                48,
+                32,
+                &image,
+                &plane,
+                tolerance(size),
+            )
+        }));
+        match result {
+            Ok(d) => eprintln!("{what} {size:e} vs the plane: {d:?}"),
+            Err(_) => failures.push(size),
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{what}: sizes {failures:?} differ from the plane"
+    );
+}
+
+/// Ground sizes from small enough that a sphere's curvature shows (1e4: its sag x²/2R is
+/// below 5e-3 where the view ends, 10 units away) to 1e18.
+const GROUND_SIZES: [f64; 8] = [1e4, 1e6, 1e7, 1e8, 1e10, 1e12, 1e15, 1e18];
+
+/// A huge sphere as the ground (`center = [0, -R, 0]`, `radius = R`, the idiom for a
+/// curved floor) renders like the plane y = 0 at every radius: intersected in a frame
+/// anchored where the camera looks, its surface keeps f32 precision at the ball's foot.
+/// Before the anchored frames the shadow moved at 1e6, the floor went black at 1e7 and
+/// speckled from 1e8 (RMSE 0.10 to 0.46 against the plane).
+#[test]
+fn huge_ground_sphere_renders_like_a_plane() {
+    if gpu().is_none() {
+        return;
+    }
+    // What is left is the curvature, which falls as 1/R (measured RMSE 4.2e-4 at 1e4,
+    // 4.3e-6 at 1e6, largest difference 1.8e-3 and 1.8e-5), over f32 rounding of the
+    // shading (RMSE 2.1e-7 to 2.5e-7, largest 6.9e-7, from 1e8 to 1e18).
+    grounds_render_like_a_plane(
+        "ground-sphere",
+        |r| {
+            format!(
+                "type = \"sphere\"\ncenter = [0, {:e}, 0]\nradius = {r:e}",
+                -r
+            )
+        },
+        |r| Tolerance::Close {
+            rmse: 5e-7 + 5.0 / r,
+            max_abs: (2e-6 + 20.0 / r) as f32,
+        },
+    );
+}
+
+/// The same with a box of half-size R whose top face is y = 0 (before: the same failures
+/// as the sphere, and a largest difference of 4.9e-4 already at 1e4).
+#[test]
+fn huge_ground_box_renders_like_a_plane() {
+    if gpu().is_none() {
+        return;
+    }
+    // Flat, so only rounding is left: measured RMSE at most 2.2e-8, largest difference
+    // 1.2e-7 (one ulp of 1) at every size.
+    grounds_render_like_a_plane(
+        "ground-box",
+        |r| {
+            format!(
+                "type = \"box\"\ntranslate = [0, {:e}, 0]\nscale = {r:e}",
+                -r
+            )
+        },
+        |_| Tolerance::Close {
+            rmse: 1e-7,
+            max_abs: 5e-7,
+        },
+    );
+}
+
+/// A tilted plane through the origin renders the same whether its `point` is given at the
+/// origin or 10⁴ or 10⁷ away along the plane: the plane's frame is anchored where the
+/// camera looks, not at the point the file names (before: RMSE 6.0e-3 at 10⁴, and at 10⁷
+/// the floor was black).
+#[test]
+fn tilted_plane_renders_alike_whatever_its_frame_point() {
+    if gpu().is_none() {
+        return;
+    }
+    let normal = DVec3::new(0.1, 1.0, 0.05);
+    let tangent = normal.cross(DVec3::Z).normalize();
+    let plane = |point: DVec3| {
+        format!(
+            "type = \"plane\"\npoint = [{:e}, {:e}, {:e}]\nnormal = [0.1, 1, 0.05]",
+            point.x, point.y, point.z
+        )
+    };
+    let reference = render_ground(&ball_on_ground(&plane(DVec3::ZERO)));
+    for distance in [1e4, 1e7] {
+        let image = render_ground(&ball_on_ground(&plane(tangent * distance)));
+        let d = assert_images_match(
+            &format!("tilted-plane-point-{distance:e}"),
+            &Producer::of(crate::gpu().unwrap()),
+            48,
+            32,
+            &image,
+            &reference,
+            // Measured RMSE 1.7e-8 and 2.3e-8, largest difference 1.2e-7 (one ulp of 1).
+            Tolerance::Close {
+                rmse: 1e-7,
+                max_abs: 5e-7,
+            },
+        );
+        eprintln!("tilted plane, point {distance:e} away: {d:?}");
+    }
 }
