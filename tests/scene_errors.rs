@@ -57,6 +57,33 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "ground sphere beyond the largest size",
+        scene: "[[objects]]\ntype = \"sphere\"\ncenter = [0, -1e20, 0]\nradius = 1e20\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:10",
+            "objects[0] (sphere).radius: the shape's size in the world (radius × scale, per axis) is 1e20; its f32 geometry holds sizes in [1e-30, 1e18]",
+        ],
+    },
+    Case {
+        name: "box scaled beyond the largest size",
+        scene: "[[objects]]\ntype = \"box\"\nscale = [1, 2e18, 1]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:9",
+            "objects[0] (box).scale: the shape's size in the world (radius × scale, per axis) is 2e18",
+        ],
+    },
+    Case {
+        name: "sphere below the smallest size",
+        scene: "[[objects]]\ntype = \"sphere\"\nradius = 1e-20\nscale = 1e-20\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:10",
+            "is 1e-40; its f32 geometry holds sizes in [1e-30, 1e18]",
+        ],
+    },
+    Case {
         name: "torus field on a sphere",
         scene: "[[objects]]\ntype = \"sphere\"\nminor_radius = 0.2\n",
         files: &[],

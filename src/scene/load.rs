@@ -293,6 +293,9 @@ impl Ctx<'_> {
                         origin,
                         material.unwrap_or(0),
                     );
+                    if let Some(size) = shape.size_out_of_range() {
+                        return Err(self.shape_size_error(desc, &what, obj.span(), size));
+                    }
                     shapes.push(shape);
                 }
             }
@@ -1121,5 +1124,25 @@ impl Ctx<'_> {
                 .is_some_and(|s| *s.get_ref() == LightSampling::SolidAngle),
             spot,
         })
+    }
+}
+
+// Shape sizes f32 cannot place (kept apart from the checks above to merge cleanly).
+impl Ctx<'_> {
+    /// The error for a shape whose size (`size_out_of_range`) is refused, at the field that
+    /// sets it: the radius (sphere) or ring radius (torus) when given, else the scale.
+    fn shape_size_error(&self, d: &ObjectDesc, what: &str, span: Range<usize>, size: f64) -> Error {
+        use crate::scene::{MAX_SHAPE_SIZE, MIN_SHAPE_SIZE};
+        let (field, at) = [("radius", &d.radius), ("major_radius", &d.major_radius)]
+            .into_iter()
+            .find_map(|(name, v)| v.as_ref().map(|v| (name, v.span())))
+            .or_else(|| d.scale.as_ref().map(|s| ("scale", s.span())))
+            .unwrap_or(("scale", span));
+        self.error(
+            at,
+            format!(
+                "{what}.{field}: the shape's size in the world (radius × scale, per axis) is {size:e}; its f32 geometry holds sizes in [{MIN_SHAPE_SIZE:e}, {MAX_SHAPE_SIZE:e}]"
+            ),
+        )
     }
 }

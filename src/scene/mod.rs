@@ -235,7 +235,33 @@ pub struct Shape {
     pub material: u32,
 }
 
+/// Largest length of a shape's axes in the world (radius × scale, per axis) the loader
+/// accepts. Analytic shapes are intersected in frames anchored next to the camera
+/// (`gpu::flatten::shape_frame`), which keep f32 precision at any size f32 can hold; the
+/// bound is the BVH's: its f32 boxes' surface areas, which the SAH build and the wide
+/// tree's collapse weigh, would overflow beyond a few times 10¹⁸.
+pub const MAX_SHAPE_SIZE: f64 = 1e18;
+/// Smallest axis length accepted, as for `scale`: the frame's scale 2^e and its inverse
+/// stay in f32's normal range with room for the detail below it.
+pub const MIN_SHAPE_SIZE: f64 = 1e-30;
+
 impl Shape {
+    /// The length of an axis of the shape's object space in the world that lies outside
+    /// [`MIN_SHAPE_SIZE`], [`MAX_SHAPE_SIZE`] (the longest when too long), if one does.
+    pub fn size_out_of_range(&self) -> Option<f64> {
+        let m = self.world_from_object.matrix3;
+        let lengths = [m.x_axis.length(), m.y_axis.length(), m.z_axis.length()];
+        let longest = lengths.iter().copied().fold(0.0, f64::max);
+        let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+        if longest > MAX_SHAPE_SIZE {
+            Some(longest)
+        } else if shortest < MIN_SHAPE_SIZE {
+            Some(shortest)
+        } else {
+            None
+        }
+    }
+
     /// The shape placed by `world_from_object` in the scene file's world space, moved into
     /// render space (relative to `render_origin`) with the rounding of that move kept.
     pub fn in_render_space(

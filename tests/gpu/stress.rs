@@ -977,8 +977,17 @@ fn grounds_render_like_a_plane(
 }
 
 /// Ground sizes from small enough that a sphere's curvature shows (1e4: its sag x²/2R is
-/// below 5e-3 where the view ends, 10 units away) to 1e18.
-const GROUND_SIZES: [f64; 8] = [1e4, 1e6, 1e7, 1e8, 1e10, 1e12, 1e15, 1e18];
+/// below 5e-3 where the view ends, 10 units away) to the largest the loader accepts.
+const GROUND_SIZES: [f64; 8] = [
+    1e4,
+    1e6,
+    1e7,
+    1e8,
+    1e10,
+    1e12,
+    1e15,
+    prism::scene::MAX_SHAPE_SIZE,
+];
 
 /// A huge sphere as the ground (`center = [0, -R, 0]`, `radius = R`, the idiom for a
 /// curved floor) renders like the plane y = 0 at every radius: intersected in a frame
