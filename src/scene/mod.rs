@@ -226,7 +226,66 @@ pub struct Shape {
     pub kind: ShapeKind,
     /// Invertible; `load` rejects singular transforms.
     pub world_from_object: DAffine3,
+    /// What f64 rounded off `world_from_object`'s translation when the shape was moved into
+    /// render space (world − `render_origin`): the exact translation is the sum of the two.
+    /// It matters only for shapes far larger than their distance from the camera: the
+    /// centre of a ground sphere of radius 1e18 under a camera at height 3 lies at
+    /// y = −1e18 − 3 in render space, which f64 rounds to −1e18; `gpu::flatten` anchors
+    /// the shape's frame with the 3 put back.
+    pub translation_error: DVec3,
     pub material: u32,
+}
+
+/// Largest length of a shape's axes in the world (radius × scale, per axis) the loader
+/// accepts. Analytic shapes are intersected in frames anchored next to the camera
+/// (`gpu::flatten::shape_frame`), which keep f32 precision at any size f32 can hold; the
+/// bound is the BVH's: its f32 boxes' surface areas, which the SAH build and the wide
+/// tree's collapse weigh, would overflow beyond a few times 10¹⁸.
+pub const MAX_SHAPE_SIZE: f64 = 1e18;
+/// Smallest axis length accepted, as for `scale`: the frame's scale 2^e and its inverse
+/// stay in f32's normal range with room for the detail below it.
+pub const MIN_SHAPE_SIZE: f64 = 1e-30;
+
+impl Shape {
+    /// The length of an axis of the shape's object space in the world that lies outside
+    /// [`MIN_SHAPE_SIZE`], [`MAX_SHAPE_SIZE`] (the longest when too long), if one does.
+    pub fn size_out_of_range(&self) -> Option<f64> {
+        let m = self.world_from_object.matrix3;
+        let lengths = [m.x_axis.length(), m.y_axis.length(), m.z_axis.length()];
+        let longest = lengths.iter().copied().fold(0.0, f64::max);
+        let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+        if longest > MAX_SHAPE_SIZE {
+            Some(longest)
+        } else if shortest < MIN_SHAPE_SIZE {
+            Some(shortest)
+        } else {
+            None
+        }
+    }
+
+    /// The shape placed by `world_from_object` in the scene file's world space, moved into
+    /// render space (relative to `render_origin`) with the rounding of that move kept.
+    pub fn in_render_space(
+        kind: ShapeKind,
+        world_from_object: DAffine3,
+        render_origin: DVec3,
+        material: u32,
+    ) -> Shape {
+        let t = world_from_object.translation;
+        let shifted = t - render_origin;
+        // Knuth's TwoSum: the exact rounding error of t + (−render_origin).
+        let back = shifted - t;
+        let error = (t - (shifted - back)) + (-render_origin - back);
+        Shape {
+            kind,
+            world_from_object: DAffine3 {
+                matrix3: world_from_object.matrix3,
+                translation: shifted,
+            },
+            translation_error: error,
+            material,
+        }
+    }
 }
 
 /// A triangle mesh already transformed to world space.
