@@ -281,3 +281,70 @@ fn mutated_obj_and_mtl_files_never_panic() {
     assert!(ok > 0 && errors > 0);
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Checkpoints and partials damaged every way a copy or a disk can damage them (bits
+/// flipped, bytes dropped, spans duplicated, the file cut short) never load: the CRC-32
+/// over the whole file (src/render/checkpoint.rs) refuses them, and nothing panics.
+#[test]
+fn damaged_checkpoints_never_load() {
+    use prism::render::checkpoint::{Checkpoint, RenderIdentity};
+    let dir = std::env::temp_dir().join(format!("prism-fuzz-ck-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = TestRng::new(0xc4ec);
+    let pixels = 5 * 3;
+    let original = Checkpoint {
+        identity: RenderIdentity {
+            key: 1,
+            scene_key: 2,
+            settings: "size 9x7|seed 3".into(),
+        },
+        width: 9,
+        height: 7,
+        sample_begin: 4,
+        samples_done: 8,
+        region: [2, 3, 5, 3],
+        spp: 16,
+        seconds: 1.5,
+        rays: Default::default(),
+        sum: (0..pixels).map(|i| [i as f32, 1.0, 2.0, 4.0]).collect(),
+        sum_sq: vec![[1.0, 2.0, 3.0, 4.0]; pixels],
+        sum_odd: vec![[0.5, 0.5, 1.0, 2.0]; pixels],
+        sequence: true,
+    };
+    let path = dir.join("ck.prism");
+    original.save(&path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    for i in 0..iterations() / 10 {
+        let mut bad = bytes.clone();
+        for _ in 0..1 + rng.next_u64() % 3 {
+            let at = (rng.next_u64() % bad.len().max(1) as u64) as usize;
+            match rng.next_u64() % 4 {
+                0 => bad[at] ^= 1 << (rng.next_u64() % 8),
+                1 => {
+                    bad.remove(at);
+                }
+                2 => {
+                    let end = (at + 1 + (rng.next_u64() % 16) as usize).min(bad.len());
+                    let span = bad[at..end].to_vec();
+                    bad.splice(at..at, span);
+                }
+                _ => bad.truncate(at),
+            }
+            if bad.is_empty() {
+                break;
+            }
+        }
+        if bad == bytes {
+            continue;
+        }
+        let damaged = dir.join("damaged.prism");
+        std::fs::write(&damaged, &bad).unwrap();
+        let loaded = catch_unwind(|| Checkpoint::load(&damaged));
+        match loaded {
+            Err(_) => panic!("Checkpoint::load panicked on damaged input {i}"),
+            Ok(Ok(c)) => panic!("damaged input {i} loaded: {c:?}"),
+            Ok(Err(e)) => assert_eq!(e.exit_code(), 2, "{e}"),
+        }
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -124,3 +124,38 @@ fn frames_render_one_image_each_and_alone_the_same() {
     assert_eq!(bad.status.code(), Some(2));
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// A closed stderr or stdout (`prism render … 2>&1 | head -c 0`, a hung-up terminal) costs
+/// nothing: the summary's failed writes are ignored, the render exits 0 and every file,
+/// the stats included, is written.
+#[test]
+fn a_closed_pipe_loses_no_work() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("prism-cli-pipe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (image, stats) = (dir.join("img.png"), dir.join("stats.json"));
+    let mut child = prism()
+        .arg("render")
+        .arg(repo_path("scenes/minimal.toml"))
+        .arg("-o")
+        .arg(&image)
+        .args(["--width", "16", "--height", "12", "--spp", "2", "--stats"])
+        .arg(&stats)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read ends: every write the child makes to them fails with EPIPE.
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let out = wait_output_within(child, 120);
+    assert_eq!(out.status.code(), Some(0), "exit {:?}", out.status);
+    let (w, h, _) = prism::output::read_image(&image).unwrap();
+    assert_eq!((w, h), (16, 12));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(json["width"], 16);
+    std::fs::remove_dir_all(dir).ok();
+}
