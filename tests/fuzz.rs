@@ -12,7 +12,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 /// Mutations that hit parsers where they break: numbers at the edges of f64/u32, broken
 /// tokens, duplicated or dropped lines, and random bytes.
 fn mutate(rng: &mut TestRng, text: &str) -> String {
-    const SPLICE: &[&str] = &[
+    // Numbers at the edges of f64, u32 and f32, and finite ones that overflow f32 once
+    // converted or multiplied (the classes a hostile test once found accepted).
+    const EXTREME: &[&str] = &[
         "nan",
         "inf",
         "-inf",
@@ -23,6 +25,14 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
         "4294967296",
         "-1",
         "1e38",
+        "1e30",
+        "1e20",
+        "1e16",
+        "1e-30",
+        "3.4e38",
+        "1e300",
+    ];
+    const SPLICE: &[&str] = &[
         "[",
         "]",
         "=",
@@ -46,12 +56,7 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
         "radius = 1e-45",
         "rays = 0",
         "file = \"/dev/null\"",
-        // Finite values that overflow f32 once converted or multiplied, and arrays one too
-        // long: the classes a hostile test once found accepted.
-        "1e30",
-        "3.4e38",
-        "1e-30",
-        "1e300",
+        // Arrays one too long: a class a hostile test once found accepted.
         ", 7]",
         ", 0.5",
     ];
@@ -68,7 +73,11 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
                 s.drain(at..end);
             }
             1 => {
-                let w = SPLICE[(rng.next_u64() % SPLICE.len() as u64) as usize];
+                let k = (rng.next_u64() % (SPLICE.len() + EXTREME.len()) as u64) as usize;
+                let w = SPLICE
+                    .get(k)
+                    .copied()
+                    .unwrap_or_else(|| EXTREME[k - SPLICE.len()]);
                 s.splice(at..at, w.chars());
             }
             2 => {
@@ -83,24 +92,6 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
             }
             _ => {
                 // Replace a number with an extreme one.
-                const EXTREME: &[&str] = &[
-                    "nan",
-                    "inf",
-                    "-inf",
-                    "1e309",
-                    "-1e-320",
-                    "0",
-                    "-0",
-                    "4294967296",
-                    "-1",
-                    "1e38",
-                    "1e30",
-                    "1e20",
-                    "1e16",
-                    "1e-30",
-                    "3.4e38",
-                    "1e300",
-                ];
                 if let Some(p) = s[at..].iter().position(|c| c.is_ascii_digit()) {
                     let w = EXTREME[(rng.next_u64() % EXTREME.len() as u64) as usize];
                     s.splice(at + p..at + p + 1, w.chars());

@@ -102,6 +102,15 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "colour past the brightest sample",
+        scene: "[materials.m]\ndiffuse = [1e20, 0, 0]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:11",
+            "materials.m.diffuse: 1e20 is past 1e15, the brightest value a sample may carry",
+        ],
+    },
+    Case {
         name: "colour beyond f32",
         scene: "[[lights]]\ntype = \"point\"\nposition = [0, 5, 0]\ncolor = [1e38, 1, 1]\nintensity = 1e38\n",
         files: &[],
