@@ -132,6 +132,30 @@ pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     cov / var
 }
 
+/// A log axis's range: from the power of ten at or below `lo` to the one at or above `hi`,
+/// so every axis has labelled decades however little the data span (a range inside one
+/// decade would otherwise get one label or none). Widened by a hair so both end decades
+/// lie inside the range, where the plotting library labels them.
+pub fn decades(lo: f64, hi: f64) -> std::ops::Range<f64> {
+    let below = 10f64.powf(lo.log10().floor());
+    let above = 10f64.powf(hi.log10().ceil()).max(below * 10.0);
+    below * 0.999..above * 1.001
+}
+
+/// An axis label with at most 3 significant digits: `0.3`, not `0.30000000000000004`.
+pub fn tick_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    let text = format!("{v:.digits$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
 /// `convergence.png`: RMSE against seconds, log-log, one line per sampler, with a 1/√t
 /// slope for reference.
 pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
@@ -169,15 +193,14 @@ pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
             .margin(20)
             .x_label_area_size(50)
             .y_label_area_size(80)
-            .build_cartesian_2d(
-                (t0 * 0.8..t1 * 1.25).log_scale(),
-                (e0 * 0.8..e1 * 1.25).log_scale(),
-            )
+            .build_cartesian_2d(decades(t0, t1).log_scale(), decades(e0, e1).log_scale())
             .map_err(|e| plot_error(&e))?;
         chart
             .configure_mesh()
             .x_desc("render seconds")
             .y_desc("RMSE vs reference")
+            .x_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| tick_label(*v))
             .label_style(("sans-serif", 16))
             .draw()
             .map_err(|e| plot_error(&e))?;
@@ -204,7 +227,8 @@ pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
         }
         // 1/√t through the first sampler's first point.
         let anchor = finite[0];
-        let slope: Vec<(f64, f64)> = [t0 * 0.8, t1 * 1.25]
+        let span = decades(t0, t1);
+        let slope: Vec<(f64, f64)> = [span.start, span.end]
             .iter()
             .map(|&t| (t, anchor.rmse * (anchor.seconds / t).sqrt()))
             .collect();
@@ -228,4 +252,38 @@ pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| plot_error(&e))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{decades, tick_label};
+
+    #[test]
+    fn tick_labels_keep_three_significant_digits() {
+        assert_eq!(tick_label(0.30000000000000004), "0.3");
+        assert_eq!(tick_label(0.06), "0.06");
+        assert_eq!(tick_label(0.002), "0.002");
+        assert_eq!(tick_label(0.0012345), "0.00123");
+        assert_eq!(tick_label(2.5), "2.5");
+        assert_eq!(tick_label(150.0), "150");
+        assert_eq!(tick_label(12345.0), "12345");
+    }
+
+    #[test]
+    fn log_axes_span_whole_decades() {
+        // The case: RMSE from 0.002 to 0.06 gets the labels 0.001, 0.01, 0.1.
+        let r = decades(0.002, 0.06);
+        assert!(
+            r.start <= 0.001 && r.start > 0.000999 && r.end >= 0.1 && r.end < 0.1002,
+            "{r:?}"
+        );
+        // Data inside one decade still get a decade of axis.
+        let r = decades(0.3, 0.5);
+        assert!(
+            (r.start - 0.1).abs() < 1e-12 && (r.end - 1.0).abs() < 1e-12,
+            "{r:?}"
+        );
+        let r = decades(1.0, 1.0);
+        assert!(r.start <= 1.0 && r.end >= 10.0, "{r:?}");
+    }
 }

@@ -20,16 +20,16 @@ use std::time::Instant;
 )]
 struct Cli {
     /// Graphics backend: vulkan (default), gl, metal, dx12 or all.
-    #[arg(long, global = true, env = "PRISM_BACKEND")]
+    #[arg(long, global = true, env = "PRISM_BACKEND", help_heading = "Device")]
     backend: Option<String>,
     /// Use the adapter whose name contains this text (see `prism info`).
-    #[arg(long, global = true, env = "PRISM_ADAPTER")]
+    #[arg(long, global = true, env = "PRISM_ADAPTER", help_heading = "Device")]
     adapter: Option<String>,
     /// Folder for compiled pipelines (default: the user cache folder, e.g. ~/.cache/prism).
-    #[arg(long, global = true, env = "PRISM_CACHE_DIR")]
+    #[arg(long, global = true, env = "PRISM_CACHE_DIR", help_heading = "Device")]
     cache_dir: Option<PathBuf>,
     /// Keep no compiled pipelines on disk.
-    #[arg(long, global = true)]
+    #[arg(long, global = true, help_heading = "Device")]
     no_pipeline_cache: bool,
     #[command(subcommand)]
     command: Command,
@@ -43,16 +43,21 @@ enum Command {
     // A negative value reaches the option (and its check), not the scene argument.
     #[command(allow_negative_numbers = true)]
     Render {
+        /// The scene file (TOML; docs/scene-format.md).
         scene: PathBuf,
+        /// The image to write: .png (8-bit sRGB) or .exr (linear float).
         #[arg(short, long, default_value = "out.png")]
         output: PathBuf,
+        /// Image width in pixels (replaces camera.width; the field of view keeps its height).
         #[arg(long)]
         width: Option<u32>,
+        /// Image height in pixels (replaces camera.height).
         #[arg(long)]
         height: Option<u32>,
-        /// Samples per pixel.
+        /// Samples per pixel (replaces render.spp; with a stop rule, the cap).
         #[arg(long)]
         spp: Option<u32>,
+        /// Random seed (replaces render.seed): the same seed gives the same image.
         #[arg(long)]
         seed: Option<u32>,
         /// Side of the square tile one dispatch renders (does not change the image).
@@ -114,6 +119,7 @@ enum Command {
     },
     /// Print the assembled WGSL a scene gets.
     Shader {
+        /// The scene file.
         scene: PathBuf,
         /// Print the `trace` API kernel instead of the renderer.
         #[arg(long)]
@@ -125,6 +131,7 @@ enum Command {
     /// write DIR/convergence.csv and DIR/convergence.png.
     #[command(allow_negative_numbers = true)]
     Converge {
+        /// The scene file.
         scene: PathBuf,
         /// Linear EXR reference; rendered (and saved to DIR/reference.exr) when absent.
         #[arg(long)]
@@ -162,7 +169,9 @@ enum Command {
     // A negative value reaches the option (and its check), not the scene argument.
     #[command(allow_negative_numbers = true)]
     Diff {
+        /// The reference image (PNG or EXR).
         a: PathBuf,
+        /// The image compared with it (same size).
         b: PathBuf,
         /// rmse (lower is closer), psnr in dB (higher is closer) or flip (mean LDR FLIP,
         /// perceptual, 0 = identical; the first image is the reference).
@@ -179,9 +188,12 @@ enum Command {
     // A negative value reaches the option (and its check), not the scene argument.
     #[command(allow_negative_numbers = true)]
     Preview {
+        /// The scene file (reloaded when it changes).
         scene: PathBuf,
+        /// Window width in pixels.
         #[arg(long, default_value_t = 640)]
         width: u32,
+        /// Window height in pixels.
         #[arg(long, default_value_t = 360)]
         height: u32,
         /// Exit after this many frames, writing the screenshot.
@@ -234,6 +246,9 @@ enum BenchCommand {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Preview { .. }) {
+        keep_the_display_stack_quiet();
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -256,6 +271,21 @@ fn main() -> ExitCode {
                 }
             }
         }
+    }
+}
+
+/// A headless command must not talk to the display stack, but some drivers do while the
+/// Vulkan instance is created (Mesa 22's lavapipe connects to Wayland), and libwayland then
+/// prints "error: XDG_RUNTIME_DIR is invalid or not set in the environment." twice where
+/// that variable is unset (containers, CI, ssh): a successful first render that looks like
+/// a failure. Where neither it nor WAYLAND_DISPLAY is set there is no compositor to reach,
+/// so pointing it at a folder that cannot exist makes the connection fail silently.
+fn keep_the_display_stack_quiet() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none()
+        && std::env::var_os("WAYLAND_DISPLAY").is_none()
+    {
+        // SAFETY: called first thing in main, before any thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", "/nonexistent/prism-headless") };
     }
 }
 
@@ -467,7 +497,13 @@ fn info(options: &GpuOptions) -> anyhow::Result<()> {
         say!(
             "  largest render: {most} pixels (e.g. {side}x{side}; larger images as --tile-region shards)"
         );
-        say!("  features {:?}", a.features);
+        let mut names: Vec<String> = a
+            .features
+            .iter_names()
+            .map(|(name, _)| name.to_lowercase())
+            .collect();
+        names.sort();
+        say!("  features: {}", names.join(", "));
     }
     Ok(())
 }
@@ -540,7 +576,7 @@ fn converge(args: &ConvergeArgs) -> anyhow::Result<()> {
         outputs.push(("--out", reference_out.as_path()));
     }
     prism::output::check_outputs(&outputs)?;
-    let prepared = Prepared::new(prism::scene::load(args.scene)?);
+    let prepared = Prepared::new(load_scene(args.scene)?);
     let gpu = open_gpu(args.gpu_options)?;
     let mut base = RenderOptions::from_scene(&prepared.scene);
     base.width = args.width.unwrap_or(base.width);
@@ -901,7 +937,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         }
     }
     let setup_start = Instant::now();
-    let mut scene = prism::scene::load(args.scene_path)?;
+    let mut scene = load_scene(args.scene_path)?;
     if let Some(bvh) = args.bvh {
         scene.render.bvh = bvh;
     }
@@ -1055,34 +1091,79 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
                 prism::output::write_image(output.as_path(), w, h, &image.mean())?
             }
         }
+        let taken_most = image.sum.iter().map(|s| s[3]).fold(0.0, f32::max);
         if let Some(path) = &spp_frame {
-            // Sample count per pixel, scaled so the render's maximum spp is white.
-            let scale = 1.0 / options.spp as f32;
-            // Stored linearly so the PNG's sRGB value is proportional to the count.
+            let is_exr = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            // EXR: the counts themselves. PNG: scaled so the most-sampled pixel is white,
+            // stored linearly so the 8-bit value is proportional to the count.
+            let scale = 1.0 / taken_most.max(1.0);
             let counts: Vec<[f32; 3]> = image
                 .sum
                 .iter()
-                .map(|s| [prism::output::srgb_to_linear(s[3] * scale); 3])
+                .map(|s| match is_exr {
+                    true => [s[3]; 3],
+                    false => [prism::output::srgb_to_linear(s[3] * scale); 3],
+                })
                 .collect();
             let (w, h) = image.film_size();
             prism::output::write_image(path, w, h, &counts)?;
+            if !is_exr {
+                report!(
+                    "wrote {}: samples per pixel, white = {taken_most} (8-bit value × {:.3} = samples)",
+                    path.display(),
+                    taken_most / 255.0
+                );
+            }
         }
-        let rays = image.rays.total();
-        let mrays = rays as f64 / image.seconds.max(1e-9) / 1e6;
+        // This run's share: a resumed render's totals include the run it continues.
+        let (earlier_seconds, earlier_rays) = options
+            .resume
+            .as_ref()
+            .map_or((0.0, 0), |c| (c.seconds, c.rays.total()));
+        let seconds = image.seconds - earlier_seconds;
+        let rays = image.rays.total() - earlier_rays;
+        let mrays = rays as f64 / seconds.max(1e-9) / 1e6;
+        let frame_label = match &frames {
+            Some(range) => format!(
+                "frame {frame} ({} of {}): ",
+                frame - range.start + 1,
+                range.len()
+            ),
+            None => String::new(),
+        };
+        let written = partial.as_deref().unwrap_or(output.as_path());
+        let (fw, fh) = image.film_size();
+        let samples = if options.sample_end.is_some() || options.first_sample > 0 {
+            format!(
+                "samples {}..{} of {}",
+                image.sample_begin, image.samples_done, options.spp
+            )
+        } else if image.stopped_by != prism::render::StopReason::SamplesDone
+            || options.sampler == prism::scene::SamplerKind::Adaptive
+        {
+            format!("{:.1} spp (at most {})", image.mean_spp(), options.spp)
+        } else {
+            format!("{} spp", options.spp)
+        };
         report!(
-            "{}x{}, {} spp, {:.3} s, {:.2} Mrays/s ({} rays), setup {:.3} s, {}",
-            image.width,
-            image.height,
-            options.spp,
-            image.seconds,
-            mrays,
-            rays,
-            setup_seconds,
+            "{frame_label}wrote {}: {fw}x{fh}, {samples}, {seconds:.3} s{}, {mrays:.2} Mrays/s ({rays} rays), setup {setup_seconds:.3} s, {}",
+            written.display(),
+            if earlier_seconds > 0.0 {
+                format!(" (+{earlier_seconds:.3} s before the resume)")
+            } else {
+                String::new()
+            },
             gpu.adapter_name()
         );
+        let estimate = if image.estimated_rmse.is_finite() {
+            format!("{:.5}", image.estimated_rmse)
+        } else {
+            "unknown (a pixel needs 2 samples to estimate its error)".into()
+        };
         report!(
-            "estimated RMSE {:.5}, mean {:.1} spp; stopped: {}",
-            image.estimated_rmse,
+            "estimated RMSE {estimate}, mean {:.1} spp; stopped: {}",
             image.mean_spp(),
             image.stopped_by.describe()
         );
@@ -1168,6 +1249,15 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Loads a scene and shows its warnings (no lights, a missing MTL file) on stderr.
+fn load_scene(path: &Path) -> prism::Result<prism::scene::Scene> {
+    let scene = prism::scene::load(path)?;
+    for warning in &scene.warnings {
+        report!("warning: {}: {warning}", path.display());
+    }
+    Ok(scene)
 }
 
 /// `out_####.png` → `out_0042.png`; without a `#` run the frame goes before the extension.

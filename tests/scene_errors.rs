@@ -18,6 +18,28 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        name: "near-miss field name",
+        scene: "[[lights]]\ntype = \"point\"\nposition = [0, 1, 0]\nintensty = 2\n",
+        files: &[],
+        expect: &[
+            "scene.toml:4:1",
+            "unknown field `intensty`",
+            "did you mean `intensity`?",
+        ],
+    },
+    Case {
+        name: "duplicate key",
+        scene: "[camera]\nfov_deg = 40\nfov_deg = 50\n",
+        files: &[],
+        expect: &["scene.toml:3:1", "duplicate key `fov_deg`"],
+    },
+    Case {
+        name: "fraction for a whole number",
+        scene: "[render]\nspp = 2.5\n",
+        files: &[],
+        expect: &["scene.toml:2:7", "expected a whole number ≥ 0"],
+    },
+    Case {
         name: "keyframe looking at itself",
         scene: "[animation]\nframes = 2\n[[animation.camera]]\nframe = 0\nposition = [0, 1, 5]\nlook_at = [0, 1, 5]\n",
         files: &[],
@@ -62,7 +84,7 @@ const CASES: &[Case] = &[
         files: &[],
         expect: &[
             "scene.toml:4:19",
-            "invalid type: string \"alpha\", expected f64",
+            "invalid type: string \"alpha\", expected a number",
         ],
     },
     Case {
@@ -182,7 +204,7 @@ const CASES: &[Case] = &[
         files: &[],
         expect: &[
             "scene.toml:2:11",
-            "invalid type: string \"wide\", expected f64",
+            "invalid type: string \"wide\", expected a number",
         ],
     },
     Case {
@@ -355,7 +377,7 @@ const CASES: &[Case] = &[
         name: "negative image size",
         scene: "[camera]\nwidth = -4\n",
         files: &[],
-        expect: &["scene.toml:2:9", "expected u32"],
+        expect: &["scene.toml:2:9", "expected a whole number ≥ 0"],
     },
     Case {
         name: "singular transform",

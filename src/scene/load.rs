@@ -69,6 +69,50 @@ pub fn figure(x: f64) -> String {
     }
 }
 
+/// The TOML reader's message in the scene format's words: Rust type names become what
+/// they mean, a duplicate key is named, and an unknown field gets the nearest valid one.
+fn plain_message(message: &str, at: &str) -> String {
+    let mut text = message
+        .replace("expected u32", "expected a whole number ≥ 0")
+        .replace("expected f64", "expected a number")
+        .replace("expected a boolean", "expected true or false");
+    if text == "duplicate key" {
+        let key = at.split(['=', '.', ']']).next().unwrap_or("").trim();
+        text = format!("duplicate key `{key}`: each key may appear once per table");
+    }
+    if let Some(rest) = text.strip_prefix("unknown field `")
+        && let Some((field, valid)) = rest.split_once("`, expected one of ")
+        && let Some(nearest) = nearest_name(field, valid.split(", ").map(|v| v.trim_matches('`')))
+    {
+        text = format!("{text}; did you mean `{nearest}`?");
+    }
+    text
+}
+
+/// The candidate within an edit distance of 2 (or a third of its length) of `name`.
+fn nearest_name<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    let distance = |a: &str, b: &str| {
+        // Levenshtein distance, one row at a time.
+        let b: Vec<char> = b.chars().collect();
+        let mut row: Vec<usize> = (0..=b.len()).collect();
+        for (i, ca) in a.chars().enumerate() {
+            let mut previous = row[0];
+            row[0] = i + 1;
+            for (j, &cb) in b.iter().enumerate() {
+                let substitute = previous + usize::from(ca != cb);
+                previous = row[j + 1];
+                row[j + 1] = substitute.min(row[j] + 1).min(previous + 1);
+            }
+        }
+        row[b.len()]
+    };
+    candidates
+        .map(|c| (distance(name, c), c))
+        .filter(|&(d, c)| d <= 2.max(c.len() / 3))
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, c)| c)
+}
+
 /// The grid sampler needs a square sample count.
 pub fn check_grid_spp(spp: u32) -> std::result::Result<(), String> {
     let n = (spp as f64).sqrt().floor() as u32;
@@ -130,7 +174,7 @@ pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
     };
     let file: SceneFile = toml::from_str(source).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
-        ctx.error(span, e.message().to_string())
+        ctx.error(span.clone(), plain_message(e.message(), &source[span]))
     })?;
     ctx.scene(file, base_dir)
 }
@@ -273,6 +317,7 @@ impl Ctx<'_> {
         let render_from_world = DAffine3::from_translation(-origin);
         camera.position = DVec3::ZERO;
         camera.look_at -= origin;
+        let mut warnings = Vec::new();
         let mut shapes = Vec::new();
         let mut meshes = Vec::new();
         let mut instanced_meshes = Vec::new();
@@ -352,6 +397,7 @@ impl Ctx<'_> {
                         other => other,
                     })?;
                     dropped_triangles += loaded.dropped;
+                    warnings.extend(loaded.warnings.iter().cloned());
                     if instanced {
                         let id = instanced_meshes.len() as u32;
                         instanced_ids.insert(key, id);
@@ -391,7 +437,16 @@ impl Ctx<'_> {
             None => None,
             Some(a) => Some(self.animation(a, &camera, origin)?),
         };
+        if file.objects.is_empty() {
+            warnings.push("the scene has no objects: the image is the background".into());
+        } else if lights.is_empty() {
+            warnings.push(
+                "the scene has no lights: every surface renders black (only the background shows)"
+                    .into(),
+            );
+        }
         Ok(Scene {
+            warnings,
             camera,
             render,
             materials,

@@ -10,6 +10,8 @@ pub struct LoadedMesh {
     pub mesh: Mesh,
     /// Triangles with zero area or non-finite vertices.
     pub dropped: usize,
+    /// What loaded but may not be what was meant (a missing MTL file).
+    pub warnings: Vec<String>,
 }
 
 /// Loads `path`, places it with `world_from_object`, and appends its MTL materials to
@@ -27,6 +29,21 @@ pub fn load_obj(
         path: path.to_path_buf(),
         message,
     };
+    let extension = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if extension != "obj" {
+        return Err(asset_error(format!(
+            "{} meshes are not read: prism reads Wavefront OBJ (.obj) files",
+            if extension.is_empty() {
+                "extension-less".to_string()
+            } else {
+                format!(".{extension}")
+            }
+        )));
+    }
+    let mut warnings = Vec::new();
     let options = tobj::LoadOptions {
         single_index: true,
         triangulate: true,
@@ -51,7 +68,10 @@ pub fn load_obj(
                     materials.push(from_mtl(m));
                 }
             }
-            Err(tobj::LoadError::OpenFileFailed) => {}
+            Err(tobj::LoadError::OpenFileFailed) => warnings.push(format!(
+                "{}: its MTL file could not be opened; its faces get the default material",
+                path.display()
+            )),
             Err(e) => return Err(asset_error(format!("its MTL file is invalid: {e}"))),
         }
     }
@@ -131,7 +151,7 @@ pub fn load_obj(
         return Err(asset_error(if dropped > 0 {
             format!("all {dropped} faces are degenerate (zero area or non-finite vertices)")
         } else {
-            "the OBJ file has no faces".to_string()
+            "the OBJ file has no faces (`f` lines)".to_string()
         }));
     }
     let normals_usable = all_have_normals
@@ -146,7 +166,11 @@ pub fn load_obj(
     if all_have_uvs {
         mesh.uvs = Some(uvs);
     }
-    Ok(LoadedMesh { mesh, dropped })
+    Ok(LoadedMesh {
+        mesh,
+        dropped,
+        warnings,
+    })
 }
 
 /// Colour lines (Ka/Kd/Ks/Ke/Tf) of the MTL files an OBJ names need three numbers: tobj

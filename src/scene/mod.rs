@@ -375,6 +375,9 @@ pub struct Scene {
     /// to it, so f32 keeps its precision where the camera looks however far from the
     /// world origin the scene is. Rays given in world space subtract it (in f64).
     pub render_origin: DVec3,
+    /// What loaded but is likely not what was meant (no lights, a missing MTL file), for
+    /// the caller to show.
+    pub warnings: Vec<String>,
 }
 
 /// A camera path: keyframes (frame, position, look_at) in increasing frame order.
