@@ -159,3 +159,26 @@ fn a_closed_pipe_loses_no_work() {
     assert_eq!(json["width"], 16);
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// A successful headless render prints no `error:` line where XDG_RUNTIME_DIR is unset
+/// (containers, CI, ssh), where some drivers' Wayland probe used to print two.
+#[test]
+fn no_error_lines_without_xdg_runtime_dir() {
+    if gpu().is_none() {
+        return;
+    }
+    let image = std::env::temp_dir().join(format!("prism-cli-xdg-{}.png", std::process::id()));
+    let run = prism()
+        .arg("render")
+        .arg(repo_path("scenes/minimal.toml"))
+        .arg("-o")
+        .arg(&image)
+        .args(["--width", "8", "--height", "8", "--spp", "1"])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .output_within(120);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(!stderr.contains("error:"), "{stderr}");
+    std::fs::remove_file(image).ok();
+}
