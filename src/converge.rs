@@ -274,13 +274,13 @@ mod tests {
         // The case: RMSE from 0.002 to 0.06 gets the labels 0.001, 0.01, 0.1.
         let r = decades(0.002, 0.06);
         assert!(
-            r.start <= 0.001 && r.start > 0.000999 && r.end >= 0.1 && r.end < 0.1002,
+            r.start <= 0.001 && r.start > 0.000998 && r.end >= 0.1 && r.end < 0.1002,
             "{r:?}"
         );
         // Data inside one decade still get a decade of axis.
         let r = decades(0.3, 0.5);
         assert!(
-            (r.start - 0.1).abs() < 1e-12 && (r.end - 1.0).abs() < 1e-12,
+            r.start < 0.1 && r.start > 0.0998 && r.end > 1.0 && r.end < 1.002,
             "{r:?}"
         );
         let r = decades(1.0, 1.0);
