@@ -1010,7 +1010,7 @@ fn render(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     }
     if let (Some(path), Some(checkpoint)) = (args.resume, &options.resume) {
         options
-            .check_resume(&prepared.scene, checkpoint)
+            .check_resume(&options.identity(&prepared.scene), checkpoint)
             .map_err(|e| Error::Usage(format!("--resume {}: {e}", path.display())))?;
     }
 

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::RunBounded;
+use common::{RunBounded, scratch_dir};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -439,21 +439,15 @@ const CASES: &[Case] = &[
     },
 ];
 
-fn scratch_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "prism-scene-errors-{}-{}",
-        std::process::id(),
-        name.replace(' ', "_")
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn case_dir(name: &str) -> PathBuf {
+    scratch_dir("scene-errors", name)
 }
 
 #[test]
 fn bad_scenes_fail_with_location_message_and_exit_code_2() {
     let mut failures = Vec::new();
     for case in CASES {
-        let dir = scratch_dir(case.name);
+        let dir = case_dir(case.name);
         std::fs::write(dir.join("scene.toml"), case.scene).unwrap();
         for (name, text) in case.files {
             let path = dir.join(name);

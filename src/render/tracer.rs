@@ -117,14 +117,15 @@ impl RenderOptions {
     /// them (the sample count only extends them). Checkpoints and partials carry it.
     /// Whether checkpoint `c` can continue into this render: same scene and settings,
     /// same tile and first sample, and an spp its sampler can go on to.
-    pub fn check_resume(&self, scene: &Scene, c: &Checkpoint) -> Result<()> {
-        let identity = self.identity(scene);
+    /// `identity` is this render's ([`RenderOptions::identity`], which formats the whole
+    /// scene: callers compute it once).
+    pub fn check_resume(&self, identity: &RenderIdentity, c: &Checkpoint) -> Result<()> {
         let region = self.region.unwrap_or([0, 0, self.width, self.height]);
         let mut differences = Vec::new();
         if c.identity.key != identity.key {
             differences.push(
                 c.identity
-                    .differences(&identity, "the checkpoint", "this render"),
+                    .differences(identity, "the checkpoint", "this render"),
             );
         }
         if c.region != region {
@@ -663,7 +664,7 @@ pub fn render(
     let (mut sample_begin, earlier_seconds) = match &options.resume {
         None => (options.first_sample, 0.0),
         Some(c) => {
-            options.check_resume(scene, c)?;
+            options.check_resume(&identity, c)?;
             (c.samples_done, c.seconds)
         }
     };

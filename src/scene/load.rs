@@ -52,6 +52,18 @@ pub const MAX_TEXTURE_FREQUENCY: f64 = 1e6;
 /// scales beyond this overflow once multiplied).
 pub const MAX_MAGNITUDE: f64 = 1e30;
 
+/// Why a bounce factor `k` (reflectivity or transmission) compounded over `max_depth`
+/// bounces passes [`MAX_SAMPLE_VALUE`], or `None` where it stays within it.
+pub(super) fn bounce_gain_excess(k: f64, max_depth: u32) -> Option<String> {
+    let gain = k.powi(max_depth as i32);
+    (k > 1.0 && gain > MAX_SAMPLE_VALUE).then(|| {
+        format!(
+            "multiplies a sample by up to {}, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32",
+            if gain.is_finite() { figure(gain) } else { "more than f64 holds".into() }
+        )
+    })
+}
+
 /// A figure for a message: `1e30`, `2.5e-7`, `0.8`, not `999999999999999900000000`.
 pub fn figure(x: f64) -> String {
     if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
@@ -211,12 +223,7 @@ impl Ctx<'_> {
                 format!("{what}: expected a finite number, got {x}"),
             ));
         }
-        if x.abs() > MAX_MAGNITUDE {
-            return Err(self.error(
-                v.span(),
-                format!("{what}: {} is beyond ±{MAX_MAGNITUDE:e}, past what f32 arithmetic on the GPU holds", figure(x)),
-            ));
-        }
+        self.within_magnitude(&[x], v.span(), what)?;
         Ok(x)
     }
 
@@ -228,13 +235,22 @@ impl Ctx<'_> {
                 format!("{what}: expected finite numbers, got {a:?}"),
             ));
         }
-        if let Some(x) = a.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
-            return Err(self.error(
-                v.span(),
-                format!("{what}: {} is beyond ±{MAX_MAGNITUDE:e}, past what f32 arithmetic on the GPU holds", figure(*x)),
-            ));
-        }
+        self.within_magnitude(&a, v.span(), what)?;
         Ok(DVec3::from_array(a))
+    }
+
+    /// Refuses a number beyond ±[`MAX_MAGNITUDE`] among `values` (finite ones).
+    fn within_magnitude(&self, values: &[f64], span: Range<usize>, what: &str) -> Result<()> {
+        match values.iter().find(|x| x.abs() > MAX_MAGNITUDE) {
+            Some(x) => Err(self.error(
+                span,
+                format!(
+                    "{what}: {} is beyond ±{MAX_MAGNITUDE:e}, past what f32 arithmetic on the GPU holds",
+                    figure(*x)
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
     fn vec3_or(&self, v: &Option<Spanned<Vec3Desc>>, what: &str, default: DVec3) -> Result<DVec3> {
@@ -644,15 +660,13 @@ impl Ctx<'_> {
         ] {
             if let Some(v) = v {
                 let k = self.vec3(v, &what(field))?.max_element();
-                let gain = k.powi(max_depth as i32);
-                if k > 1.0 && gain > MAX_SAMPLE_VALUE {
+                if let Some(excess) = bounce_gain_excess(k, max_depth) {
                     return Err(self.error(
                         v.span(),
                         format!(
-                            "{}: {} over render.max_depth = {max_depth} bounces multiplies a sample by up to {}, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32; at this depth keep it at most {}",
+                            "{}: {} over render.max_depth = {max_depth} bounces {excess}; at this depth keep it at most {}",
                             what(field),
                             figure(k),
-                            if gain.is_finite() { figure(gain) } else { "more than f64 holds".into() },
                             figure(MAX_SAMPLE_VALUE.powf(1.0 / max_depth as f64))
                         ),
                     ));

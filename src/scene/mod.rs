@@ -426,12 +426,10 @@ impl Scene {
                     .max(m.transmission.max_element()) as f64
             })
             .fold(0.0, f64::max);
-        let gain = k.powi(max_depth as i32);
-        (k > 1.0 && gain > MAX_SAMPLE_VALUE).then(|| {
+        load::bounce_gain_excess(k, max_depth).map(|excess| {
             format!(
-                "max depth {max_depth}: a reflectivity or transmission of {} multiplies a sample by up to {} over {max_depth} bounces, past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry in f32",
-                load::figure(k),
-                if gain.is_finite() { load::figure(gain) } else { "more than f64 holds".into() }
+                "max depth {max_depth}: a reflectivity or transmission of {} over {max_depth} bounces {excess}",
+                load::figure(k)
             )
         })
     }

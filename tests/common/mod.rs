@@ -47,6 +47,18 @@ impl TestRng {
     }
 }
 
+/// A fresh folder for one test's files: `prism-PREFIX-PID-NAME` in the temp folder (the
+/// process id keeps concurrent test binaries apart; spaces in `name` become `_`).
+pub fn scratch_dir(prefix: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "prism-{prefix}-{}-{}",
+        std::process::id(),
+        name.replace(' ', "_")
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 pub fn repo_path(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }

@@ -2,6 +2,7 @@
 //! OBJ texture coordinates), mip filtering from the ray cone against a supersampled
 //! reference, and normal maps that change shading but never geometry.
 
+use crate::common::scratch_dir;
 use crate::{gpu, pixel_centre_ray, render_exact};
 use glam::{DVec3, Vec2, Vec3};
 use prism::Prepared;
@@ -12,9 +13,7 @@ const SIZE: u32 = 64;
 
 /// A fresh folder for a test's generated files.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("prism-images-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("images", name)
 }
 
 fn parse_in(dir: &std::path::Path, text: &str) -> prism::scene::Scene {
