@@ -8,6 +8,14 @@ use crate::render::{Gpu, GpuOptions, RenderOptions};
 use std::path::Path;
 use std::time::Instant;
 
+/// How far a benchmark has got, for a progress display: `done` of `total` steps, the
+/// next one described.
+pub struct BenchStep<'a> {
+    pub done: usize,
+    pub total: usize,
+    pub what: &'a str,
+}
+
 /// One row of the specialisation benchmark.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct SpecialisationRow {
@@ -36,8 +44,11 @@ pub fn specialisation(
     size: u32,
     spp: u32,
     repeats: usize,
+    progress: &mut dyn FnMut(BenchStep),
 ) -> Result<Vec<SpecialisationRow>> {
     let mut rows = Vec::new();
+    let total = scenes.len() * repeats * 2;
+    let mut done = 0;
     for path in scenes {
         let prepared = Prepared::new(crate::scene::load(path)?);
         let mut options = RenderOptions::from_scene(&prepared.scene);
@@ -47,6 +58,17 @@ pub fn specialisation(
         let mut times = [(Vec::new(), Vec::new()), (Vec::new(), Vec::new())];
         for _ in 0..repeats {
             for (variant, full) in [false, true].into_iter().enumerate() {
+                let what = format!(
+                    "{} ({})",
+                    path.display(),
+                    if full { "full" } else { "specialised" }
+                );
+                progress(BenchStep {
+                    done,
+                    total,
+                    what: &what,
+                });
+                done += 1;
                 // A fresh device has empty pipeline caches: the first render compiles.
                 let gpu = Gpu::new(&GpuOptions {
                     cache_dir: None,

@@ -41,6 +41,23 @@ pub fn rel_mse(a: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
 /// over √(2^k).
 pub const ADAPTIVE_LADDER_START: f32 = 0.04;
 
+/// How far the study has got, for a progress display.
+pub enum ConvergeEvent<'a> {
+    /// Within a rung: `done` of `total` sample-pixels rendered.
+    Rung {
+        sampler: &'static str,
+        spp: u32,
+        done: u64,
+        total: u64,
+    },
+    /// A rung measured; `planned_spp` is the count it stood for (the adaptive sampler's
+    /// row gives the mean it took instead).
+    Row {
+        row: &'a ConvergeRow,
+        planned_spp: u32,
+    },
+}
+
 /// Renders `prepared` with each sampler at each sample count and measures it (the adaptive
 /// sampler at a threshold for each count instead; its row gives the mean spp it took).
 pub fn converge(
@@ -50,7 +67,7 @@ pub fn converge(
     reference: &[[f32; 3]],
     samplers: &[SamplerKind],
     spps: &[u32],
-    progress: &mut dyn FnMut(&ConvergeRow),
+    progress: &mut dyn FnMut(ConvergeEvent),
 ) -> Result<Vec<ConvergeRow>> {
     let mut rows = Vec::new();
     let largest = spps.iter().copied().max().unwrap_or(1);
@@ -72,7 +89,14 @@ pub fn converge(
             }
             // Compile outside the timing: the study measures rendering.
             prepared.render(gpu, &options.warm_up(), &mut |_, _| {})?;
-            let acc = prepared.render(gpu, &options, &mut |_, _| {})?;
+            let acc = prepared.render(gpu, &options, &mut |done, total| {
+                progress(ConvergeEvent::Rung {
+                    sampler: sampler.name(),
+                    spp,
+                    done,
+                    total,
+                })
+            })?;
             let image = acc.mean();
             if image.len() != reference.len() {
                 return Err(Error::Usage(
@@ -91,7 +115,10 @@ pub fn converge(
                 estimated_rmse: acc.estimated_rmse,
                 efficiency: 1.0 / (rmse * rmse * acc.seconds),
             };
-            progress(&row);
+            progress(ConvergeEvent::Row {
+                row: &row,
+                planned_spp: spp,
+            });
             rows.push(row);
         }
     }
@@ -157,8 +184,14 @@ pub fn tick_label(v: f64) -> String {
 }
 
 /// `convergence.png`: RMSE against seconds, log-log, one line per sampler, with a 1/√t
-/// slope for reference.
-pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
+/// slope for comparison and, where known, the reference's own estimated error: the floor
+/// below which measured errors say more about the reference than about the sampler.
+pub fn plot(
+    path: &Path,
+    rows: &[ConvergeRow],
+    title: &str,
+    reference_error: Option<f64>,
+) -> Result<()> {
     use plotters::prelude::*;
     let plot_error = |e: &dyn std::fmt::Display| Error::Output {
         path: path.to_path_buf(),
@@ -182,6 +215,8 @@ pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
     let (e0, e1) = finite.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
         (a.min(r.rmse), b.max(r.rmse))
     });
+    let reference_error = reference_error.filter(|e| *e > 0.0 && e.is_finite());
+    let e0 = reference_error.map_or(e0, |e| e0.min(e));
     let width = 900;
     let height = 600;
     let mut buffer = vec![0u8; width as usize * height as usize * 3];
@@ -237,8 +272,23 @@ pub fn plot(path: &Path, rows: &[ConvergeRow], title: &str) -> Result<()> {
             .map_err(|e| plot_error(&e))?
             .label("1/√t")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
+        if let Some(floor) = reference_error {
+            let dashes = DashedLineSeries::new(
+                [(span.start, floor), (span.end, floor)],
+                6,
+                4,
+                BLACK.mix(0.6).stroke_width(1),
+            );
+            chart
+                .draw_series(dashes)
+                .map_err(|e| plot_error(&e))?
+                .label("reference's own error (estimated)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.6)));
+        }
+        // Errors fall from the top left to the right: the lower left stays clear.
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
             .border_style(BLACK)
             .background_style(WHITE.mix(0.9))
             .label_font(("sans-serif", 16))

@@ -38,10 +38,26 @@ pub struct PreviewOptions {
     pub target_frame_seconds: f64,
 }
 
+/// winit's errors name its own source file (`os error at …/winit-0.30.13/src/….rs:765:
+/// …`), which means nothing to a user; the cause after it does.
+fn without_source_location(message: &str) -> &str {
+    match message.find(".rs:") {
+        Some(at) => message[at..]
+            .split_once(": ")
+            .map_or(message, |(_, cause)| cause),
+        None => message,
+    }
+}
+
 /// Opens the window and runs until it is closed or `frames` have been shown.
 pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
     let scene = crate::scene::load(&options.scene_path)?;
-    let event_loop = EventLoop::new().context("cannot open a window (no display?)")?;
+    let event_loop = EventLoop::new().map_err(|e| {
+        anyhow::anyhow!(
+            "cannot open a window on the display: {}",
+            without_source_location(&e.to_string())
+        )
+    })?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App::new(gpu, options, scene);
     event_loop.run_app(&mut app)?;

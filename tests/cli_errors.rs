@@ -393,3 +393,108 @@ fn invalid_utf8_is_located() {
     );
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Without a display the preview says so and what to do, not the windowing library's
+/// error with a path into the cargo registry.
+#[test]
+fn preview_without_a_display_says_what_to_do() {
+    let dir = scratch("no-display");
+    let out = Command::new(env!("CARGO_BIN_EXE_prism"))
+        .args(["preview"])
+        .arg(repo_path("scenes/minimal.toml"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .current_dir(&dir)
+        .output_within(120);
+    let text = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(
+        text.contains("needs a display") && text.contains("xvfb-run"),
+        "{text}"
+    );
+    assert!(!text.contains(".rs:"), "a source location leaked: {text}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// `--dry-run` checks the scene and options and prints the settings with no GPU: the
+/// resolved sample count (the scene's, or the option's), and nothing written.
+#[test]
+fn dry_run_prints_the_settings_and_writes_nothing() {
+    let dir = scratch("dry-run");
+    let scene = repo_path("scenes/showcase.toml");
+    let settings = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--dry-run",
+            "-o",
+            "x.png",
+        ];
+        args.extend_from_slice(extra);
+        let out = prism(&args, &dir);
+        assert!(out.status.success(), "{}", stderr(&out));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let plain = settings(&[]);
+    assert_eq!(plain["spp"], 16, "showcase.toml's render.spp");
+    assert_eq!(
+        (plain["width"].clone(), plain["height"].clone()),
+        (512.into(), 512.into())
+    );
+    let given = settings(&["--spp", "3", "--width", "40"]);
+    assert_eq!(
+        (given["spp"].clone(), given["width"].clone()),
+        (3.into(), 40.into())
+    );
+    assert!(!dir.join("x.png").exists(), "a dry run wrote the image");
+    // A bad option still fails as it would for a render.
+    let out = prism(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--dry-run",
+            "--samples",
+            "8..2",
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// tools/ray_render.py fails in one line before starting Ray: without a prism binary
+/// (naming --prism and $PRISM), and on a scene error (prism's own file:line:column).
+#[test]
+fn ray_driver_reports_bad_setup_in_one_line() {
+    let dir = scratch("ray-setup");
+    let driver = repo_path("tools/ray_render.py");
+    let run = |prism: &Path, scene: &Path| {
+        Command::new("python3")
+            .arg(&driver)
+            .arg(scene)
+            .args(["-o", "out.png", "--prism"])
+            .arg(prism)
+            .env_remove("PRISM")
+            .current_dir(&dir)
+            .output_within(120)
+    };
+    let scene = repo_path("scenes/minimal.toml");
+    let out = run(Path::new("/nonexistent/prism"), &scene);
+    let text = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert_eq!(text.trim().lines().count(), 1, "{text}");
+    assert!(
+        text.contains("--prism") && text.contains("PRISM="),
+        "{text}"
+    );
+
+    let broken = dir.join("broken.toml");
+    std::fs::write(&broken, "[camera]\nfov_deg = \"wide\"\n").unwrap();
+    let out = run(Path::new(env!("CARGO_BIN_EXE_prism")), &broken);
+    let text = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("broken.toml:2:"), "{text}");
+    assert!(!text.contains("Traceback"), "{text}");
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -7,15 +7,21 @@ spreads them over the cluster; prism's counter-based sampling makes the merged i
 the single-machine render (to float summation order). Workers need the prism binary and the
 scene (with its assets) at the same paths, e.g. on a shared filesystem.
 
-    tools/ray_render.py SCENE --shards K --spp N -o OUT.png [--address HOST:PORT]
+    tools/ray_render.py SCENE --shards K [--spp N] -o OUT.png [--address HOST:PORT]
                         [--prism PATH] [--workers W] [-- EXTRA prism render ARGS]
     tools/ray_render.py SCENE --frames A..B -o OUT_####.png ...   (one task per frame)
 
-Without --address a local single-machine cluster is started on 127.0.0.1.
+Without --address a local single-machine cluster is started on 127.0.0.1. The prism binary
+is --prism, else $PRISM, else `prism` on PATH (e.g. target/release/prism after
+`cargo build --release`). Without --spp the scene's render.spp is split. The scene and the
+options are checked once (`prism render --dry-run`) before any task starts, and a shard
+that fails on bad input (exit status 2) is not retried.
 """
 
 import argparse
+import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -41,6 +47,45 @@ def frame_path(path, frame):
     return f"{stem}_{frame:04d}{ext}"
 
 
+class ShardFailed(RuntimeError):
+    """A task failed in a way another try may not (a crash, a lost device): retried."""
+
+
+class BadInput(RuntimeError):
+    """prism refused its input (exit status 2): every retry would fail alike."""
+
+
+def task_failure(what, done):
+    """The exception for a failed prism run, with its stderr."""
+    kind = BadInput if done.returncode == 2 else ShardFailed
+    return kind(f"{what} failed (exit status {done.returncode}): {done.stderr.strip()}")
+
+
+def find_prism(name):
+    """The prism binary as an absolute path, or exit with a one-line hint."""
+    if os.sep in name or os.path.exists(name):
+        path = os.path.abspath(name)
+        found = path if os.path.isfile(path) and os.access(path, os.X_OK) else None
+    else:
+        found = shutil.which(name)
+    if found is None:
+        sys.exit(
+            f"ray_render.py: no prism binary at {name!r}: build it (cargo build --release) and "
+            "pass --prism target/release/prism or set PRISM=target/release/prism"
+        )
+    return found
+
+
+def check_render(prism, scene, options):
+    """`prism render --dry-run`: the settings the render will use, or exit with prism's
+    own message (file:line:column for a scene error) before any task starts."""
+    done = subprocess.run([prism, "render", scene, "--dry-run", *options], capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.stderr.write(done.stderr)
+        sys.exit(done.returncode)
+    return json.loads(done.stdout)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("scene")
@@ -49,7 +94,9 @@ def main():
     parser.add_argument("--frames", help="A..B: render these frames of the camera path, one task each")
     parser.add_argument("-o", "--output", required=True)
     parser.add_argument("--address", help="Ray cluster address; default: start a local one")
-    parser.add_argument("--prism", default=os.environ.get("PRISM", "prism"))
+    parser.add_argument(
+        "--prism", default=os.environ.get("PRISM", "prism"), help="the prism binary (default: $PRISM, else prism on PATH)"
+    )
     parser.add_argument("--retries", type=int, default=2, help="retries of a failed shard")
     parser.add_argument("--workers", type=int, default=os.cpu_count(), help="local cluster: tasks at once")
     parser.add_argument("--stats", help="merge statistics JSON")
@@ -57,6 +104,13 @@ def main():
     # Everything after `--` goes to `prism render` unchanged.
     extra = argv[argv.index("--") + 1 :] if "--" in argv else []
     args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+    prism = find_prism(args.prism)
+    scene = os.path.abspath(args.scene)
+    spp_option = ["--spp", str(args.spp)] if args.spp else []
+    frames_option = ["--frames", args.frames] if args.frames else []
+    settings = check_render(prism, scene, [*spp_option, *frames_option, *extra])
+    if args.spp is None and not args.frames:
+        args.spp = settings["spp"]
 
     # Stay on loopback and report nothing anywhere.
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
@@ -67,17 +121,15 @@ def main():
     else:
         ray.init(_node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False, num_cpus=args.workers)
     gpus = ray.cluster_resources().get("GPU", 0)
-    prism = os.path.abspath(args.prism) if os.path.exists(args.prism) else args.prism
-    scene = os.path.abspath(args.scene)
 
-    @ray.remote(max_retries=args.retries, retry_exceptions=True)
+    @ray.remote(max_retries=args.retries, retry_exceptions=[ShardFailed])
     def render_shard(a, b):
         with tempfile.TemporaryDirectory() as tmp:
             part = os.path.join(tmp, "part.prism")
             cmd = [prism, "render", scene, "--spp", str(args.spp), "--samples", f"{a}..{b}", "--partial", part, *extra]
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode != 0:
-                raise RuntimeError(f"shard {a}..{b} failed ({done.returncode}): {done.stderr.strip()}")
+                raise task_failure(f"shard {a}..{b}", done)
             with open(part, "rb") as f:
                 return a, b, f.read()
 
@@ -85,8 +137,6 @@ def main():
     if args.frames:
         render_frames(args, ray, prism, scene, extra, resources)
         return
-    if args.spp is None:
-        parser.error("--spp is needed to shard samples (or use --frames)")
     task = render_shard.options(**resources)
     ranges = shard_ranges(args.spp, args.shards)
     start = time.time()
@@ -94,7 +144,7 @@ def main():
     results = []
     while pending:
         ready, pending = ray.wait(pending, num_returns=1)
-        a, b, data = ray.get(ready[0])
+        a, b, data = finished(ray, ready[0])
         results.append((a, b, data))
         print(f"shard {a}..{b} done ({len(results)}/{len(ranges)}, {time.time() - start:.1f} s)", file=sys.stderr, flush=True)
     ray.shutdown()
@@ -113,20 +163,30 @@ def main():
     print(f"{len(ranges)} shards in {time.time() - start:.1f} s -> {args.output}", file=sys.stderr)
 
 
+def finished(ray, task):
+    """A finished task's result, or exit with its failure in one line (not Ray's traceback)."""
+    try:
+        return ray.get(task)
+    except ray.exceptions.RayTaskError as e:
+        cause = e.as_instanceof_cause()
+        ray.shutdown()
+        sys.exit(f"ray_render.py: {cause.args[0] if cause.args else cause}")
+
+
 def render_frames(args, ray, prism, scene, extra, resources):
     """One task per frame; each writes its image, which the driver saves under its name."""
     a, b = (int(x) for x in args.frames.split(".."))
     ext = os.path.splitext(args.output)[1] or ".png"
     spp = ["--spp", str(args.spp)] if args.spp else []
 
-    @ray.remote(max_retries=args.retries, retry_exceptions=True)
+    @ray.remote(max_retries=args.retries, retry_exceptions=[ShardFailed])
     def render_frame(frame):
         with tempfile.TemporaryDirectory() as tmp:
             out = os.path.join(tmp, "frame" + ext)
             cmd = [prism, "render", scene, "--frames", f"{frame}..{frame + 1}", "-o", out, *spp, *extra]
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode != 0:
-                raise RuntimeError(f"frame {frame} failed ({done.returncode}): {done.stderr.strip()}")
+                raise task_failure(f"frame {frame}", done)
             with open(frame_path(out, frame), "rb") as f:
                 return frame, f.read()
 
@@ -135,7 +195,7 @@ def render_frames(args, ray, prism, scene, extra, resources):
     count = 0
     while pending:
         ready, pending = ray.wait(pending, num_returns=1)
-        frame, data = ray.get(ready[0])
+        frame, data = finished(ray, ready[0])
         with open(frame_path(args.output, frame), "wb") as f:
             f.write(data)
         count += 1

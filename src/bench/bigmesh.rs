@@ -67,8 +67,9 @@ pub fn triangles() -> Vec<[u32; 3]> {
     t
 }
 
-/// Writes the mesh to `path` as OBJ (six decimals), unless a file is there already.
-pub fn ensure(path: &Path) -> Result<()> {
+/// Writes the mesh to `path` as OBJ (six decimals), unless a file is there already;
+/// `progress(lines written, lines)` as it goes.
+pub fn ensure(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<()> {
     if path.is_file() {
         return Ok(());
     }
@@ -80,20 +81,31 @@ pub fn ensure(path: &Path) -> Result<()> {
         let mut out = std::io::BufWriter::new(file);
         let v = vertices();
         let t = triangles();
-        let mut text = format!(
-            "# displaced sphere, {} verts, {} tris (prism bench)\n",
-            v.len(),
-            t.len()
-        );
-        for p in &v {
-            text.push_str(&format!("v {:.6} {:.6} {:.6}\n", p[0], p[1], p[2]));
-        }
-        for f in &t {
-            text.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
-        }
-        out.write_all(text.as_bytes())
-            .and_then(|_| out.flush())
-            .map_err(|e| Error::io(tmp, e))
+        let lines = (v.len() + t.len()) as u64;
+        let write = |out: &mut std::io::BufWriter<std::fs::File>,
+                     progress: &mut dyn FnMut(u64, u64)| {
+            writeln!(
+                out,
+                "# displaced sphere, {} verts, {} tris (prism bench)",
+                v.len(),
+                t.len()
+            )?;
+            for (k, p) in v.iter().enumerate() {
+                writeln!(out, "v {:.6} {:.6} {:.6}", p[0], p[1], p[2])?;
+                if k % 65536 == 0 {
+                    progress(k as u64, lines);
+                }
+            }
+            for (k, f) in t.iter().enumerate() {
+                writeln!(out, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1)?;
+                if k % 65536 == 0 {
+                    progress((v.len() + k) as u64, lines);
+                }
+            }
+            progress(lines, lines);
+            out.flush()
+        };
+        write(&mut out, progress).map_err(|e| Error::io(tmp, e))
     })
 }
 

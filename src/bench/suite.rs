@@ -6,7 +6,7 @@
 //! is the difference between two of them, so it includes that kind's shading, not just its
 //! traversal; the `trace` benchmark measures bare traversal.
 
-use super::median;
+use super::{BenchStep, median};
 use crate::Prepared;
 use crate::error::Result;
 use crate::render::{Gpu, RayCounts, RenderOptions};
@@ -70,9 +70,20 @@ pub fn run(
     size: u32,
     spp: u32,
     repeats: usize,
+    progress: &mut dyn FnMut(BenchStep),
 ) -> Result<Vec<SuiteRow>> {
     let mut rows = Vec::new();
+    // Per scene: loading and compiling, then each repeat.
+    let total = paths.len() * (1 + repeats);
+    let mut done = 0;
     for path in paths {
+        let name = path.display().to_string();
+        progress(BenchStep {
+            done,
+            total,
+            what: &format!("{name}: loading, building, compiling"),
+        });
+        done += 1;
         let start = Instant::now();
         let scene = crate::scene::load(path)?;
         let load_seconds = start.elapsed().as_secs_f64();
@@ -102,7 +113,13 @@ pub fn run(
         }
         let mut times = vec![Vec::new(); variants.len()];
         let mut rays = RayCounts::default();
-        for _ in 0..repeats {
+        for repeat in 0..repeats {
+            progress(BenchStep {
+                done,
+                total,
+                what: &format!("{name}: repeat {} of {repeats}", repeat + 1),
+            });
+            done += 1;
             for (k, (p, o)) in variants.iter().enumerate() {
                 let image = p.render(gpu, o, &mut |_, _| {})?;
                 times[k].push(image.seconds);

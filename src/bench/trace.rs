@@ -2,8 +2,8 @@
 //! hits) through the `trace` API against whole meshes, in Mrays/s. The rays can be written
 //! out so a peer traces exactly the same ones (bench/peers/embree_rays.py).
 
-use super::median;
 use super::rays::{DocumentedCamera, bounce_rays, check_values, shadow_rays};
+use super::{BenchStep, median};
 use crate::Prepared;
 use crate::error::{Error, Result};
 use crate::gpu::layout::GpuRay;
@@ -110,18 +110,33 @@ fn tree_of(prepared: &Prepared) -> BvhKind {
     }
 }
 
+/// What [`run`] measures: the camera image's side (its square is the camera ray count),
+/// the timed repeats, and the variants compared side by side.
+pub struct TracePlan<'a> {
+    pub size: u32,
+    pub repeats: usize,
+    pub workgroup_sizes: &'a [u32],
+    pub bvh_kinds: &'a [BvhKind],
+    /// Where to write the ray sets for the peer scripts.
+    pub dump: Option<&'a Path>,
+}
+
 /// Traces every set `repeats` times (after one untimed call) for each workgroup size,
 /// interleaved so drift on a busy machine hits every variant alike. With `dump`, writes
 /// `NAME_SET.rays` (raw [`GpuRay`]s, little-endian) there for the peer scripts.
 pub fn run(
     gpu: &Gpu,
     meshes: &[TraceMesh],
-    size: u32,
-    repeats: usize,
-    workgroup_sizes: &[u32],
-    bvh_kinds: &[BvhKind],
-    dump: Option<&Path>,
+    plan: &TracePlan,
+    progress: &mut dyn FnMut(BenchStep),
 ) -> Result<TraceReport> {
+    let &TracePlan {
+        size,
+        repeats,
+        workgroup_sizes,
+        bvh_kinds,
+        dump,
+    } = plan;
     let mut report = TraceReport {
         adapter: gpu.adapter_name(),
         image_size: size,
@@ -129,9 +144,18 @@ pub fn run(
         meshes: Vec::new(),
         rows: Vec::new(),
     };
+    // Per mesh: each tree's build, then the untimed round and the repeats.
+    let total = meshes.len() * (bvh_kinds.len() + repeats + 1);
+    let mut done = 0;
     for mesh in meshes {
         let mut prepared_by_kind = Vec::new();
         for &kind in bvh_kinds {
+            progress(BenchStep {
+                done,
+                total,
+                what: &format!("{}: building the {} tree", mesh.name, kind.name()),
+            });
+            done += 1;
             let mut scene = mesh_scene(&mesh.path)?;
             scene.render.bvh = kind;
             let prepared = Prepared::new(scene);
@@ -184,6 +208,16 @@ pub fn run(
         let mut times = vec![vec![Vec::new(); SETS.len()]; variants.len()];
         let mut answers = vec![vec![(0, 0.0); SETS.len()]; variants.len()];
         for rep in 0..=repeats {
+            let what = match rep {
+                0 => format!("{}: warming up", mesh.name),
+                _ => format!("{}: repeat {rep} of {repeats}", mesh.name),
+            };
+            progress(BenchStep {
+                done,
+                total,
+                what: &what,
+            });
+            done += 1;
             for (v, (_, _, tracer)) in variants.iter().enumerate() {
                 for (k, &(_, query)) in SETS.iter().enumerate() {
                     let start = Instant::now();

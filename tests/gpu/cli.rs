@@ -182,3 +182,130 @@ fn no_error_lines_without_xdg_runtime_dir() {
     assert!(!stderr.contains("error:"), "{stderr}");
     std::fs::remove_file(image).ok();
 }
+
+/// Runs `prism ARGS` on a pseudo-terminal (util-linux `script`, as a user's shell would),
+/// returning its exit status and everything it drew.
+fn on_a_terminal(args: &[&str], seconds: u64) -> (bool, String) {
+    let quoted: Vec<String> = std::iter::once(env!("CARGO_BIN_EXE_prism"))
+        .chain(args.iter().copied())
+        .map(|a| format!("'{}'", a.replace('\'', r"'\''")))
+        .collect();
+    let run = Command::new("script")
+        .args(["-qfec", &quoted.join(" "), "/dev/null"])
+        .env("TERM", "xterm")
+        .output_within(seconds);
+    let text = String::from_utf8_lossy(&run.stdout).replace('\r', "\n");
+    (run.status.success(), text)
+}
+
+/// `prism converge` on a terminal: a bar for the reference and one for the study naming
+/// each rung; with a reference as noisy as its finest rung, a warning says so.
+#[test]
+fn converge_shows_progress_and_warns_of_a_noisy_reference() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = scratch_dir("converge", "tty");
+    let out = dir.to_string_lossy().to_string();
+    let scene = repo_path("scenes/showcase.toml");
+    let (ok, text) = on_a_terminal(
+        &[
+            "converge",
+            &scene.to_string_lossy(),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--reference-spp",
+            "8",
+            "--max-spp",
+            "8",
+            "--samplers",
+            "sobol",
+            "--out",
+            &out,
+        ],
+        300,
+    );
+    assert!(ok, "{text}");
+    assert!(text.contains("reference [00:"), "no reference bar:\n{text}");
+    assert!(text.contains("study [00:"), "no study bar:\n{text}");
+    assert!(
+        text.contains("sobol 8 spp (4 of 4)"),
+        "no rung label:\n{text}"
+    );
+    assert!(
+        text.contains("warning: the reference's own estimated RMSE"),
+        "an 8-spp reference against 8-spp rungs gives no warning:\n{text}"
+    );
+    let csv = std::fs::read_to_string(dir.join("convergence.csv")).unwrap();
+    let spps: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(spps, ["1", "2", "4", "8"], "{csv}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// Without --reference-spp the reference renders for --reference-seconds, announced
+/// before it starts; off a terminal no bar is drawn, and a reference far finer than the
+/// rungs brings no warning.
+#[test]
+fn converge_reference_takes_the_time_it_is_given() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = scratch_dir("converge", "timed");
+    let run = prism()
+        .arg("converge")
+        .arg(repo_path("scenes/showcase.toml"))
+        .args(["--width", "16", "--height", "16", "--max-spp", "4"])
+        .args(["--samplers", "sobol", "--reference-seconds", "2", "--out"])
+        .arg(&dir)
+        .output_within(300);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    let announced = stderr
+        .find("rendering the reference: sobol at 16x16 for about 2 s")
+        .unwrap_or_else(|| panic!("no estimate first:\n{stderr}"));
+    let written = stderr.find("reference.exr: ").expect("reference written");
+    assert!(announced < written, "{stderr}");
+    // The time-limited reference took far more samples than the 4-spp rungs.
+    let line = &stderr[written..];
+    let spp: f64 = line["reference.exr: ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        spp >= 64.0,
+        "a 2 s reference at 16x16 took {spp} spp:\n{stderr}"
+    );
+    assert!(
+        !stderr.contains("[00:"),
+        "a bar was drawn off a terminal:\n{stderr}"
+    );
+    assert!(!stderr.contains("warning"), "{stderr}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// `prism bench` names the adapter once, in the table heading.
+#[test]
+fn bench_names_the_adapter_once() {
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    let run = prism()
+        .args(["bench", "suite"])
+        .arg(repo_path("scenes/minimal.toml"))
+        .args(["--size", "8", "--spp", "1", "--repeats", "1"])
+        .output_within(300);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    let name = gpu.adapter_name();
+    let count = stdout.matches(&name).count() + stderr.matches(&name).count();
+    assert_eq!(count, 1, "stdout:\n{stdout}\nstderr:\n{stderr}");
+}

@@ -116,3 +116,48 @@ fn ray_driver_renders_three_shards_like_the_unsplit_render() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// A shard that prism refuses (exit status 2: bad input) fails the run at once, in one
+/// line and without a retry: every try would fail alike.
+#[test]
+fn ray_driver_does_not_retry_refused_shards() {
+    if gpu().is_none() || !ray_available() {
+        eprintln!("skipping: no GPU adapter or no Ray");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("prism-ray-refused-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let prism = env!("CARGO_BIN_EXE_prism");
+    // A prism that refuses shard 4..8 every time, counting its tries.
+    let refusing = dir.join("refusing-prism.sh");
+    let tries = dir.join("tries");
+    std::fs::write(
+        &refusing,
+        format!(
+            "#!/bin/sh\ncase \"$*\" in *'--samples 4..8'*) echo x >> '{t}'; echo 'error: refused' >&2; exit 2;; esac\nexec '{prism}' \"$@\"\n",
+            t = tries.display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&refusing, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let run = Command::new("python3")
+        .arg(repo_path("tools/ray_render.py"))
+        .arg(repo_path("scenes/showcase.toml"))
+        .args(["--shards", "3", "--spp", "12", "--workers", "2", "-o"])
+        .arg(dir.join("out.png"))
+        .arg("--prism")
+        .arg(&refusing)
+        .args(["--", "--width", "16", "--height", "12"])
+        .output_within(300);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("shard 4..8 failed (exit status 2): error: refused"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("Traceback"), "{stderr}");
+    let count = std::fs::read_to_string(&tries).unwrap().lines().count();
+    assert_eq!(count, 1, "a refused shard was tried {count} times");
+    std::fs::remove_dir_all(dir).ok();
+}

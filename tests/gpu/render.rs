@@ -130,7 +130,7 @@ fn load_any_scene(path: &std::path::Path, scratch: &std::path::Path) -> prism::s
     if !text.contains("generated/bigmesh.obj") || path.with_file_name("generated").is_dir() {
         return prism::scene::load(path).unwrap();
     }
-    prism::bench::bigmesh::ensure(&scratch.join("generated/bigmesh.obj")).unwrap();
+    prism::bench::bigmesh::ensure(&scratch.join("generated/bigmesh.obj"), &mut |_, _| {}).unwrap();
     prism::scene::parse_str(&text, &scratch.join("bigmesh.toml"), scratch).unwrap()
 }
 

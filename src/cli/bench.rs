@@ -1,10 +1,34 @@
-//! `prism bench suite` and `prism bench trace`: arguments, tables and JSON. The measuring is
-//! in the library (`prism::bench`).
+//! `prism bench`: arguments, tables and JSON. The measuring is in the library
+//! (`prism::bench`).
 
+use super::{progress, write_json};
+use prism::bench::BenchStep;
 use prism::bench::{bigmesh, suite, trace};
 use prism::render::{Gpu, GpuOptions};
 use prism::{report, say};
 use std::path::{Path, PathBuf};
+
+#[derive(clap::Subcommand)]
+pub enum BenchCommand {
+    /// The scenes of scenes/bench/ (and the generated 1M-triangle mesh) at a fixed size
+    /// and spp: Mrays/s overall and per ray kind, BVH build, pipeline creation, memory.
+    Suite(SuiteArgs),
+    /// The documented camera's 2^20 rays (and shadow and bounce rays from its hits)
+    /// through the trace API against the bunny and the 1M-triangle mesh.
+    Trace(TraceArgs),
+    /// Specialised vs full shader: compile and render time.
+    Specialisation(SpecialisationArgs),
+}
+
+/// Runs `what`, the suite when none is named.
+pub fn run(what: Option<BenchCommand>, gpu_options: &GpuOptions) -> anyhow::Result<()> {
+    match what {
+        None => suite(gpu_options, &SuiteArgs::default()),
+        Some(BenchCommand::Suite(args)) => suite(gpu_options, &args),
+        Some(BenchCommand::Trace(args)) => trace(gpu_options, &args),
+        Some(BenchCommand::Specialisation(args)) => specialisation(gpu_options, &args),
+    }
+}
 
 #[derive(clap::Args, Clone)]
 pub struct SuiteArgs {
@@ -34,6 +58,24 @@ impl Default for SuiteArgs {
             json: None,
         }
     }
+}
+
+#[derive(clap::Args, Clone)]
+pub struct SpecialisationArgs {
+    /// Scenes to measure.
+    #[arg(default_values = ["scenes/minimal.toml", "scenes/showcase.toml"])]
+    scenes: Vec<PathBuf>,
+    /// Image side, pixels.
+    #[arg(long, default_value_t = 256)]
+    size: u32,
+    #[arg(long, default_value_t = 4)]
+    spp: u32,
+    /// Repeats per variant (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Write the rows as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Clone)]
@@ -79,9 +121,23 @@ fn ensure_bigmesh_for(paths: &[&Path]) -> prism::Result<()> {
             suite::BIGMESH,
             bigmesh::TRIANGLES
         );
-        bigmesh::ensure(Path::new(suite::BIGMESH))?;
+        let bar = progress::bar("generating");
+        bigmesh::ensure(Path::new(suite::BIGMESH), &mut |done, total| {
+            bar.set_length(total);
+            bar.set_position(done);
+        })?;
+        bar.finish_and_clear();
     }
     Ok(())
+}
+
+/// A benchmark's steps moving `bar`, the current one named beside it.
+fn follow_steps(bar: &indicatif::ProgressBar) -> impl FnMut(BenchStep) + '_ {
+    |step| {
+        bar.set_length(step.total as u64);
+        bar.set_position(step.done as u64);
+        bar.set_message(step.what.to_string());
+    }
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -92,8 +148,16 @@ pub fn suite(gpu_options: &GpuOptions, args: &SuiteArgs) -> anyhow::Result<()> {
     let paths: Vec<&Path> = args.scenes.iter().map(PathBuf::as_path).collect();
     ensure_bigmesh_for(&paths)?;
     let gpu = bench_gpu(gpu_options)?;
-    report!("adapter: {}", gpu.adapter_name());
-    let rows = suite::run(&gpu, &paths, args.size, args.spp, args.repeats.max(1))?;
+    let bar = progress::bar("bench");
+    let rows = suite::run(
+        &gpu,
+        &paths,
+        args.size,
+        args.spp,
+        args.repeats.max(1),
+        &mut follow_steps(&bar),
+    )?;
+    bar.finish_and_clear();
     say!(
         "{}² pixels, {} spp (jittered), median of {}; adapter {}",
         args.size,
@@ -151,15 +215,16 @@ pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
     let paths: Vec<&Path> = meshes.iter().map(|m| m.path.as_path()).collect();
     ensure_bigmesh_for(&paths)?;
     let gpu = bench_gpu(gpu_options)?;
-    let report = trace::run(
-        &gpu,
-        &meshes,
-        args.size,
-        args.repeats.max(1),
-        &args.workgroups,
-        &args.bvh,
-        args.dump_rays.as_deref(),
-    )?;
+    let bar = progress::bar("bench");
+    let plan = trace::TracePlan {
+        size: args.size,
+        repeats: args.repeats.max(1),
+        workgroup_sizes: &args.workgroups,
+        bvh_kinds: &args.bvh,
+        dump: args.dump_rays.as_deref(),
+    };
+    let report = trace::run(&gpu, &meshes, &plan, &mut follow_steps(&bar))?;
+    bar.finish_and_clear();
     say!("adapter {}, median of {}", report.adapter, report.repeats);
     say!(
         "| mesh | bvh | triangles | BVH build s | SAH cost | nodes | depth | GPU scene MB | B/triangle |"
@@ -203,15 +268,43 @@ pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn write_json(path: &Path, value: &impl serde::Serialize) -> prism::Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| prism::Error::Output {
-        path: path.to_path_buf(),
-        message: format!("encoding JSON: {e}"),
-    })?;
-    prism::output::write_atomically(path, |tmp| {
-        std::fs::write(tmp, &text).map_err(|e| prism::Error::Io {
-            path: tmp.to_path_buf(),
-            source: e,
-        })
-    })
+fn specialisation(gpu_options: &GpuOptions, args: &SpecialisationArgs) -> anyhow::Result<()> {
+    let (size, spp) = (args.size, args.spp);
+    let paths: Vec<&Path> = args.scenes.iter().map(PathBuf::as_path).collect();
+    let bar = progress::bar("bench");
+    let rows = prism::bench::specialisation(
+        &paths,
+        gpu_options,
+        size,
+        spp,
+        args.repeats.max(1),
+        &mut follow_steps(&bar),
+    )?;
+    bar.finish_and_clear();
+    say!("| scene | shader | WGSL bytes | compile s | render s ({size}², {spp} spp) |");
+    say!("|---|---|---:|---:|---:|");
+    for r in &rows {
+        say!(
+            "| {} | {} | {} | {:.3} | {:.3} |",
+            r.scene,
+            r.shader,
+            r.wgsl_bytes,
+            r.compile_seconds,
+            r.render_seconds
+        );
+    }
+    for pair in rows.chunks(2) {
+        if let [s, f] = pair {
+            say!(
+                "{}: full / specialised = {:.2}× compile, {:.2}× render",
+                s.scene,
+                f.compile_seconds / s.compile_seconds,
+                f.render_seconds / s.render_seconds
+            );
+        }
+    }
+    if let Some(path) = &args.json {
+        write_json(path, &rows)?;
+    }
+    Ok(())
 }

@@ -1,0 +1,583 @@
+//! `prism render`: a scene to an image, a shard or a sequence of frames, with the stop
+//! rules, checkpoints and signals a long render needs.
+
+use super::{load_scene, open_gpu, progress, write_json};
+use anyhow::Context;
+use prism::render::{GpuOptions, RenderOptions};
+use prism::{Error, Prepared, report, say};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Smallest error a render may be asked to reach: the film's f32 sums round each sample by
+/// about 6e-8 of its value, so estimates below about 1e-6 of a unit-bright image say more
+/// about rounding than about noise, and such a target would only ever stop at the cap.
+const MIN_ERROR_TARGET: f64 = 1e-6;
+
+/// Checks an error target (`--target-error`, `--adaptive-threshold`) and makes it f32.
+fn error_target(option: &'static str) -> impl Fn(f64) -> prism::Result<f32> {
+    move |e| {
+        if !(e > 0.0 && e.is_finite()) {
+            return Err(Error::Usage(format!(
+                "{option} {e}: expected a positive number"
+            )));
+        }
+        if e < MIN_ERROR_TARGET {
+            return Err(Error::Usage(format!(
+                "{option} {e:e}: below {MIN_ERROR_TARGET:e}, where the f32 film's rounding (about 6e-8 per sample) outweighs the noise an estimate could measure; ask for at least {MIN_ERROR_TARGET:e}"
+            )));
+        }
+        Ok(e as f32)
+    }
+}
+
+/// The sample cap of a render that stops on --target-error or --time-limit.
+const EARLY_STOP_SPP_CAP: u32 = 1 << 16;
+
+/// `A..B` with whole numbers A < B (`--samples`, `--frames`): B is not included.
+fn whole_range(text: &str) -> Result<Range<u32>, String> {
+    let parsed = text
+        .split_once("..")
+        .and_then(|(a, b)| Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?)));
+    match parsed {
+        Some((a, b)) if a < b => Ok(a..b),
+        _ => Err("expected A..B with whole numbers A < B, e.g. 0..64 (B not included)".into()),
+    }
+}
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// The scene file (TOML; docs/scene-format.md).
+    scene: PathBuf,
+    /// The image to write: .png (8-bit sRGB) or .exr (linear float).
+    #[arg(short, long, default_value = "out.png")]
+    output: PathBuf,
+    /// Image width in pixels (replaces camera.width; the field of view keeps its height).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (replaces camera.height).
+    #[arg(long)]
+    height: Option<u32>,
+    /// Samples per pixel (replaces render.spp; with a stop rule, the cap).
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Random seed (replaces render.seed): the same seed gives the same image.
+    #[arg(long)]
+    seed: Option<u32>,
+    /// Side of the square tile one dispatch renders (does not change the image).
+    #[arg(long, default_value_t = 256)]
+    tile: u32,
+    /// Write run statistics as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Use the shader with every feature instead of the scene's specialised one.
+    #[arg(long)]
+    full_shader: bool,
+    /// Pixel sampler: sobol (default), center, grid, random, jittered, poisson or adaptive.
+    #[arg(long)]
+    sampler: Option<prism::scene::SamplerKind>,
+    /// The tree the shader walks: binary or wide (replaces the scene's `render.bvh`).
+    #[arg(long)]
+    bvh: Option<prism::scene::BvhKind>,
+    /// Adaptive sampler: a pixel stops once its neighbourhood's estimated standard error
+    /// is at most this (default: --target-error if given, else the scene's).
+    #[arg(long)]
+    adaptive_threshold: Option<f64>,
+    /// Reconstruction filter: box, tent or gaussian.
+    #[arg(long)]
+    filter: Option<prism::scene::FilterKind>,
+    /// Keep adding passes until the estimated RMSE is at most this (--spp is the cap).
+    #[arg(long)]
+    target_error: Option<f64>,
+    /// Keep adding passes until this many seconds have passed (--spp is the cap).
+    #[arg(long)]
+    time_limit: Option<f64>,
+    /// Reflection/refraction bounces (0: no secondary rays).
+    #[arg(long)]
+    max_depth: Option<u32>,
+    /// Save the accumulation here periodically, at the end and on Ctrl-C.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoint saves.
+    #[arg(long, default_value_t = 60.0)]
+    checkpoint_every: f64,
+    /// Continue the render saved in this checkpoint (same scene and settings).
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Render only sample indices A..B (a shard; see `prism merge`).
+    #[arg(long, value_name = "A..B", value_parser = whole_range)]
+    samples: Option<Range<u32>>,
+    /// Render only the pixels x, y, width, height (a shard).
+    #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
+    tile_region: Vec<u32>,
+    /// Write the raw accumulation here instead of an image (for `prism merge`).
+    #[arg(long)]
+    partial: Option<PathBuf>,
+    /// Render frames A..B of the scene's camera path; `####` in -o (and --partial,
+    /// --stats) becomes the frame number, else `_NNNN` goes before the extension.
+    #[arg(long, value_name = "A..B", value_parser = whole_range)]
+    frames: Option<Range<u32>>,
+    /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
+    #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
+    aov: Vec<String>,
+    /// Check the scene and options, print the settings the render would use (JSON) and
+    /// stop: nothing is rendered or written and no GPU is opened.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
+    let spp_image = match args.aov.as_slice() {
+        [] => None,
+        [kind, file] if kind == "spp" => Some(PathBuf::from(file)),
+        [kind, _] => {
+            return Err(Error::Usage(format!("--aov: unknown kind {kind:?}: expected spp")).into());
+        }
+        _ => return Err(Error::Usage("--aov takes a kind and a file".into()).into()),
+    };
+    // Every file this render will write, checked before any work: a render that could
+    // only fail at the end is refused at the start. With --frames the first frame's names
+    // stand for all (they share folders).
+    let first_frame = args.frames.as_ref().map(|r| r.start);
+    let named = |p: &Path| match first_frame {
+        Some(frame) => frame_path(p, frame),
+        None => p.to_path_buf(),
+    };
+    let mut outputs: Vec<(&str, PathBuf)> = Vec::new();
+    match args.partial.as_deref() {
+        Some(p) => outputs.push(("--partial", named(p))),
+        None => outputs.push(("-o", named(&args.output))),
+    }
+    outputs.extend(args.stats.as_deref().map(|p| ("--stats", named(p))));
+    outputs.extend(spp_image.as_deref().map(|p| ("--aov spp", named(p))));
+    outputs.extend(
+        args.checkpoint
+            .as_deref()
+            .map(|p| ("--checkpoint", p.to_path_buf())),
+    );
+    let outputs: Vec<(&str, &Path)> = outputs.iter().map(|(o, p)| (*o, p.as_path())).collect();
+    prism::output::check_outputs(&outputs)?;
+    let ext = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("png") | Some("exr")) {
+        return Err(Error::Usage(format!(
+            "{}: output must end in .png or .exr",
+            args.output.display()
+        ))
+        .into());
+    }
+    for (name, v) in [
+        ("--width", args.width),
+        ("--height", args.height),
+        ("--spp", args.spp),
+        ("--tile", Some(args.tile)),
+    ] {
+        if v == Some(0) {
+            return Err(Error::Usage(format!("{name} must be at least 1")).into());
+        }
+    }
+    for (name, v) in [("--width", args.width), ("--height", args.height)] {
+        if v.is_some_and(|v| v > prism::scene::MAX_IMAGE_SIDE) {
+            return Err(Error::Usage(format!(
+                "{name} must be at most {}",
+                prism::scene::MAX_IMAGE_SIDE
+            ))
+            .into());
+        }
+    }
+    let setup_start = Instant::now();
+    let mut scene = load_scene(&args.scene)?;
+    if let Some(bvh) = args.bvh {
+        scene.render.bvh = bvh;
+    }
+    let mut prepared = Prepared::new(scene);
+    let mut options = RenderOptions::from_scene(&prepared.scene);
+    options.width = args.width.unwrap_or(options.width);
+    options.height = args.height.unwrap_or(options.height);
+    options.spp = args.spp.unwrap_or(options.spp);
+    options.seed = args.seed.unwrap_or(options.seed);
+    options.tile_size = args.tile;
+    options.full_shader = args.full_shader;
+    options.sampler = args.sampler.unwrap_or(options.sampler);
+    options.filter = args.filter.unwrap_or(options.filter);
+    options.max_depth = args.max_depth.unwrap_or(options.max_depth);
+    if let Some(range) = &args.samples {
+        options.first_sample = range.start;
+        options.sample_end = Some(range.end);
+    }
+    match *args.tile_region.as_slice() {
+        [] => {}
+        [x, y, w, h] => options.region = Some([x, y, w, h]),
+        _ => {
+            return Err(
+                Error::Usage("--tile-region takes four numbers: x,y,width,height".into()).into(),
+            );
+        }
+    }
+    options.checkpoint = args.checkpoint.clone();
+    options.checkpoint_seconds = args.checkpoint_every.max(0.0);
+    if let Some(path) = &args.resume {
+        options.resume = Some(std::sync::Arc::new(
+            prism::render::checkpoint::Checkpoint::load(path)?,
+        ));
+    }
+    // Ctrl-C, SIGTERM (timeout, docker stop, schedulers) and SIGHUP finish the current
+    // pass, then save the checkpoint and the image.
+    let (interrupt, stop_signal) = install_stop_signals()?;
+    options.interrupt = Some(interrupt);
+    options.target_error = args
+        .target_error
+        .map(error_target("--target-error"))
+        .transpose()?;
+    options.time_limit = args.time_limit;
+    if args.time_limit.is_some_and(|t| !(t > 0.0 && t.is_finite())) {
+        return Err(
+            Error::Usage("--time-limit must be a positive number of seconds".into()).into(),
+        );
+    }
+    if let Some(t) = args.adaptive_threshold {
+        options.adaptive_threshold = error_target("--adaptive-threshold")(t)?;
+    } else if let Some(t) = options.target_error {
+        options.adaptive_threshold = t;
+    }
+    if (args.target_error.is_some() || args.time_limit.is_some()) && args.spp.is_none() {
+        // With a stop rule the sample count is only a cap.
+        options.spp = EARLY_STOP_SPP_CAP;
+    }
+    options.validate()?;
+    if let Some(message) = prepared.scene.chain_gain_error(options.max_depth) {
+        return Err(Error::Usage(message).into());
+    }
+    if let (Some(path), Some(checkpoint)) = (&args.resume, &options.resume) {
+        options
+            .check_resume(&options.identity(&prepared.scene), checkpoint)
+            .map_err(|e| Error::Usage(format!("--resume {}: {e}", path.display())))?;
+    }
+
+    let frames = match &args.frames {
+        None => None,
+        Some(range) => {
+            let total = prepared.scene.animation.as_ref().map_or(1, |a| a.frames);
+            if range.end > total {
+                return Err(Error::Usage(format!(
+                    "--frames {}..{}: the scene has {total} frames (0..{total})",
+                    range.start, range.end
+                ))
+                .into());
+            }
+            Some(range.clone())
+        }
+    };
+    if args.dry_run {
+        let frame_count = prepared.scene.animation.as_ref().map_or(1, |a| a.frames);
+        let settings = serde_json::json!({
+            "scene": args.scene,
+            "output": args.partial.as_ref().unwrap_or(&args.output),
+            "width": options.width,
+            "height": options.height,
+            "spp": options.spp,
+            "samples": [options.first_sample, options.sample_end.unwrap_or(options.spp)],
+            "region": options.region,
+            "sampler": options.sampler.name(),
+            "filter": options.filter.name(),
+            "seed": options.seed,
+            "max_depth": options.max_depth,
+            "target_error": options.target_error,
+            "time_limit": options.time_limit,
+            "frames": frames.as_ref().map(|r| [r.start, r.end]),
+            "scene_frames": frame_count,
+            "triangles": prepared.scene.triangle_count(),
+            "features": prepared.gpu.features.names(),
+        });
+        say!("{settings:#}");
+        return Ok(());
+    }
+    let gpu = open_gpu(gpu_options)?;
+    let max_side = gpu
+        .device
+        .limits()
+        .max_texture_dimension_2d
+        .max(prism::scene::MAX_IMAGE_SIDE);
+    if options.width > max_side || options.height > max_side {
+        return Err(Error::Usage(format!(
+            "image {}x{} exceeds the largest supported side {max_side}",
+            options.width, options.height
+        ))
+        .into());
+    }
+    // A one-pixel render compiles the pipeline and runs it once: some drivers (lavapipe)
+    // compile lazily at the first dispatch, and that belongs to setup, not render time.
+    prepared.render(&gpu, &options.warm_up(), &mut |_, _| {})?;
+    let setup_seconds = setup_start.elapsed().as_secs_f64();
+
+    let base_seed = options.seed;
+    for frame in frames.clone().unwrap_or(0..1) {
+        let per_frame = |p: Option<&Path>| {
+            p.map(|p| {
+                if frames.is_some() {
+                    frame_path(p, frame)
+                } else {
+                    p.to_path_buf()
+                }
+            })
+        };
+        let output = per_frame(Some(&args.output)).expect("an output path");
+        let partial = per_frame(args.partial.as_deref());
+        let stats = per_frame(args.stats.as_deref());
+        let spp_frame = per_frame(spp_image.as_deref());
+        if frames.is_some() {
+            prepared.scene.camera = prepared.scene.camera_at(frame);
+            // Each frame its own noise, reproducibly.
+            options.seed = base_seed.wrapping_add(frame.wrapping_mul(0x9e37_79b9));
+        }
+        let bar = progress::bar("render");
+        let image = prepared.render(
+            &gpu,
+            &options,
+            &mut progress::follow_render(&bar, options.time_limit),
+        )?;
+        bar.finish_and_clear();
+
+        match partial.as_deref() {
+            Some(path) => image
+                .checkpoint(&options.identity(&prepared.scene))
+                .save(path)?,
+            // A tile writes its own pixels (the region's size), an image the whole.
+            None => {
+                let (w, h) = image.film_size();
+                prism::output::write_image(output.as_path(), w, h, &image.mean())?
+            }
+        }
+        let taken_most = image.sum.iter().map(|s| s[3]).fold(0.0, f32::max);
+        if let Some(path) = &spp_frame {
+            let is_exr = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            // EXR: the counts themselves. PNG: scaled so the most-sampled pixel is white,
+            // stored linearly so the 8-bit value is proportional to the count.
+            let scale = 1.0 / taken_most.max(1.0);
+            let counts: Vec<[f32; 3]> = image
+                .sum
+                .iter()
+                .map(|s| match is_exr {
+                    true => [s[3]; 3],
+                    false => [prism::output::srgb_to_linear(s[3] * scale); 3],
+                })
+                .collect();
+            let (w, h) = image.film_size();
+            prism::output::write_image(path, w, h, &counts)?;
+            if !is_exr {
+                report!(
+                    "wrote {}: samples per pixel, white = {taken_most} (8-bit value × {:.3} = samples)",
+                    path.display(),
+                    taken_most / 255.0
+                );
+            }
+        }
+        // This run's share: a resumed render's totals include the run it continues.
+        let (earlier_seconds, earlier_rays) = options
+            .resume
+            .as_ref()
+            .map_or((0.0, 0), |c| (c.seconds, c.rays.total()));
+        let seconds = image.seconds - earlier_seconds;
+        let rays = image.rays.total() - earlier_rays;
+        let mrays = rays as f64 / seconds.max(1e-9) / 1e6;
+        let frame_label = match &frames {
+            Some(range) => format!(
+                "frame {frame} ({} of {}): ",
+                frame - range.start + 1,
+                range.len()
+            ),
+            None => String::new(),
+        };
+        let written = partial.as_deref().unwrap_or(output.as_path());
+        let (fw, fh) = image.film_size();
+        let samples = if options.sample_end.is_some() || options.first_sample > 0 {
+            format!(
+                "samples {}..{} of {}",
+                image.sample_begin, image.samples_done, options.spp
+            )
+        } else if image.stopped_by != prism::render::StopReason::SamplesDone
+            || options.sampler == prism::scene::SamplerKind::Adaptive
+        {
+            format!("{:.1} spp (at most {})", image.mean_spp(), options.spp)
+        } else {
+            format!("{} spp", options.spp)
+        };
+        report!(
+            "{frame_label}wrote {}: {fw}x{fh}, {samples}, {seconds:.3} s{}, {mrays:.2} Mrays/s ({rays} rays), setup {setup_seconds:.3} s, {}",
+            written.display(),
+            if earlier_seconds > 0.0 {
+                format!(" (+{earlier_seconds:.3} s before the resume)")
+            } else {
+                String::new()
+            },
+            gpu.adapter_name()
+        );
+        let estimate = if image.estimated_rmse.is_finite() {
+            format!("{:.5}", image.estimated_rmse)
+        } else {
+            "unknown (a pixel needs 2 samples to estimate its error)".into()
+        };
+        report!(
+            "estimated RMSE {estimate}, mean {:.1} spp; stopped: {}",
+            image.mean_spp(),
+            image.stopped_by.describe()
+        );
+        if image.stopped_by == prism::render::StopReason::Interrupted {
+            let signal = stop_signal.load(std::sync::atomic::Ordering::Relaxed) as i32;
+            report!(
+                "interrupted by {} after {} samples per pixel; {} written{}",
+                signal_name(signal),
+                image.samples_done,
+                if partial.is_some() {
+                    "partial"
+                } else {
+                    "image"
+                },
+                if options.checkpoint.is_some() && image.checkpoint_error.is_none() {
+                    ", checkpoint saved (continue with --resume)"
+                } else {
+                    ""
+                }
+            );
+        }
+        if image.rays.nan_samples > 0 {
+            let first = image.rays.first_nan_pixel.map_or(String::new(), |[x, y]| {
+                format!(" (first at pixel {x}, {y})")
+            });
+            report!(
+                "warning: {} samples were NaN/Inf and left out of the image{first}",
+                image.rays.nan_samples
+            );
+        }
+        if let Some(path) = stats.as_deref() {
+            let stats = serde_json::json!({
+                "scene": args.scene,
+                "output": output.as_path(),
+                "width": image.width,
+                "height": image.height,
+                "spp": options.spp,
+                "sampler": options.sampler.name(),
+                "filter": options.filter.name(),
+                "mean_spp": image.mean_spp(),
+                "estimated_rmse": image.estimated_rmse,
+                "stopped_by": image.stopped_by,
+                "seed": options.seed,
+                "seconds": image.seconds,
+                "setup_seconds": setup_seconds,
+                "bvh_build_seconds": prepared.gpu.bvh_stats.build_seconds,
+                "rays": rays,
+                "rays_by_kind": image.rays,
+                "mrays_per_s": mrays,
+                "nan_samples": image.rays.nan_samples,
+                "first_nan_pixel": image.rays.first_nan_pixel,
+                "max_depth": options.max_depth,
+                "pruned_branches": image.rays.pruned_branches,
+                "dropped_branches": image.rays.dropped_branches,
+                "rays_per_pixel": rays as f64 / (image.width as f64 * image.height as f64),
+                "adapter": gpu.adapter_name(),
+                "bvh_nodes": prepared.gpu.bvh_stats.nodes,
+                "bvh_depth": prepared.gpu.bvh_stats.depth,
+                "sah_cost": prepared.gpu.bvh_stats.sah_cost,
+                "primitives": prepared.gpu.bvh_primitives + prepared.gpu.shapes.len() - prepared.gpu.bounded_shape_count as usize,
+                "triangles": prepared.scene.triangle_count(),
+                "dropped_triangles": prepared.scene.dropped_triangles,
+                "gpu_scene_bytes": prepared.gpu.buffer_bytes(),
+                "features": prepared.gpu.features.names(),
+                "shader_features": options.shader_features(&prepared.gpu).names(),
+                "dispatches": image.dispatches,
+            });
+            write_json(path, &stats)?;
+        }
+        if let Some(error) = &image.checkpoint_error {
+            return Err(Error::Output {
+                path: options.checkpoint.clone().unwrap_or_default(),
+                message: format!(
+                    "the checkpoint could not be saved ({error}); the image was written"
+                ),
+            }
+            .into());
+        }
+        if image.stopped_by == prism::render::StopReason::Interrupted {
+            return Err(
+                Interrupted(stop_signal.load(std::sync::atomic::Ordering::Relaxed) as i32).into(),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `out_####.png` → `out_0042.png`; without a `#` run the frame goes before the extension.
+fn frame_path(path: &Path, frame: u32) -> PathBuf {
+    let text = path.to_string_lossy();
+    if let Some(start) = text.find('#') {
+        let len = text[start..].chars().take_while(|&c| c == '#').count();
+        return PathBuf::from(format!(
+            "{}{:0len$}{}",
+            &text[..start],
+            frame,
+            &text[start + len..]
+        ));
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}_{frame:04}.{}", ext.to_string_lossy()),
+        None => format!("{stem}_{frame:04}"),
+    };
+    path.with_file_name(name)
+}
+
+/// The render was stopped by a signal after saving its work: exit status 128 + the signal
+/// (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP), as shells report it.
+#[derive(Debug)]
+pub struct Interrupted(pub i32);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted by signal {}", self.0)
+    }
+}
+
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        2 => "Ctrl-C (SIGINT)",
+        15 => "SIGTERM",
+        1 => "SIGHUP",
+        _ => "a signal",
+    }
+}
+
+/// The signals that stop a render the way Ctrl-C does: the flag the render polls between
+/// passes, and which signal set it. A second signal while the render is saving exits at
+/// once (128 + the signal), for a user who really means it.
+fn install_stop_signals() -> anyhow::Result<(
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::sync::Arc<std::sync::atomic::AtomicUsize>,
+)> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let which = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(SIGINT as usize));
+    #[cfg(unix)]
+    let signals = [SIGINT, SIGTERM, signal_hook::consts::SIGHUP];
+    #[cfg(not(unix))]
+    let signals = [SIGINT, SIGTERM];
+    for signal in signals {
+        // Registered first, so it sees the flag as the previous signal left it.
+        signal_hook::flag::register_conditional_shutdown(signal, 128 + signal, flag.clone())
+            .context("installing the signal handlers")?;
+        signal_hook::flag::register_usize(signal, which.clone(), signal as usize)
+            .context("installing the signal handlers")?;
+        signal_hook::flag::register(signal, flag.clone())
+            .context("installing the signal handlers")?;
+    }
+    Ok((flag, which))
+}
+
+impl std::error::Error for Interrupted {}
