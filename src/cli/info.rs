@@ -39,7 +39,7 @@ pub fn run(options: &GpuOptions) -> anyhow::Result<()> {
             l.max_compute_workgroups_per_dimension
         );
         say!("  max_texture_dimension_2d {}", l.max_texture_dimension_2d);
-        let most = prism::render::tracer::max_film_pixels(l);
+        let most = prism::render::session::max_film_pixels(l);
         let side = (most as f64).sqrt().floor();
         say!(
             "  largest render: {most} pixels (e.g. {side}x{side}; larger images as --tile-region shards)"

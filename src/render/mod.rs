@@ -5,9 +5,11 @@ pub mod checkpoint;
 pub mod device;
 pub mod merge;
 pub mod probe;
+pub mod session;
 pub mod trace;
 pub mod tracer;
 
 pub use device::{Gpu, GpuOptions, list_adapters};
 pub use trace::trace;
+pub use session::Session;
 pub use tracer::{Accumulation, RayCounts, RenderOptions, StopReason, estimated_rmse, render};

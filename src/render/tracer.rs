@@ -1,23 +1,20 @@
-//! Progressive rendering: bounded dispatches (a tile × a few samples each) add samples to
-//! per-pixel running sums; the host reads the sums back at the end.
+//! Progressive rendering: the policy over a [`Session`] — passes sized to the measured
+//! speed, the stop rules (samples, target error, time limit, interrupt), adaptive rounds
+//! and checkpoints; the sums are read back at the end (and for each checkpoint).
 
-use super::buffers::{SceneBuffers, entry, read_back, storage};
 use super::checkpoint::{Checkpoint, RenderIdentity, stable_hash};
 use super::device::Gpu;
+use super::session::Session;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
-use crate::gpu::flatten::{FrameSettings, sampling_features, scene_info};
-use crate::gpu::layout::{COUNTER_WORDS, GpuDispatch};
-use crate::gpu::{Feature, Features};
+use crate::gpu::Features;
+use crate::gpu::flatten::{FrameSettings, sampling_features};
 use crate::scene::Scene;
 use crate::scene::{FilterKind, SamplerKind};
-use crate::shader::Kernel;
-use bytemuck::Zeroable;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use wgpu::util::DeviceExt;
 
 /// Largest Poisson-disk table; longer renders cycle through it.
 pub const POISSON_TABLE_MAX: u32 = 1024;
@@ -430,235 +427,21 @@ pub fn render(
         render(gpu, scene, gpu_scene, &warm, &mut |_, _| {})?;
     }
     let (w, h) = (options.width, options.height);
-    let shader_features = options.shader_features(gpu_scene);
-    let pipeline = gpu.pipeline(shader_features, Kernel::Render)?;
     let adaptive = options.sampler == SamplerKind::Adaptive;
     // The estimate kernel runs between passes only where something decides on it.
-    let estimator = if adaptive || options.target_error.is_some() {
-        Some(gpu.pipeline(shader_features, Kernel::Estimate)?)
-    } else {
-        None
-    };
-    let scene_buffers = SceneBuffers::upload(gpu, gpu_scene, shader_features)?;
-    let info = scene_info(scene, gpu_scene, &options.frame());
-    let region = options.region.unwrap_or([0, 0, w, h]);
-    let [rx, ry, rw, rh] = region;
-    let region_groups = (rw.div_ceil(8), rh.div_ceil(8));
-    // The film holds the region's pixels only.
-    let pixels = rw as u64 * rh as u64;
-    check_film_size(gpu, rw, rh, options.region.is_some())?;
-    let film_params = GpuDispatch {
-        film_origin: [rx, ry],
-        film_width: rw,
-        ..GpuDispatch::zeroed()
-    };
-
-    let film = gpu.scoped("allocating the image", || -> Result<_> {
-        let info_buf = gpu
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("scene info"),
-                contents: bytemuck::bytes_of(&info),
-                usage: wgpu::BufferUsages::STORAGE,
-            });
-        let dispatch_buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("dispatch"),
-            size: std::mem::size_of::<GpuDispatch>() as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let zeros = vec![[0.0f32; 4]; pixels as usize];
-        let resume = options.resume.as_deref();
-        // A per-pixel sum buffer, from the checkpoint being resumed or from zero.
-        let accumulation = |label: &str, saved: Option<&[[f32; 4]]>| {
-            storage(
-                gpu,
-                label,
-                saved.unwrap_or(&zeros),
-                wgpu::BufferUsages::COPY_SRC,
-            )
-        };
-        let sum = accumulation("accumulated sum", resume.map(|c| &c.sum[..]))?;
-        let sq = accumulation("accumulated squares", resume.map(|c| &c.sum_sq[..]))?;
-        let odd = accumulation("accumulated odd samples", resume.map(|c| &c.sum_odd[..]))?;
-        let counters = storage(
-            gpu,
-            "ray counters",
-            &initial_counters(resume),
-            wgpu::BufferUsages::COPY_SRC,
-        )?;
-        // Poisson-disk table: only a shader with that sampler declares the binding.
-        let poisson = if shader_features.contains(Feature::SamplerPoisson) {
-            let (table, _) = crate::sampling::poisson_disk(
-                options.spp.min(POISSON_TABLE_MAX),
-                options.seed as u64,
-            );
-            Some(storage(
-                gpu,
-                "poisson table",
-                &table,
-                wgpu::BufferUsages::empty(),
-            )?)
-        } else {
-            None
-        };
-        // The adaptive sampler's list of pixels that go on, and its length (bound wherever
-        // the shader declares them, as the full shader does for any sampler).
-        let (active, active_count) = if shader_features.contains(Feature::SamplerAdaptive) {
-            let list = vec![
-                0u32;
-                if adaptive {
-                    rw as usize * rh as usize
-                } else {
-                    1
-                }
-            ];
-            (
-                Some(storage(
-                    gpu,
-                    "active pixels",
-                    &list,
-                    wgpu::BufferUsages::empty(),
-                )?),
-                Some(storage(
-                    gpu,
-                    "active pixel count",
-                    &[0u32],
-                    wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-                )?),
-            )
-        } else {
-            (None, None)
-        };
-        let partials = storage(
-            gpu,
-            "error partial sums",
-            &vec![[0f32; 2]; (region_groups.0 * region_groups.1) as usize + 1],
-            wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        )?;
-        let mut entries = vec![
-            entry(0, &info_buf),
-            entry(1, &dispatch_buf),
-            entry(2, &sum),
-            entry(3, &sq),
-            entry(4, &counters),
-            entry(5, &odd),
-        ];
-        if let Some(p) = &poisson {
-            entries.push(entry(8, p));
-        }
-        if let Some(a) = &active {
-            entries.push(entry(10, a));
-        }
-        let bind0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
-        let estimate_bind = estimator.as_ref().map(|e| {
-            let mut entries = vec![
-                entry(0, &info_buf),
-                entry(1, &dispatch_buf),
-                entry(2, &sum),
-                entry(3, &sq),
-                entry(5, &odd),
-                entry(12, &partials),
-            ];
-            if let (Some(a), Some(c)) = (&active, &active_count) {
-                entries.extend([entry(10, a), entry(11, c)]);
-            }
-            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("estimate"),
-                layout: &e.get_bind_group_layout(0),
-                entries: &entries,
-            })
-        });
-        Ok(Film {
-            _info: info_buf,
-            dispatch: dispatch_buf,
-            sum,
-            sq,
-            odd,
-            counters,
-            _poisson: poisson,
-            _active: active,
-            active_count,
-            partials,
-            bind0,
-            estimate_bind,
-        })
-    })??;
-    let bind1 = gpu.scoped("binding the scene", || {
-        scene_buffers.bind_group(gpu, &pipeline, Kernel::Render)
-    })?;
-    let submit = |params: GpuDispatch, groups: (u32, u32)| {
-        gpu.queue
-            .write_buffer(&film.dispatch, 0, bytemuck::bytes_of(&params));
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &film.bind0, &[]);
-            pass.set_bind_group(1, &bind1, &[]);
-            pass.dispatch_workgroups(groups.0, groups.1, 1);
-        }
-        gpu.queue.submit([encoder.finish()])
-    };
-    // The image's estimated RMSE from the GPU's per-workgroup sums, and (adaptive) how many
-    // pixels go on: a few bytes read back instead of the image.
-    let estimate_on_gpu = || -> Result<(f64, u32)> {
-        let (Some(estimator), Some(bind)) = (&estimator, &film.estimate_bind) else {
-            unreachable!("the estimate kernel is built wherever it is used");
-        };
-        let params = GpuDispatch {
-            tile_origin: [rx, ry],
-            tile_size: [rw, rh],
-            ..film_params
-        };
-        gpu.queue
-            .write_buffer(&film.dispatch, 0, bytemuck::bytes_of(&params));
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        if let Some(c) = &film.active_count {
-            encoder.clear_buffer(c, 0, None);
-        }
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(estimator);
-            pass.set_bind_group(0, bind, &[]);
-            pass.dispatch_workgroups(region_groups.0, region_groups.1, 1);
-        }
-        // The count goes into the last entry of the partials, so one readback has both.
-        let groups = (region_groups.0 * region_groups.1) as u64;
-        if let Some(c) = &film.active_count {
-            encoder.copy_buffer_to_buffer(c, 0, &film.partials, groups * 8, 4);
-        }
-        gpu.queue.submit([encoder.finish()]);
-        let partials: Vec<[f32; 2]> =
-            bytemuck::pod_collect_to_vec(&read_back(gpu, &film.partials)?);
-        let (total, known) = partials[..groups as usize]
-            .iter()
-            .fold((0.0f64, 0.0f64), |(t, k), p| {
-                (t + p[0] as f64, k + p[1] as f64)
-            });
-        let active = partials[groups as usize][0].to_bits();
-        let estimate = if known > 0.0 {
-            (total / known).sqrt()
-        } else {
-            f64::NAN
-        };
-        Ok((estimate, active))
-    };
-
+    let session = Session::new(
+        gpu,
+        scene,
+        gpu_scene,
+        options,
+        options.target_error.is_some(),
+    )?;
+    let region = session.region();
+    let region_pixels = region[2] as u64 * region[3] as u64;
+    let total = options.spp as u64 * region_pixels;
     // Samples are added to each pixel in index order whatever the split into passes, so
     // the pass length can follow the measured speed without changing the image.
-    let tile = options.tile_size.min(w.max(h));
-    let tile_pixels = tile as u64 * tile as u64;
-    let max_batch = (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, options.spp as u64) as u32;
-    let tiles: Vec<(u32, u32)> = (0..rh.div_ceil(tile))
-        .flat_map(|ty| (0..rw.div_ceil(tile)).map(move |tx| (rx + tx * tile, ry + ty * tile)))
-        .collect();
-    let region_pixels = rw as u64 * rh as u64;
-    let total = options.spp as u64 * region_pixels;
+    let max_batch = session.max_batch(options.spp);
 
     let identity = options.identity(scene);
     let (mut sample_begin, earlier_seconds) = match &options.resume {
@@ -678,33 +461,16 @@ pub fn render(
                     longest_pass: f64,
                     dispatches: u32|
      -> Result<Accumulation> {
-        let sum: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.sum)?);
-        let sum_sq: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.sq)?);
-        let sum_odd: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.odd)?);
-        let counters: Vec<u32> = bytemuck::pod_collect_to_vec(&read_back(gpu, &film.counters)?);
-        let wide = |k: usize| counters[2 * k] as u64 | (counters[2 * k + 1] as u64) << 32;
+        let film = session.read()?;
         Ok(Accumulation {
             width: w,
             height: h,
-            estimated_rmse: estimated_rmse(&sum, &sum_sq, &sum_odd, sequence),
-            sum,
-            sum_sq,
-            sum_odd,
+            estimated_rmse: estimated_rmse(&film.sum, &film.sum_sq, &film.sum_odd, sequence),
+            sum: film.sum,
+            sum_sq: film.sum_sq,
+            sum_odd: film.sum_odd,
             sequence,
-            rays: RayCounts {
-                camera: wide(0),
-                shadow: wide(1),
-                secondary: wide(2),
-                nan_samples: wide(3),
-                pruned_branches: wide(4),
-                dropped_branches: wide(5),
-                max_branch_weight: f32::from_bits(counters[12]),
-                max_weight_sum: f32::from_bits(counters[13]),
-                first_nan_pixel: (counters[14] != 0).then(|| {
-                    let index = u32::MAX - counters[14];
-                    [index % w, index / w]
-                }),
-            },
+            rays: film.rays,
             seconds: earlier_seconds + start.elapsed().as_secs_f64(),
             dispatches,
             stopped_by,
@@ -770,38 +536,12 @@ pub fn render(
             sample_count -= 1;
         }
         let pass_start = Instant::now();
-        let mut previous: Option<wgpu::SubmissionIndex> = None;
-        for (k, &(x, y)) in tiles.iter().enumerate() {
-            let params = GpuDispatch {
-                tile_origin: [x, y],
-                tile_size: [tile.min(rx + rw - x), tile.min(ry + rh - y)],
-                sample_begin,
-                sample_count,
-                ..film_params
-            };
-            let index = submit(
-                params,
-                (
-                    params.tile_size[0].div_ceil(8),
-                    params.tile_size[1].div_ceil(8),
-                ),
-            );
-            done += 1;
-            // Keep one dispatch queued behind the running one: the GPU never idles and the
-            // host knows how far it has got.
-            if let Some(prev) = previous.replace(index) {
-                wait(gpu, Some(prev))?;
-                progress(
-                    sample_begin as u64 * region_pixels
-                        + k as u64 * tile_pixels * sample_count as u64,
-                    total,
-                );
-            }
-        }
-        wait(gpu, None)?;
+        let before = sample_begin as u64 * region_pixels;
+        done += session.add_samples(region, sample_begin, sample_count, &mut |d| {
+            progress(before + d, total)
+        })?;
         passes += 1;
         sample_begin += sample_count;
-        progress(sample_begin as u64 * region_pixels, total);
         // Aim the next pass at PASS_SECONDS, growing at most 4x at a time.
         let pass_seconds = pass_start.elapsed().as_secs_f64();
         longest_pass = longest_pass.max(pass_seconds);
@@ -829,7 +569,7 @@ pub fn render(
         if let Some(target) = options.target_error
             && !adaptive
         {
-            let (estimate, _) = estimate_on_gpu()?;
+            let (estimate, _) = session.estimate()?;
             if estimate <= target as f64 {
                 stopped_by = StopReason::TargetError;
                 break;
@@ -850,7 +590,7 @@ pub fn render(
             if sample_begin >= sample_end {
                 break;
             }
-            let (estimate, active) = estimate_on_gpu()?;
+            let (estimate, active) = session.estimate()?;
             if active == 0 {
                 break;
             }
@@ -871,25 +611,7 @@ pub fn render(
                 }
             }
             let round_start = Instant::now();
-            let chunk = ((SAMPLES_PER_DISPATCH / step as u64).max(64) as u32).min(active);
-            let mut list_begin = 0;
-            let mut previous: Option<wgpu::SubmissionIndex> = None;
-            while list_begin < active {
-                let list_count = chunk.min(active - list_begin);
-                let params = GpuDispatch {
-                    sample_count: step,
-                    list_begin,
-                    list_count,
-                    ..film_params
-                };
-                let index = submit(params, (list_count.div_ceil(64), 1));
-                done += 1;
-                list_begin += list_count;
-                if let Some(prev) = previous.replace(index) {
-                    wait(gpu, Some(prev))?;
-                }
-            }
-            wait(gpu, None)?;
+            done += session.add_adaptive_round(active, step)?;
             let round_seconds = round_start.elapsed().as_secs_f64();
             longest_pass = longest_pass.max(round_seconds);
             seconds_per_sample = round_seconds / (active as f64 * step as f64);
@@ -924,83 +646,6 @@ pub fn render(
 /// over the whole image, number about 4·log2(spp / 8) + 2.
 pub fn adaptive_step(n: u32) -> u32 {
     ((n / 4).max(4) + 1) & !1
-}
-
-/// The GPU buffers of one render's film and the bind groups over them.
-struct Film {
-    _info: wgpu::Buffer,
-    dispatch: wgpu::Buffer,
-    sum: wgpu::Buffer,
-    sq: wgpu::Buffer,
-    odd: wgpu::Buffer,
-    counters: wgpu::Buffer,
-    _poisson: Option<wgpu::Buffer>,
-    _active: Option<wgpu::Buffer>,
-    active_count: Option<wgpu::Buffer>,
-    partials: wgpu::Buffer,
-    bind0: wgpu::BindGroup,
-    estimate_bind: Option<wgpu::BindGroup>,
-}
-
-/// Counter words to start from: zero, or a checkpoint's counts.
-fn initial_counters(resume: Option<&Checkpoint>) -> [u32; COUNTER_WORDS] {
-    let mut words = [0u32; COUNTER_WORDS];
-    if let Some(c) = resume {
-        let r = &c.rays;
-        for (k, v) in r.counts().into_iter().enumerate() {
-            words[2 * k] = v as u32;
-            words[2 * k + 1] = (v >> 32) as u32;
-        }
-        words[12] = r.max_branch_weight.to_bits();
-        words[13] = r.max_weight_sum.to_bits();
-    }
-    words
-}
-
-/// Bytes of one accumulation buffer per pixel (a vec4f).
-const FILM_BYTES_PER_PIXEL: u64 = 16;
-
-/// The most pixels one render's film may hold on this device: each of its accumulation
-/// buffers (a vec4f per pixel) must fit one storage binding. On lavapipe (128 MiB) that is
-/// 8,388,608 pixels, a 2896×2896 image; larger images render as `--tile-region` shards.
-pub fn max_film_pixels(limits: &wgpu::Limits) -> u64 {
-    limits
-        .max_storage_buffer_binding_size
-        .min(limits.max_buffer_size)
-        / FILM_BYTES_PER_PIXEL
-}
-
-/// Refuses a film the device cannot bind, naming the size and what to do instead.
-fn check_film_size(gpu: &Gpu, width: u32, height: u32, is_tile: bool) -> Result<()> {
-    let most = max_film_pixels(&gpu.device.limits());
-    let pixels = width as u64 * height as u64;
-    if pixels <= most {
-        return Ok(());
-    }
-    let side = (most as f64).sqrt().floor() as u64;
-    Err(Error::Usage(format!(
-        "a {width}x{height} {} needs {} bytes per accumulated sum buffer, but {} binds at most {} bytes per buffer: at most {most} pixels (e.g. {side}x{side}) per render; {}",
-        if is_tile { "tile" } else { "image" },
-        pixels * FILM_BYTES_PER_PIXEL,
-        gpu.info.name,
-        most * FILM_BYTES_PER_PIXEL,
-        if is_tile {
-            "use smaller tiles"
-        } else {
-            "render it in tiles (--tile-region X,Y,W,H --partial FILE each) and join them with prism merge"
-        }
-    )))
-}
-
-/// Blocks until `submission` (or everything submitted) has finished.
-fn wait(gpu: &Gpu, submission: Option<wgpu::SubmissionIndex>) -> Result<()> {
-    gpu.device
-        .poll(wgpu::PollType::Wait {
-            submission_index: submission,
-            timeout: None,
-        })
-        .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
-    gpu.check_lost()
 }
 
 /// The image's RMSE as the samples themselves estimate it: per pixel the variance of its
