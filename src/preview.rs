@@ -1,20 +1,23 @@
 //! `prism preview`: a window that refines the render progressively while you move the
 //! camera. Each frame traces one bounded piece of work — a band of rows for one sample
-//! index, sized to a target frame time — and adds it to the running sums, so the window
+//! index, sized to a target frame time — into a render [`Session`]'s film, so the window
 //! stays responsive even on lavapipe. After any change a quarter-resolution image is shown
-//! at once and replaced pixel by pixel as the full-resolution samples arrive.
+//! at once and replaced pixel by pixel as the full-resolution samples arrive. The window
+//! is drawn straight from the films on the GPU: nothing is read back or uploaded per frame
+//! but the ray counters.
 //!
 //! Samples are the renderer's own (same seeds, same sample indices, the scene's spp as the
 //! total), so once the scene's spp is reached the image is what `prism render` produces.
 
 use crate::Prepared;
-use crate::render::{Gpu, RenderOptions};
+use crate::render::{Gpu, RayCounts, RenderOptions, Session};
 use crate::scene::{Light, SamplerKind, Scene};
 use anyhow::Context;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Instant, SystemTime};
+use wgpu::util::DeviceExt;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
@@ -59,7 +62,7 @@ pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
         )
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
-    let mut app = App::new(gpu, options, scene);
+    let mut app = App::new(&gpu, options, scene)?;
     event_loop.run_app(&mut app)?;
     // Rates count from the first frame on screen: window creation and the shader compile
     // before it are start-up, not frame time.
@@ -81,8 +84,8 @@ pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
     }
 }
 
-/// The samplers the N key cycles through. Adaptive is left out: it decides from a pixel's
-/// accumulated variance, which the preview keeps on the host, not in the render.
+/// The samplers the N key cycles through. Adaptive is left out: it decides where samples go
+/// in rounds over the whole image, which the preview's bands of one sample do not make.
 const SAMPLERS: [SamplerKind; 6] = [
     SamplerKind::Sobol,
     SamplerKind::Center,
@@ -99,43 +102,49 @@ struct Settings {
     soft_shadows: bool,
 }
 
-/// Running sums of the full-resolution image: each frame adds one band of one sample.
-struct Progress {
-    sum: Vec<[f32; 4]>,
-    sum_sq: Vec<[f32; 4]>,
-    sum_odd: Vec<[f32; 4]>,
-    /// The samples come in the sequence samplers' two replicates.
-    sequence: bool,
-    /// The quarter-resolution first look, shown where no full sample has landed yet.
-    low: Vec<[f32; 3]>,
+/// The films being refined: the full-resolution one a band of one sample per frame, and
+/// the quarter-resolution first look shown where no full sample has landed yet.
+struct Films<'g> {
+    full: Session<'g>,
+    low: Session<'g>,
     low_size: (u32, u32),
+    /// The settings the sessions' shaders and constants were made for.
+    made_for: (SamplerKind, u32),
     /// Sample index being traced, and the first row of the next band.
     sample: u32,
     row: u32,
     /// Rows per band, adapted to the frame-time target.
     band_rows: u32,
+    /// The full film's ray counters when last read, and the render seconds since.
+    rays: RayCounts,
+    uncounted_seconds: f64,
+    /// The last estimated RMSE of the full image, and when it was taken.
+    estimate: (f64, Instant),
 }
 
 struct Display {
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
-    texture: wgpu::Texture,
     pipeline: wgpu::RenderPipeline,
+    /// Over the films; made again whenever the films are.
     bind_group: wgpu::BindGroup,
+    /// The 255 sRGB code boundaries and the films' sizes, for the blit shader.
+    bounds: wgpu::Buffer,
+    sizes: wgpu::Buffer,
     /// The surface texture can be copied from: screenshots read the presented image.
     readable: bool,
 }
 
-struct App {
-    gpu: Gpu,
+struct App<'g> {
+    gpu: &'g Gpu,
     options: PreviewOptions,
     /// The scene as loaded (its camera is the reset target).
     loaded: Scene,
     prepared: Prepared,
     settings: Settings,
     camera: crate::scene::Camera,
-    progress: Progress,
+    films: Films<'g>,
     display: Option<Display>,
     frames: u32,
     scene_mtime: Option<SystemTime>,
@@ -159,8 +168,8 @@ fn mtime(path: &Path) -> Option<SystemTime> {
     std::fs::metadata(path).and_then(|m| m.modified()).ok()
 }
 
-impl App {
-    fn new(gpu: Gpu, options: PreviewOptions, scene: Scene) -> App {
+impl<'g> App<'g> {
+    fn new(gpu: &'g Gpu, options: PreviewOptions, scene: Scene) -> anyhow::Result<App<'g>> {
         let settings = Settings {
             sampler: match scene.render.sampler {
                 SamplerKind::Adaptive => SamplerKind::Sobol,
@@ -172,15 +181,15 @@ impl App {
         let camera = scene.camera.clone();
         let prepared = Prepared::new(with_settings(&scene, &settings));
         let scene_mtime = mtime(&options.scene_path);
-        let progress = Progress::new(options.width, options.height);
-        App {
+        let films = Films::new(gpu, &prepared, &settings, options.width, options.height)?;
+        Ok(App {
             gpu,
             options,
             loaded: scene,
             prepared,
             settings,
             camera,
-            progress,
+            films,
             display: None,
             frames: 0,
             scene_mtime,
@@ -196,31 +205,22 @@ impl App {
             first_frame: None,
             rays_since_first: 0,
             render_seconds_since_first: 0.0,
-        }
+        })
     }
 
-    /// Render options for a piece of the current image.
-    fn render_options(&self, width: u32, height: u32) -> RenderOptions {
-        let mut o = RenderOptions::from_scene(&self.prepared.scene);
-        o.width = width;
-        o.height = height;
-        o.sampler = self.settings.sampler;
-        o.max_depth = self.settings.max_depth;
-        o
-    }
-
-    /// Starts the image over: a quarter-resolution look now, full samples from frame to frame.
+    /// Starts the image over: a quarter-resolution look now, full samples from frame to
+    /// frame. New films where the sampler or bounces changed (another shader); otherwise
+    /// the same films, cleared, with the new camera.
     fn restart(&mut self) -> anyhow::Result<()> {
         self.prepared.scene.camera = self.camera.clone();
         let (w, h) = (self.options.width, self.options.height);
-        self.progress = Progress::new(w, h);
-        let (lw, lh) = self.progress.low_size;
-        let mut o = self.render_options(lw, lh);
-        o.spp = 1;
+        if self.films.made_for != (self.settings.sampler, self.settings.max_depth) {
+            self.films = Films::new(self.gpu, &self.prepared, &self.settings, w, h)?;
+            self.bind_films();
+        }
         let start = Instant::now();
-        let acc = self.prepared.render(&self.gpu, &o, &mut |_, _| {})?;
-        self.count(acc.rays.total(), start.elapsed().as_secs_f64());
-        self.progress.low = acc.mean();
+        let rays = self.films.restart(&self.prepared, &self.settings, w, h)?;
+        self.count(rays, start.elapsed().as_secs_f64());
         Ok(())
     }
 
@@ -235,62 +235,63 @@ impl App {
     /// One band of one sample at full resolution, sized to the frame-time target.
     fn refine(&mut self) -> anyhow::Result<()> {
         let (w, h) = (self.options.width, self.options.height);
-        let p = &self.progress;
-        if p.sample >= self.prepared.scene.render.spp {
+        let f = &mut self.films;
+        if f.sample >= self.prepared.scene.render.spp {
             // The scene's spp is reached: the image is what `prism render` makes.
             std::thread::sleep(std::time::Duration::from_millis(10));
             return Ok(());
         }
-        let rows = p.band_rows.min(h - p.row);
-        // The total stays the scene's spp, so stratified samplers place sample k where a
-        // full render does.
-        let mut o = self.render_options(w, h);
-        o.first_sample = p.sample;
-        o.sample_end = Some(p.sample + 1);
-        o.region = Some([0, p.row, w, rows]);
+        let rows = f.band_rows.min(h - f.row);
         let start = Instant::now();
-        let acc = self.prepared.render(&self.gpu, &o, &mut |_, _| {})?;
+        f.full
+            .add_samples([0, f.row, w, rows], f.sample, 1, &mut |_| {})?;
         let seconds = start.elapsed().as_secs_f64();
-        self.count(acc.rays.total(), seconds);
-        let p = &mut self.progress;
-        p.sequence = acc.sequence;
-        let first = (p.row * w) as usize;
-        let last = ((p.row + rows) * w) as usize;
-        // The band's sums come back for the band alone.
-        for i in first..last {
-            for c in 0..4 {
-                p.sum[i][c] += acc.sum[i - first][c];
-                p.sum_sq[i][c] += acc.sum_sq[i - first][c];
-                p.sum_odd[i][c] += acc.sum_odd[i - first][c];
-            }
+        f.uncounted_seconds += seconds;
+        // Counting the rays reads the counters back, which stalls the device: a few times
+        // a second is enough for the title, and the last frame counts for the summary.
+        let last_frame = self.options.frames.is_some_and(|n| self.frames + 1 >= n);
+        if f.uncounted_seconds > 0.25 || last_frame {
+            let (rays, seconds) = f.count_rays()?;
+            self.mrays_per_s = rays as f64 / seconds.max(1e-9) / 1e6;
+            self.count(rays, seconds);
         }
-        self.mrays_per_s = acc.rays.total() as f64 / seconds.max(1e-9) / 1e6;
+        let f = &mut self.films;
         // Aim the next band at the target (halving or doubling at most).
         let scale = (self.options.target_frame_seconds / seconds.max(1e-4)).clamp(0.5, 2.0);
-        p.band_rows = ((rows as f64 * scale) as u32).clamp(4, h);
-        p.row += rows;
-        if p.row >= h {
-            p.row = 0;
-            p.sample += 1;
+        f.band_rows = ((rows as f64 * scale) as u32).clamp(4, h);
+        f.row += rows;
+        if f.row >= h {
+            f.row = 0;
+            f.sample += 1;
+        }
+        // The estimate reads a few bytes, but runs over the whole image: about once a second.
+        if f.estimate.1.elapsed().as_secs_f64() > 1.0 || last_frame {
+            f.estimate = (f.full.estimate()?.0, Instant::now());
         }
         Ok(())
     }
 
-    /// The image to show: full-resolution means where a sample has landed, else the
+    /// The image shown, read back from the films (for a screenshot where the surface cannot
+    /// be copied): full-resolution means where a sample has landed, else the
     /// quarter-resolution look; clamped and sRGB-encoded as PNG output is.
-    fn image_rgba8(&self) -> Vec<u8> {
+    fn image_rgba8(&self) -> anyhow::Result<Vec<u8>> {
         let (w, h) = (self.options.width, self.options.height);
-        let p = &self.progress;
-        let (lw, lh) = p.low_size;
+        let full = self.films.full.read()?.sum;
+        let low = self.films.low.read()?.sum;
+        let (lw, lh) = self.films.low_size;
+        let mean = |s: [f32; 4]| match s[3] > 0.0 {
+            true => [s[0] / s[3], s[1] / s[3], s[2] / s[3]],
+            false => [0.0; 3],
+        };
         let mut out = Vec::with_capacity((w * h * 4) as usize);
         for y in 0..h {
             for x in 0..w {
-                let s = p.sum[(y * w + x) as usize];
+                let s = full[(y * w + x) as usize];
                 let c = if s[3] > 0.0 {
-                    [s[0] / s[3], s[1] / s[3], s[2] / s[3]]
+                    mean(s)
                 } else {
                     let (lx, ly) = ((x * lw / w).min(lw - 1), (y * lh / h).min(lh - 1));
-                    p.low[(ly * lw + lx) as usize]
+                    mean(low[(ly * lw + lx) as usize])
                 };
                 for v in c {
                     out.push(srgb8(v));
@@ -298,17 +299,14 @@ impl App {
                 out.push(255);
             }
         }
-        out
+        Ok(out)
     }
 
-    /// Mean samples per pixel so far and the estimated RMSE of the full-resolution image.
+    /// Mean samples per pixel so far and the last estimated RMSE of the full image.
     fn status(&self) -> (f64, f64) {
-        let p = &self.progress;
-        let spp = p.sum.iter().map(|s| s[3] as f64).sum::<f64>() / p.sum.len() as f64;
-        (
-            spp,
-            crate::render::estimated_rmse(&p.sum, &p.sum_sq, &p.sum_odd, p.sequence),
-        )
+        let f = &self.films;
+        let h = self.options.height as f64;
+        (f.sample as f64 + f.row as f64 / h, f.estimate.0)
     }
 
     fn title(&self) -> String {
@@ -352,7 +350,35 @@ impl App {
     /// Re-flattens the scene after a settings change that alters its lights.
     fn rebuild(&mut self) -> anyhow::Result<()> {
         self.prepared = Prepared::new(with_settings(&self.loaded, &self.settings));
+        let (w, h) = (self.options.width, self.options.height);
+        self.films = Films::new(self.gpu, &self.prepared, &self.settings, w, h)?;
+        self.bind_films();
         self.restart()
+    }
+
+    /// Points the blit at the current films.
+    fn bind_films(&mut self) {
+        let Some(d) = &mut self.display else {
+            return;
+        };
+        let (w, h) = (self.options.width, self.options.height);
+        let (lw, lh) = self.films.low_size;
+        self.gpu
+            .queue
+            .write_buffer(&d.sizes, 0, bytemuck::cast_slice(&[w, h, lw, lh]));
+        d.bind_group = self
+            .gpu
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("preview films"),
+                layout: &d.pipeline.get_bind_group_layout(0),
+                entries: &[
+                    whole(0, self.films.full.sum_buffer()),
+                    whole(1, self.films.low.sum_buffer()),
+                    whole(2, &d.sizes),
+                    whole(3, &d.bounds),
+                ],
+            });
     }
 
     fn save_screenshot(&self, rgba: &[u8], from_surface: bool) -> anyhow::Result<()> {
@@ -374,7 +400,7 @@ impl App {
             if from_surface {
                 "read back from the presented surface"
             } else {
-                "the image uploaded for display"
+                "read back from the render's film"
             },
             toml_path.display()
         );
@@ -393,8 +419,7 @@ impl App {
         } else {
             self.refine()?;
         }
-        let rgba = self.image_rgba8();
-        let presented = self.present(&rgba)?;
+        let presented = self.present()?;
         self.frames += 1;
         if self.first_frame.is_none() {
             self.first_frame = Some(Instant::now());
@@ -409,7 +434,12 @@ impl App {
         let done = self.options.frames.is_some_and(|n| self.frames >= n);
         if self.screenshot_requested || done {
             self.screenshot_requested = false;
-            self.save_screenshot(presented.as_deref().unwrap_or(&rgba), presented.is_some())?;
+            let from_surface = presented.is_some();
+            let rgba = match presented {
+                Some(pixels) => pixels,
+                None => self.image_rgba8()?,
+            };
+            self.save_screenshot(&rgba, from_surface)?;
         }
         self.frame_seconds = self.last_frame.elapsed().as_secs_f64();
         self.last_frame = Instant::now();
@@ -419,27 +449,15 @@ impl App {
         Ok(())
     }
 
-    /// Uploads the image, draws it to the window and presents it. Returns the presented
-    /// pixels read back from the surface when the surface allows it.
-    fn present(&mut self, rgba: &[u8]) -> anyhow::Result<Option<Vec<u8>>> {
+    /// Draws the films to the window and presents them. Returns the presented pixels read
+    /// back from the surface when the surface allows it (and only then is anything read).
+    fn present(&mut self) -> anyhow::Result<Option<Vec<u8>>> {
         let Some(d) = &self.display else {
             return Ok(None);
         };
         let (w, h) = (self.options.width, self.options.height);
-        self.gpu.queue.write_texture(
-            d.texture.as_image_copy(),
-            rgba,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(4 * w),
-                rows_per_image: Some(h),
-            },
-            wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-        );
+        let wants_readback =
+            self.screenshot_requested || self.options.frames.is_some_and(|n| self.frames + 1 >= n);
         let frame = match d.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(f)
             | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
@@ -469,7 +487,7 @@ impl App {
             pass.set_bind_group(0, &d.bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
-        let readback = d.readable.then(|| {
+        let readback = (d.readable && wants_readback).then(|| {
             let padded = (4 * w).div_ceil(256) * 256;
             let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("presented image"),
@@ -498,7 +516,7 @@ impl App {
         self.gpu.queue.submit([encoder.finish()]);
         let presented = match readback {
             Some((buffer, padded)) => Some(read_surface(
-                &self.gpu,
+                self.gpu,
                 &buffer,
                 padded,
                 w,
@@ -644,20 +662,6 @@ impl App {
             config.usage |= wgpu::TextureUsages::COPY_SRC;
         }
         surface.configure(&self.gpu.device, &config);
-        let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("preview image"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
         let module = self
             .gpu
             .device
@@ -696,28 +700,45 @@ impl App {
                 multiview_mask: None,
                 cache: None,
             });
+        let bounds = self
+            .gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("sRGB code boundaries"),
+                contents: bytemuck::cast_slice(srgb_bounds()),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+        let sizes = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("film sizes"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        // A placeholder until bind_films points it at the films.
         let bind_group = self
             .gpu
             .device
             .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("preview image"),
+                label: Some("preview films"),
                 layout: &pipeline.get_bind_group_layout(0),
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(
-                        &texture.create_view(&Default::default()),
-                    ),
-                }],
+                entries: &[
+                    whole(0, self.films.full.sum_buffer()),
+                    whole(1, self.films.low.sum_buffer()),
+                    whole(2, &sizes),
+                    whole(3, &bounds),
+                ],
             });
         self.display = Some(Display {
             window,
             surface,
             config,
-            texture,
             pipeline,
             bind_group,
+            bounds,
+            sizes,
             readable,
         });
+        self.bind_films();
         self.restart()
     }
 
@@ -727,24 +748,102 @@ impl App {
     }
 }
 
-impl Progress {
-    fn new(w: u32, h: u32) -> Progress {
+impl<'g> Films<'g> {
+    /// Sessions for the full image and the quarter-resolution look, with the settings'
+    /// shaders; both films start empty.
+    fn new(
+        gpu: &'g Gpu,
+        prepared: &Prepared,
+        settings: &Settings,
+        w: u32,
+        h: u32,
+    ) -> anyhow::Result<Films<'g>> {
         let low_size = (w.div_ceil(4).max(1), h.div_ceil(4).max(1));
-        Progress {
-            sum: vec![[0.0; 4]; (w * h) as usize],
-            sum_sq: vec![[0.0; 4]; (w * h) as usize],
-            sum_odd: vec![[0.0; 4]; (w * h) as usize],
-            sequence: false,
-            low: vec![[0.0; 3]; (low_size.0 * low_size.1) as usize],
+        let full = Session::new(
+            gpu,
+            &prepared.scene,
+            &prepared.gpu,
+            &options_for(prepared, settings, w, h),
+            true,
+        )?;
+        let low = Session::new(
+            gpu,
+            &prepared.scene,
+            &prepared.gpu,
+            &options_for(prepared, settings, low_size.0, low_size.1),
+            false,
+        )?;
+        Ok(Films {
+            full,
+            low,
             low_size,
+            made_for: (settings.sampler, settings.max_depth),
             sample: 0,
             row: 0,
             band_rows: 16,
-        }
+            rays: RayCounts::default(),
+            uncounted_seconds: 0.0,
+            estimate: (f64::NAN, Instant::now()),
+        })
+    }
+
+    /// The full film's rays since they were last counted, and the render seconds they took.
+    fn count_rays(&mut self) -> anyhow::Result<(u64, f64)> {
+        let counts = self.full.ray_counts()?;
+        let rays = counts.total() - self.rays.total();
+        self.rays = counts;
+        Ok((rays, std::mem::take(&mut self.uncounted_seconds)))
+    }
+
+    /// Clears both films for the scene's current camera and renders the quarter-resolution
+    /// look (one sample); returns its rays and those of the full film not yet counted.
+    fn restart(
+        &mut self,
+        prepared: &Prepared,
+        settings: &Settings,
+        w: u32,
+        h: u32,
+    ) -> anyhow::Result<u64> {
+        let (lw, lh) = self.low_size;
+        let (uncounted, _) = self.count_rays()?;
+        let (scene, gpu_scene) = (&prepared.scene, &prepared.gpu);
+        self.full
+            .restart(scene, gpu_scene, &options_for(prepared, settings, w, h))?;
+        let low_options = RenderOptions {
+            spp: 1,
+            ..options_for(prepared, settings, lw, lh)
+        };
+        self.low.restart(scene, gpu_scene, &low_options)?;
+        self.low.add_samples([0, 0, lw, lh], 0, 1, &mut |_| {})?;
+        self.sample = 0;
+        self.row = 0;
+        self.rays = RayCounts::default();
+        self.estimate = (f64::NAN, Instant::now());
+        Ok(uncounted + self.low.ray_counts()?.total())
     }
 }
 
-impl ApplicationHandler for App {
+/// Render options for a film of the current image: the scene's own, with the preview's
+/// sampler and bounces. The total stays the scene's spp, so stratified samplers place
+/// sample k where a full render does.
+fn options_for(prepared: &Prepared, settings: &Settings, width: u32, height: u32) -> RenderOptions {
+    let mut o = RenderOptions::from_scene(&prepared.scene);
+    o.width = width;
+    o.height = height;
+    o.sampler = settings.sampler;
+    o.max_depth = settings.max_depth;
+    o
+}
+
+/// A whole-buffer binding.
+fn whole(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: buffer.as_entire_binding(),
+    }
+}
+
+impl ApplicationHandler for App<'_> {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.display.is_none()
             && let Err(e) = self.create_display(event_loop)
@@ -822,11 +921,16 @@ impl ApplicationHandler for App {
 /// the 255 code boundaries (linear values of codes k − ½): a pow per channel and pixel
 /// took half the preview's frame time at 640×360.
 fn srgb8(v: f32) -> u8 {
+    srgb_bounds().partition_point(|&b| b <= v) as u8
+}
+
+/// The linear values of the 8-bit sRGB codes k + ½, where code k + 1 begins: the one table
+/// both the host ([`srgb8`]) and the blit shader encode with.
+fn srgb_bounds() -> &'static [f32; 255] {
     static BOUNDS: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
-    let bounds = BOUNDS.get_or_init(|| {
+    BOUNDS.get_or_init(|| {
         std::array::from_fn(|k| crate::output::srgb_to_linear((k as f32 + 0.5) / 255.0))
-    });
-    bounds.partition_point(|&b| b <= v) as u8
+    })
 }
 
 /// The estimate needs two samples in a pixel; before that it is unknown.

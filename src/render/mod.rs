@@ -10,6 +10,6 @@ pub mod trace;
 pub mod tracer;
 
 pub use device::{Gpu, GpuOptions, list_adapters};
-pub use trace::trace;
 pub use session::Session;
+pub use trace::trace;
 pub use tracer::{Accumulation, RayCounts, RenderOptions, StopReason, estimated_rmse, render};
