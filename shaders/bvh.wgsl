@@ -17,8 +17,8 @@ struct BvhNode {
     count: u32,
 }
 
-@group(1) @binding(0) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(1) @binding(1) var<storage, read> prim_refs: array<u32>;
+@group(SCENE_GROUP) @binding(NODES_BINDING) var<storage, read> bvh_nodes: array<BvhNode>;
+@group(SCENE_GROUP) @binding(PRIM_REFS_BINDING) var<storage, read> prim_refs: array<u32>;
 
 // Entry distance of the ray into a node's box, or F32_MAX when it misses (t_min, t_max).
 // The far distance is widened by 1 + 2 gamma(3) so rounding never culls a box the ray

@@ -5,9 +5,9 @@
 
 // Per workgroup: (sum over its pixels of the mean over channels of the variance of the
 // pixel mean, pixels with an estimate).
-@group(0) @binding(12) var<storage, read_write> error_partials: array<vec2f>;
+@group(FRAME_GROUP) @binding(ERROR_PARTIALS_BINDING) var<storage, read_write> error_partials: array<vec2f>;
 //#if sampler_adaptive
-@group(0) @binding(11) var<storage, read_write> active_count: atomic<u32>;
+@group(FRAME_GROUP) @binding(ACTIVE_COUNT_BINDING) var<storage, read_write> active_count: atomic<u32>;
 //#endif
 
 var<workgroup> workgroup_error: array<vec2f, 64>;

@@ -19,7 +19,7 @@ struct Dispatch {
     _pad: u32,
 }
 
-@group(0) @binding(1) var<storage, read> dispatch: Dispatch;
+@group(FRAME_GROUP) @binding(DISPATCH_BINDING) var<storage, read> dispatch: Dispatch;
 
 // Where image pixel `pixel` (inside the render's region) keeps its sums.
 fn film_index(pixel: vec2u) -> u32 {
@@ -34,11 +34,11 @@ fn film_pixel(index: u32) -> vec2u {
 // Per pixel: (sum of r, g, b, samples kept), (sum of r^2, g^2, b^2, sample indices
 // taken, kept or dropped as NaN) and (sum of r, g, b, samples kept) of the samples of
 // replicate 1 (odd sample indices); replicate 0's sums are the difference.
-@group(0) @binding(2) var<storage, read_write> accum_sum: array<vec4f>;
-@group(0) @binding(3) var<storage, read_write> accum_sq: array<vec4f>;
-@group(0) @binding(5) var<storage, read_write> accum_odd: array<vec4f>;
+@group(FRAME_GROUP) @binding(ACCUM_SUM_BINDING) var<storage, read_write> accum_sum: array<vec4f>;
+@group(FRAME_GROUP) @binding(ACCUM_SQ_BINDING) var<storage, read_write> accum_sq: array<vec4f>;
+@group(FRAME_GROUP) @binding(ACCUM_ODD_BINDING) var<storage, read_write> accum_odd: array<vec4f>;
 //#if sampler_adaptive
 // The adaptive sampler's pixels that still need samples (film indices: film_index).
-@group(0) @binding(10) var<storage, read_write> active_pixels: array<u32>;
+@group(FRAME_GROUP) @binding(ACTIVE_PIXELS_BINDING) var<storage, read_write> active_pixels: array<u32>;
 //#endif
 

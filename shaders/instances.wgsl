@@ -8,7 +8,7 @@ struct Instance {
     root: u32,
 }
 
-@group(1) @binding(11) var<storage, read> instances: array<Instance>;
+@group(SCENE_GROUP) @binding(INSTANCES_BINDING) var<storage, read> instances: array<Instance>;
 
 // A triangle's surface, computed in its mesh's object space, moved to the instance's place.
 // 3D textures see the object-space point, so they move with the instance.

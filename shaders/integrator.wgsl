@@ -5,7 +5,7 @@
 
 // (low, high) u32 pairs: camera, shadow and secondary rays, NaN/Inf samples, pruned and
 // dropped branches; then the largest branch weight and leaf-weight sum as f32 bits.
-@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>, COUNTER_WORDS>;
+@group(FRAME_GROUP) @binding(COUNTERS_BINDING) var<storage, read_write> counters: array<atomic<u32>, COUNTER_WORDS>;
 
 const COUNT_CAMERA: u32 = 0u;
 const COUNT_SHADOW: u32 = 1u;

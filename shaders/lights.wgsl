@@ -20,7 +20,7 @@ struct Light {
     _pad: u32,
 }
 
-@group(1) @binding(6) var<storage, read> lights: array<Light>;
+@group(SCENE_GROUP) @binding(LIGHTS_BINDING) var<storage, read> lights: array<Light>;
 
 // Classic 1 / (constant + linear d + quadratic d^2) falloff.
 fn light_attenuation(light: Light, distance: f32) -> f32 {

@@ -3,7 +3,7 @@
 // SIGGRAPH 2002 (quintic fade, twelve edge gradients in 3D). The permutation table is
 // uploaded once; a texture's seed offsets the lattice.
 
-@group(1) @binding(8) var<storage, read> noise_permutation: array<u32, 512>;
+@group(SCENE_GROUP) @binding(NOISE_PERMUTATION_BINDING) var<storage, read> noise_permutation: array<u32, 512>;
 
 fn noise_p(i: i32) -> u32 {
     return noise_permutation[u32(i) & 255u];

@@ -5,7 +5,7 @@
 // tested at run time is the one in SceneInfo, so the full shader can serve any scene.
 
 //#if sampler_poisson
-@group(0) @binding(8) var<storage, read> poisson_points: array<vec2f>;
+@group(FRAME_GROUP) @binding(POISSON_POINTS_BINDING) var<storage, read> poisson_points: array<vec2f>;
 //#endif
 
 // One camera sample's source of numbers, handed out one 2D dimension pair at a time.

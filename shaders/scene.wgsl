@@ -39,4 +39,4 @@ struct SceneInfo {
     light_selection: u32,
 }
 
-@group(0) @binding(0) var<storage, read> scene_info: SceneInfo;
+@group(FRAME_GROUP) @binding(SCENE_INFO_BINDING) var<storage, read> scene_info: SceneInfo;

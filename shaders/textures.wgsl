@@ -24,7 +24,7 @@ struct Texture {
     _pad: vec2u,
 }
 
-@group(1) @binding(7) var<storage, read> textures: array<Texture>;
+@group(SCENE_GROUP) @binding(TEXTURES_BINDING) var<storage, read> textures: array<Texture>;
 
 // The texture's own (u, v): repeat, rotation and offset applied.
 fn texture_uv(t: Texture, uv: vec2f) -> vec2f {
@@ -39,7 +39,7 @@ fn texture_uv_linear(t: Texture) -> mat2x2f {
 
 //#if image_textures
 // Every image's mip chain, RGBA8 per u32, red in the low byte.
-@group(1) @binding(9) var<storage, read> texels: array<u32>;
+@group(SCENE_GROUP) @binding(TEXELS_BINDING) var<storage, read> texels: array<u32>;
 
 fn srgb_to_linear(c: vec3f) -> vec3f {
     return select(pow((c + 0.055) / 1.055, vec3f(2.4)), c / 12.92, c <= vec3f(0.04045));

@@ -24,9 +24,9 @@ struct TraceParams {
     _pad: u32,
 }
 
-@group(0) @binding(5) var<storage, read> trace_params: TraceParams;
-@group(0) @binding(6) var<storage, read> trace_rays_in: array<TraceRay>;
-@group(0) @binding(7) var<storage, read_write> trace_hits: array<TraceHit>;
+@group(FRAME_GROUP) @binding(TRACE_PARAMS_BINDING) var<storage, read> trace_params: TraceParams;
+@group(FRAME_GROUP) @binding(TRACE_RAYS_BINDING) var<storage, read> trace_rays_in: array<TraceRay>;
+@group(FRAME_GROUP) @binding(TRACE_HITS_BINDING) var<storage, read_write> trace_hits: array<TraceHit>;
 
 // Threads per workgroup: a pipeline constant so `prism bench trace --workgroups` can sweep
 // it without editing the shader; the host's 2D grid follows it (row_stride).

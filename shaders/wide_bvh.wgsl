@@ -28,8 +28,8 @@ struct WideNode {
     q_hi_z: vec2u,
 }
 
-@group(1) @binding(0) var<storage, read> wide_nodes: array<WideNode>;
-@group(1) @binding(1) var<storage, read> prim_refs: array<u32>;
+@group(SCENE_GROUP) @binding(NODES_BINDING) var<storage, read> wide_nodes: array<WideNode>;
+@group(SCENE_GROUP) @binding(PRIM_REFS_BINDING) var<storage, read> prim_refs: array<u32>;
 
 // Pending interior nodes and their entry distances.
 struct WideStack {

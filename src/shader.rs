@@ -184,6 +184,7 @@ fn header(features: Features, kernel: Kernel) -> String {
         code(ShapeKind::Plane),
         code(ShapeKind::Torus { minor_radius: 0.0 }),
     ) + &shared_codes()
+        + &crate::gpu::bindings::wgsl_constants()
 }
 
 /// Sampler, filter and light-flag codes, from their Rust tables.
@@ -252,7 +253,7 @@ pub fn assemble_probe(features: Features, body: &str) -> String {
     out.push_str("\n// ---- probe ----\n");
     out.push_str(body);
     out.push_str(
-        "\n@group(0) @binding(9) var<storage, read_write> probe_out: array<vec4f>;\n\
+        "\n@group(FRAME_GROUP) @binding(PROBE_OUT_BINDING) var<storage, read_write> probe_out: array<vec4f>;\n\
          @compute @workgroup_size(64, 1, 1)\n\
          fn probe_main(@builtin(global_invocation_id) gid: vec3u) {\n\
          \x20   _ = scene_info.width;\n\
@@ -313,15 +314,20 @@ fn preprocess(src: &str, file: &str, features: Features) -> String {
 /// Parses and validates WGSL with naga, so a broken assembly is reported with its source
 /// position instead of as a driver failure.
 pub fn validate(wgsl: &str) -> Result<naga::Module> {
+    Ok(validate_with_info(wgsl)?.0)
+}
+
+/// [`validate`], with naga's analysis of the module (which globals each entry point uses).
+pub fn validate_with_info(wgsl: &str) -> Result<(naga::Module, naga::valid::ModuleInfo)> {
     let module =
         naga::front::wgsl::parse_str(wgsl).map_err(|e| Error::Shader(e.emit_to_string(wgsl)))?;
-    naga::valid::Validator::new(
+    let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::default(),
     )
     .validate(&module)
     .map_err(|e| Error::Shader(e.emit_to_string(wgsl)))?;
-    Ok(module)
+    Ok((module, info))
 }
 
 #[cfg(test)]

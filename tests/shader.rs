@@ -66,3 +66,60 @@ fn minimal_scene_shader_leaves_out_unused_code() {
     }
     assert!(wgsl.contains("intersect_unit_sphere"));
 }
+
+/// The bindings each kernel's entry point uses, as naga finds them in the assembled WGSL,
+/// are exactly those the bindings table (src/gpu/bindings.rs) lists for that kernel and
+/// feature set, group by group, with the table's numbers: the host's bind groups are made
+/// from the table, so they match the shader wherever this holds.
+#[test]
+fn shaders_use_exactly_the_bindings_of_the_table() {
+    use prism::gpu::bindings::{self, FRAME_GROUP, SCENE_GROUP};
+    use std::collections::BTreeSet;
+    let mut feature_sets = covering_set();
+    // Every scene's own features, with each pixel sampler.
+    for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let scene = prism::scene::load(&path).unwrap();
+            let features = prism::gpu::flatten::scene_features(&scene);
+            for sampler in [
+                prism::scene::SamplerKind::Sobol,
+                prism::scene::SamplerKind::Poisson,
+                prism::scene::SamplerKind::Adaptive,
+            ] {
+                let sampling = prism::gpu::flatten::sampling_features(sampler, scene.render.filter);
+                feature_sets.push(features.union(sampling));
+            }
+        }
+    }
+    for features in feature_sets {
+        for kernel in [Kernel::Render, Kernel::Trace, Kernel::Estimate] {
+            let wgsl = assemble(features, kernel);
+            let (module, info) = prism::shader::validate_with_info(&wgsl)
+                .unwrap_or_else(|e| panic!("{kernel:?} {:?}: {e}", features.names()));
+            let entry = module
+                .entry_points
+                .iter()
+                .position(|e| e.name == kernel.entry_point())
+                .expect("the kernel's entry point");
+            let uses = info.get_entry_point(entry);
+            let in_shader: BTreeSet<(u32, u32)> = module
+                .global_variables
+                .iter()
+                .filter(|(handle, _)| !uses[*handle].is_empty())
+                .filter_map(|(_, g)| g.binding.as_ref().map(|b| (b.group, b.binding)))
+                .collect();
+            let in_table: BTreeSet<(u32, u32)> = [FRAME_GROUP, SCENE_GROUP]
+                .into_iter()
+                .flat_map(|group| bindings::used(group, kernel, features))
+                .map(|b| (b.group, b.index))
+                .collect();
+            assert_eq!(
+                in_shader,
+                in_table,
+                "{kernel:?} with {:?}: (group, binding) used by the shader vs listed in the table",
+                features.names()
+            );
+        }
+    }
+}

@@ -24,7 +24,7 @@ struct Material {
     anisotropy: vec2f,
 }
 
-@group(1) @binding(5) var<storage, read> materials: array<Material>;
+@group(SCENE_GROUP) @binding(MATERIALS_BINDING) var<storage, read> materials: array<Material>;
 
 // kd (N.L) + ks (R.V)^n for unit vectors towards the light (l) and the viewer (v), with
 // N.L > 0 already checked by the caller; an anisotropic material swaps the Phong lobe for

@@ -18,7 +18,7 @@ struct Shape {
     frame_exponent: i32,
 }
 
-@group(1) @binding(4) var<storage, read> shapes: array<Shape>;
+@group(SCENE_GROUP) @binding(SHAPES_BINDING) var<storage, read> shapes: array<Shape>;
 
 // Tests shape `index`; on a hit nearer than (*hit).t records it and returns true.
 fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) -> bool {

@@ -11,7 +11,7 @@ struct Triangle {
     uvs: u32,
 }
 
-@group(1) @binding(2) var<storage, read> triangles: array<Triangle>;
+@group(SCENE_GROUP) @binding(TRIANGLES_BINDING) var<storage, read> triangles: array<Triangle>;
 
 //#if vertex_normals
 // Octahedron-encoded unit normals, two snorm16 each (layout.rs `encode_octahedral`).
@@ -30,7 +30,7 @@ fn decode_octahedral(code: u32) -> vec3f {
     return normalize(n);
 }
 
-@group(1) @binding(3) var<storage, read> triangle_normals: array<TriangleNormals>;
+@group(SCENE_GROUP) @binding(TRIANGLE_NORMALS_BINDING) var<storage, read> triangle_normals: array<TriangleNormals>;
 //#endif
 
 //#if mesh_uvs
@@ -40,7 +40,7 @@ struct TriangleUvs {
     uv2: vec2f,
 }
 
-@group(1) @binding(10) var<storage, read> triangle_uvs: array<TriangleUvs>;
+@group(SCENE_GROUP) @binding(TRIANGLE_UVS_BINDING) var<storage, read> triangle_uvs: array<TriangleUvs>;
 //#endif
 
 // Per-ray constants of the watertight test.

@@ -2,12 +2,15 @@
 
 use super::device::Gpu;
 use crate::error::{Error, Result};
+use crate::gpu::bindings::{self, Binding};
 use crate::gpu::{Feature, Features, GpuScene};
 use crate::shader::Kernel;
 use wgpu::util::DeviceExt;
 
 /// The scene's storage buffers; `None` where the scene lacks the feature.
 pub struct SceneBuffers {
+    /// The features of the shader they were uploaded for.
+    features: Features,
     nodes: wgpu::Buffer,
     prim_refs: wgpu::Buffer,
     triangles: Option<wgpu::Buffer>,
@@ -84,9 +87,9 @@ impl SceneBuffers {
     /// Uploads the buffers a shader built for `shader` features binds (a superset of the
     /// scene's own features for the full shader).
     pub fn upload(gpu: &Gpu, scene: &GpuScene, shader: Features) -> Result<SceneBuffers> {
-        let has_shapes = shader.has_shapes();
         gpu.scoped("uploading the scene", || -> Result<SceneBuffers> {
             Ok(SceneBuffers {
+                features: shader,
                 // Binding 0 holds whichever tree the scene has (the shader matches it).
                 nodes: if scene.features.contains(Feature::WideBvh) {
                     required(optional(gpu, "wide bvh nodes", &scene.wide_nodes, true)?)
@@ -98,47 +101,52 @@ impl SceneBuffers {
                     gpu,
                     "triangles",
                     &scene.triangles,
-                    shader.contains(Feature::Triangles),
+                    (bindings::TRIANGLES.used)(shader),
                 )?,
                 triangle_normals: optional(
                     gpu,
                     "triangle normals",
                     &scene.triangle_normals,
-                    shader.contains(Feature::VertexNormals),
+                    (bindings::TRIANGLE_NORMALS.used)(shader),
                 )?,
-                shapes: optional(gpu, "shapes", &scene.shapes, has_shapes)?,
+                shapes: optional(
+                    gpu,
+                    "shapes",
+                    &scene.shapes,
+                    (bindings::SHAPES.used)(shader),
+                )?,
                 instances: optional(
                     gpu,
                     "mesh instances",
                     &scene.instances,
-                    shader.contains(Feature::Instances),
+                    (bindings::INSTANCES.used)(shader),
                 )?,
                 triangle_uvs: optional(
                     gpu,
                     "triangle uvs",
                     &scene.triangle_uvs,
-                    shader.contains(Feature::MeshUvs),
+                    (bindings::TRIANGLE_UVS.used)(shader),
                 )?,
                 texels: optional(
                     gpu,
                     "image texels",
                     &scene.texels,
-                    shader.contains(Feature::ImageTextures),
+                    (bindings::TEXELS.used)(shader),
                 )?,
                 materials: required(optional(gpu, "materials", &scene.materials, true)?),
                 lights: optional(
                     gpu,
                     "lights",
                     &scene.lights,
-                    shader.contains(Feature::PointLights),
+                    (bindings::LIGHTS.used)(shader),
                 )?,
                 textures: optional(
                     gpu,
                     "textures",
                     &scene.textures,
-                    shader.contains(Feature::Textures),
+                    (bindings::TEXTURES.used)(shader),
                 )?,
-                noise_permutation: if shader.contains(Feature::Noise) {
+                noise_permutation: if (bindings::NOISE_PERMUTATION.used)(shader) {
                     // The full shader binds it even for a scene without noise.
                     let table = if scene.noise_permutation.is_empty() {
                         crate::noise::permutation()
@@ -158,47 +166,69 @@ impl SceneBuffers {
         })?
     }
 
-    /// Group 1 for `kernel`: the scene buffers that kernel's shader declares.
+    /// The scene group for `kernel`: the buffers the bindings table says its shader uses.
     pub fn bind_group(
         &self,
         gpu: &Gpu,
         pipeline: &wgpu::ComputePipeline,
         kernel: Kernel,
-    ) -> wgpu::BindGroup {
-        let mut entries = vec![entry(0, &self.nodes), entry(1, &self.prim_refs)];
-        let optional = [
-            (2, self.triangles.as_ref()),
-            (3, self.triangle_normals.as_ref()),
-            (4, self.shapes.as_ref()),
-            (10, self.triangle_uvs.as_ref()),
-            (11, self.instances.as_ref()),
-        ];
-        entries.extend(
-            optional
+    ) -> Result<wgpu::BindGroup> {
+        use bindings::*;
+        bind_group(
+            gpu,
+            pipeline,
+            "scene",
+            (SCENE_GROUP, kernel, self.features),
+            &[
+                (&NODES, Some(&self.nodes)),
+                (&PRIM_REFS, Some(&self.prim_refs)),
+                (&TRIANGLES, self.triangles.as_ref()),
+                (&TRIANGLE_NORMALS, self.triangle_normals.as_ref()),
+                (&SHAPES, self.shapes.as_ref()),
+                (&MATERIALS, Some(&self.materials)),
+                (&LIGHTS, self.lights.as_ref()),
+                (&TEXTURES, self.textures.as_ref()),
+                (&NOISE_PERMUTATION, self.noise_permutation.as_ref()),
+                (&TEXELS, self.texels.as_ref()),
+                (&TRIANGLE_UVS, self.triangle_uvs.as_ref()),
+                (&INSTANCES, self.instances.as_ref()),
+            ],
+        )
+    }
+}
+
+/// The bind group `(group, kernel, features)` of `pipeline`: every binding the table says
+/// that kernel's shader uses, each from `buffers`. A used binding without a buffer is a
+/// bug in the caller, reported as such.
+pub fn bind_group(
+    gpu: &Gpu,
+    pipeline: &wgpu::ComputePipeline,
+    label: &str,
+    (group, kernel, features): (u32, Kernel, Features),
+    buffers: &[(&Binding, Option<&wgpu::Buffer>)],
+) -> Result<wgpu::BindGroup> {
+    let entries = bindings::used(group, kernel, features)
+        .map(|b| {
+            buffers
                 .iter()
-                .filter_map(|(b, buf)| buf.map(|buf| entry(*b, buf))),
-        );
-        if kernel == Kernel::Render {
-            entries.push(entry(5, &self.materials));
-            if let Some(l) = &self.lights {
-                entries.push(entry(6, l));
-            }
-            if let Some(t) = &self.textures {
-                entries.push(entry(7, t));
-            }
-            if let Some(n) = &self.noise_permutation {
-                entries.push(entry(8, n));
-            }
-            if let Some(t) = &self.texels {
-                entries.push(entry(9, t));
-            }
-        }
+                .find(|(known, _)| known.name == b.name)
+                .and_then(|(_, buffer)| *buffer)
+                .map(|buffer| entry(b.index, buffer))
+                .ok_or_else(|| {
+                    Error::Gpu(format!(
+                        "{label}: no buffer for binding {} ({kernel:?} kernel)",
+                        b.name
+                    ))
+                })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    gpu.scoped(label, || {
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("scene"),
-            layout: &pipeline.get_bind_group_layout(1),
+            label: Some(label),
+            layout: &pipeline.get_bind_group_layout(group),
             entries: &entries,
         })
-    }
+    })
 }
 
 fn required(b: Option<wgpu::Buffer>) -> wgpu::Buffer {

@@ -60,9 +60,13 @@ pub fn probe(
         } else {
             None
         };
-        let mut entries = vec![entry(0, &info_buf), entry(9, &out)];
+        use crate::gpu::bindings::{POISSON_POINTS, PROBE_OUT, SCENE_INFO};
+        let mut entries = vec![
+            entry(SCENE_INFO.index, &info_buf),
+            entry(PROBE_OUT.index, &out),
+        ];
         if let Some(p) = &poisson_buf {
-            entries.push(entry(8, p));
+            entries.push(entry(POISSON_POINTS.index, p));
         }
         let bind = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("probe"),

@@ -3,15 +3,16 @@
 //! GPU; the film stays there and is read back only when asked. `render()`, the preview
 //! and everything built on them drive a session.
 
-use super::buffers::{SceneBuffers, entry, read_back, storage};
+use super::buffers::{SceneBuffers, bind_group, read_back, storage};
 use super::checkpoint::Checkpoint;
 use super::device::Gpu;
 use super::tracer::{POISSON_TABLE_MAX, RayCounts, RenderOptions, SAMPLES_PER_DISPATCH};
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
+use crate::gpu::bindings::FRAME_GROUP;
 use crate::gpu::flatten::scene_info;
 use crate::gpu::layout::{COUNTER_WORDS, GpuDispatch};
-use crate::gpu::{Feature, Features};
+use crate::gpu::Features;
 use crate::scene::{SamplerKind, Scene};
 use crate::shader::Kernel;
 use bytemuck::Zeroable;
@@ -100,9 +101,7 @@ impl<'g> Session<'g> {
                 estimator.as_deref(),
             )
         })??;
-        let scene_bind = gpu.scoped("binding the scene", || {
-            scene_buffers.bind_group(gpu, &pipeline, Kernel::Render)
-        })?;
+        let scene_bind = scene_buffers.bind_group(gpu, &pipeline, Kernel::Render)?;
         Ok(Session {
             gpu,
             pipeline,
@@ -387,7 +386,7 @@ impl Film {
             wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         )?;
         // Poisson-disk table: only a shader with that sampler declares the binding.
-        let poisson = if shader_features.contains(Feature::SamplerPoisson) {
+        let poisson = if (crate::gpu::bindings::POISSON_POINTS.used)(shader_features) {
             let (table, _) = crate::sampling::poisson_disk(
                 options.spp.min(POISSON_TABLE_MAX),
                 options.seed as u64,
@@ -403,7 +402,8 @@ impl Film {
         };
         // The adaptive sampler's list of pixels that go on, and its length (bound wherever
         // the shader declares them, as the full shader does for any sampler).
-        let (active, active_count) = if shader_features.contains(Feature::SamplerAdaptive) {
+        let (active, active_count) = if (crate::gpu::bindings::ACTIVE_PIXELS.used)(shader_features)
+        {
             let list = vec![0u32; if adaptive { pixels } else { 1 }];
             (
                 Some(storage(
@@ -429,43 +429,39 @@ impl Film {
             &vec![[0f32; 2]; groups + 1],
             wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         )?;
-        let mut entries = vec![
-            entry(0, &info_buf),
-            entry(1, &dispatch_buf),
-            entry(2, &sum),
-            entry(3, &sq),
-            entry(4, &counters),
-            entry(5, &odd),
-        ];
-        if let Some(p) = &poisson {
-            entries.push(entry(8, p));
-        }
-        if let Some(a) = &active {
-            entries.push(entry(10, a));
-        }
-        let bind0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
-        let estimate_bind = estimator.map(|e| {
-            let mut entries = vec![
-                entry(0, &info_buf),
-                entry(1, &dispatch_buf),
-                entry(2, &sum),
-                entry(3, &sq),
-                entry(5, &odd),
-                entry(12, &partials),
-            ];
-            if let (Some(a), Some(c)) = (&active, &active_count) {
-                entries.extend([entry(10, a), entry(11, c)]);
-            }
-            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("estimate"),
-                layout: &e.get_bind_group_layout(0),
-                entries: &entries,
+        let frame_buffers = {
+            use crate::gpu::bindings::*;
+            [
+                (&SCENE_INFO, Some(&info_buf)),
+                (&DISPATCH, Some(&dispatch_buf)),
+                (&ACCUM_SUM, Some(&sum)),
+                (&ACCUM_SQ, Some(&sq)),
+                (&COUNTERS, Some(&counters)),
+                (&ACCUM_ODD, Some(&odd)),
+                (&POISSON_POINTS, poisson.as_ref()),
+                (&ACTIVE_PIXELS, active.as_ref()),
+                (&ACTIVE_COUNT, active_count.as_ref()),
+                (&ERROR_PARTIALS, Some(&partials)),
+            ]
+        };
+        let bind0 = bind_group(
+            gpu,
+            pipeline,
+            "frame",
+            (FRAME_GROUP, Kernel::Render, shader_features),
+            &frame_buffers,
+        )?;
+        let estimate_bind = estimator
+            .map(|e| {
+                bind_group(
+                    gpu,
+                    e,
+                    "estimate",
+                    (FRAME_GROUP, Kernel::Estimate, shader_features),
+                    &frame_buffers,
+                )
             })
-        });
+            .transpose()?;
         Ok(Film {
             info: info_buf,
             dispatch: dispatch_buf,

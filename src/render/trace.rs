@@ -1,6 +1,6 @@
 //! The `trace` API: casts caller-given rays through the renderer's own WGSL traversal.
 
-use super::buffers::{SceneBuffers, entry, read_back, storage};
+use super::buffers::{SceneBuffers, bind_group, read_back, storage};
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
@@ -27,6 +27,8 @@ pub struct Tracer<'a> {
     bind1: wgpu::BindGroup,
     info: GpuSceneInfo,
     workgroup_size: u32,
+    /// The features the trace shader was built for.
+    features: crate::gpu::Features,
     /// Kept alive for `bind1`.
     _buffers: SceneBuffers,
 }
@@ -69,15 +71,14 @@ impl<'a> Tracer<'a> {
         workgroup_size: u32,
     ) -> Result<Tracer<'a>> {
         let buffers = SceneBuffers::upload(gpu, gpu_scene, gpu_scene.features)?;
-        let bind1 = gpu.scoped("binding the scene", || {
-            buffers.bind_group(gpu, &pipeline, Kernel::Trace)
-        })?;
+        let bind1 = buffers.bind_group(gpu, &pipeline, Kernel::Trace)?;
         Ok(Tracer {
             gpu,
             pipeline,
             bind1,
             info: scene_info(scene, gpu_scene, &FrameSettings::single_pixel()),
             workgroup_size,
+            features: gpu_scene.features,
             _buffers: buffers,
         })
     }
@@ -117,16 +118,21 @@ impl<'a> Tracer<'a> {
                     &vec![GpuHit::default_miss(); chunk.len()],
                     wgpu::BufferUsages::COPY_SRC,
                 )?;
-                let bind0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("trace"),
-                    layout: &self.pipeline.get_bind_group_layout(0),
-                    entries: &[
-                        entry(0, &info_buf),
-                        entry(5, &params_buf),
-                        entry(6, &ray_buf),
-                        entry(7, &hit_buf),
-                    ],
-                });
+                let bind0 = {
+                    use crate::gpu::bindings::*;
+                    bind_group(
+                        gpu,
+                        &self.pipeline,
+                        "trace",
+                        (FRAME_GROUP, Kernel::Trace, self.features),
+                        &[
+                            (&SCENE_INFO, Some(&info_buf)),
+                            (&TRACE_PARAMS, Some(&params_buf)),
+                            (&TRACE_RAYS, Some(&ray_buf)),
+                            (&TRACE_HITS, Some(&hit_buf)),
+                        ],
+                    )?
+                };
                 let mut encoder = gpu.device.create_command_encoder(&Default::default());
                 {
                     let mut pass = encoder.begin_compute_pass(&Default::default());

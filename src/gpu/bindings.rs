@@ -1,0 +1,162 @@
+//! Every buffer binding the shaders use, written once. The shader header gives each its
+//! number as a WGSL constant (`@group(SCENE_GROUP) @binding(TRIANGLES_BINDING)` in
+//! shaders/shapes/triangle.wgsl), and the host makes its bind groups from the same entries,
+//! so a kernel's shader and its bind groups cannot disagree on a number or on which
+//! bindings a feature brings (tests/shader.rs holds the table to what naga finds used).
+
+use super::{Feature, Features};
+use crate::shader::Kernel;
+
+/// Group 0: the render's constants, its film and its per-kernel buffers.
+pub const FRAME_GROUP: u32 = 0;
+/// Group 1: the scene.
+pub const SCENE_GROUP: u32 = 1;
+
+/// One binding: its WGSL constant is `{name}_BINDING`.
+#[derive(Debug)]
+pub struct Binding {
+    pub name: &'static str,
+    pub group: u32,
+    pub index: u32,
+    /// The kernels whose entry points use it (given `used`).
+    pub kernels: &'static [Kernel],
+    /// Whether a shader built for these features uses it.
+    pub used: fn(Features) -> bool,
+}
+
+const ALL_KERNELS: &[Kernel] = &[Kernel::Render, Kernel::Trace, Kernel::Estimate];
+const FILM_KERNELS: &[Kernel] = &[Kernel::Render, Kernel::Estimate];
+const TRACING_KERNELS: &[Kernel] = &[Kernel::Render, Kernel::Trace];
+const RENDER: &[Kernel] = &[Kernel::Render];
+
+fn always(_: Features) -> bool {
+    true
+}
+
+const fn frame(
+    name: &'static str,
+    index: u32,
+    kernels: &'static [Kernel],
+    used: fn(Features) -> bool,
+) -> Binding {
+    Binding {
+        name,
+        group: FRAME_GROUP,
+        index,
+        kernels,
+        used,
+    }
+}
+
+const fn scene(
+    name: &'static str,
+    index: u32,
+    kernels: &'static [Kernel],
+    used: fn(Features) -> bool,
+) -> Binding {
+    Binding {
+        name,
+        group: SCENE_GROUP,
+        index,
+        kernels,
+        used,
+    }
+}
+
+pub const SCENE_INFO: Binding = frame("SCENE_INFO", 0, ALL_KERNELS, always);
+pub const DISPATCH: Binding = frame("DISPATCH", 1, FILM_KERNELS, always);
+pub const ACCUM_SUM: Binding = frame("ACCUM_SUM", 2, FILM_KERNELS, always);
+pub const ACCUM_SQ: Binding = frame("ACCUM_SQ", 3, FILM_KERNELS, always);
+pub const COUNTERS: Binding = frame("COUNTERS", 4, RENDER, always);
+pub const ACCUM_ODD: Binding = frame("ACCUM_ODD", 5, FILM_KERNELS, always);
+pub const TRACE_PARAMS: Binding = frame("TRACE_PARAMS", 5, &[Kernel::Trace], always);
+pub const TRACE_RAYS: Binding = frame("TRACE_RAYS", 6, &[Kernel::Trace], always);
+pub const TRACE_HITS: Binding = frame("TRACE_HITS", 7, &[Kernel::Trace], always);
+pub const POISSON_POINTS: Binding = frame("POISSON_POINTS", 8, RENDER, |f| {
+    f.contains(Feature::SamplerPoisson)
+});
+/// The probe modules' output (tests; see `shader::assemble_probe`).
+pub const PROBE_OUT: Binding = frame("PROBE_OUT", 9, &[], always);
+pub const ACTIVE_PIXELS: Binding = frame("ACTIVE_PIXELS", 10, FILM_KERNELS, |f| {
+    f.contains(Feature::SamplerAdaptive)
+});
+pub const ACTIVE_COUNT: Binding = frame("ACTIVE_COUNT", 11, &[Kernel::Estimate], |f| {
+    f.contains(Feature::SamplerAdaptive)
+});
+pub const ERROR_PARTIALS: Binding = frame("ERROR_PARTIALS", 12, &[Kernel::Estimate], always);
+
+/// The BVH nodes of whichever tree the scene has (binary or wide).
+pub const NODES: Binding = scene("NODES", 0, TRACING_KERNELS, always);
+pub const PRIM_REFS: Binding = scene("PRIM_REFS", 1, TRACING_KERNELS, always);
+pub const TRIANGLES: Binding = scene("TRIANGLES", 2, TRACING_KERNELS, |f| {
+    f.contains(Feature::Triangles)
+});
+pub const TRIANGLE_NORMALS: Binding = scene("TRIANGLE_NORMALS", 3, TRACING_KERNELS, |f| {
+    f.contains(Feature::VertexNormals)
+});
+pub const SHAPES: Binding = scene("SHAPES", 4, TRACING_KERNELS, Features::has_shapes);
+pub const MATERIALS: Binding = scene("MATERIALS", 5, RENDER, always);
+pub const LIGHTS: Binding = scene("LIGHTS", 6, RENDER, |f| f.contains(Feature::PointLights));
+pub const TEXTURES: Binding = scene("TEXTURES", 7, RENDER, |f| f.contains(Feature::Textures));
+pub const NOISE_PERMUTATION: Binding = scene("NOISE_PERMUTATION", 8, RENDER, |f| {
+    f.contains(Feature::Noise)
+});
+pub const TEXELS: Binding = scene("TEXELS", 9, RENDER, |f| f.contains(Feature::ImageTextures));
+pub const TRIANGLE_UVS: Binding = scene("TRIANGLE_UVS", 10, TRACING_KERNELS, |f| {
+    f.contains(Feature::MeshUvs) && f.contains(Feature::Triangles)
+});
+pub const INSTANCES: Binding = scene("INSTANCES", 11, TRACING_KERNELS, |f| {
+    f.contains(Feature::Instances)
+});
+
+/// The table.
+pub const ALL: &[&Binding] = &[
+    &SCENE_INFO,
+    &DISPATCH,
+    &ACCUM_SUM,
+    &ACCUM_SQ,
+    &COUNTERS,
+    &ACCUM_ODD,
+    &TRACE_PARAMS,
+    &TRACE_RAYS,
+    &TRACE_HITS,
+    &POISSON_POINTS,
+    &PROBE_OUT,
+    &ACTIVE_PIXELS,
+    &ACTIVE_COUNT,
+    &ERROR_PARTIALS,
+    &NODES,
+    &PRIM_REFS,
+    &TRIANGLES,
+    &TRIANGLE_NORMALS,
+    &SHAPES,
+    &MATERIALS,
+    &LIGHTS,
+    &TEXTURES,
+    &NOISE_PERMUTATION,
+    &TEXELS,
+    &TRIANGLE_UVS,
+    &INSTANCES,
+];
+
+/// The bindings of `group` that `kernel`'s shader for `features` uses.
+pub fn used(
+    group: u32,
+    kernel: Kernel,
+    features: Features,
+) -> impl Iterator<Item = &'static Binding> {
+    ALL.iter()
+        .copied()
+        .filter(move |b| b.group == group && b.kernels.contains(&kernel) && (b.used)(features))
+}
+
+/// The header lines: the two group numbers and every binding's.
+pub fn wgsl_constants() -> String {
+    let mut out = format!(
+        "const FRAME_GROUP: u32 = {FRAME_GROUP}u;\nconst SCENE_GROUP: u32 = {SCENE_GROUP}u;\n"
+    );
+    for b in ALL {
+        out.push_str(&format!("const {}_BINDING: u32 = {}u;\n", b.name, b.index));
+    }
+    out
+}
