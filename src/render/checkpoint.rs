@@ -4,7 +4,7 @@
 //! Because every sample is a pure function of (pixel, sample index, seed) and samples are
 //! added in index order, a resumed render is bit-identical to one that never stopped.
 
-use super::tracer::RayCounts;
+use super::counts::RayCounts;
 use crate::error::{Error, Result};
 use std::path::Path;
 

@@ -4,7 +4,8 @@
 //! summation order (each shard's samples are summed first, then the shards are added).
 
 use super::checkpoint::Checkpoint;
-use super::tracer::{Accumulation, RayCounts, StopReason, estimated_rmse};
+use super::counts::RayCounts;
+use super::tracer::{Accumulation, StopReason, estimated_rmse};
 use crate::error::{Error, Result};
 use std::path::PathBuf;
 

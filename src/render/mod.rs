@@ -2,6 +2,7 @@
 
 mod buffers;
 pub mod checkpoint;
+mod counts;
 pub mod device;
 pub mod merge;
 pub mod probe;
@@ -9,7 +10,8 @@ pub mod session;
 pub mod trace;
 pub mod tracer;
 
+pub use counts::RayCounts;
 pub use device::{Gpu, GpuOptions, list_adapters};
 pub use session::Session;
 pub use trace::trace;
-pub use tracer::{Accumulation, RayCounts, RenderOptions, StopReason, estimated_rmse, render};
+pub use tracer::{Accumulation, RenderOptions, StopReason, estimated_rmse, render};

@@ -5,8 +5,9 @@
 
 use super::buffers::{SceneBuffers, entry, read_back, storage};
 use super::checkpoint::Checkpoint;
+use super::counts::RayCounts;
 use super::device::Gpu;
-use super::tracer::{POISSON_TABLE_MAX, RayCounts, RenderOptions, SAMPLES_PER_DISPATCH};
+use super::tracer::{POISSON_TABLE_MAX, RenderOptions, SAMPLES_PER_DISPATCH};
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::scene_info;
