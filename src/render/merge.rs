@@ -5,7 +5,7 @@
 
 use super::checkpoint::Checkpoint;
 use super::counts::RayCounts;
-use super::tracer::{Accumulation, StopReason, estimated_rmse};
+use super::progressive::{Accumulation, StopReason, estimated_rmse};
 use crate::error::{Error, Result};
 use std::path::PathBuf;
 

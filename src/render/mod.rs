@@ -6,12 +6,12 @@ mod counts;
 pub mod device;
 pub mod merge;
 pub mod probe;
+pub mod progressive;
 pub mod session;
 pub mod trace;
-pub mod tracer;
 
 pub use counts::RayCounts;
 pub use device::{Gpu, GpuOptions, list_adapters};
+pub use progressive::{Accumulation, RenderOptions, StopReason, estimated_rmse, render};
 pub use session::Session;
 pub use trace::trace;
-pub use tracer::{Accumulation, RenderOptions, StopReason, estimated_rmse, render};

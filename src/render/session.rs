@@ -7,7 +7,7 @@ use super::buffers::{SceneBuffers, entry, read_back, storage};
 use super::checkpoint::Checkpoint;
 use super::counts::RayCounts;
 use super::device::Gpu;
-use super::tracer::{POISSON_TABLE_MAX, RenderOptions, SAMPLES_PER_DISPATCH};
+use super::progressive::{POISSON_TABLE_MAX, RenderOptions, SAMPLES_PER_DISPATCH};
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::scene_info;
