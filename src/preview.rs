@@ -603,7 +603,7 @@ impl<'g> App<'g> {
             KeyCode::BracketRight | KeyCode::BracketLeft => {
                 let d = &mut self.settings.max_depth;
                 *d = if code == KeyCode::BracketRight {
-                    (*d + 1).min(crate::scene::MAX_DEPTH)
+                    (*d + 1).min(crate::scene::MAX_BOUNCES)
                 } else {
                     d.saturating_sub(1)
                 };

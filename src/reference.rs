@@ -19,7 +19,7 @@ pub struct RefHit {
 
 struct RefShape {
     kind: ShapeKind,
-    object_from_world: DAffine3,
+    object_from_render: DAffine3,
 }
 
 /// The scene's primitives in f64.
@@ -41,7 +41,7 @@ impl Oracle {
             .iter()
             .map(|s| RefShape {
                 kind: s.kind,
-                object_from_world: s.world_from_object.inverse(),
+                object_from_render: s.render_from_object.inverse(),
             })
             .collect();
         let mut triangles: Vec<[DVec3; 3]> = scene
@@ -68,7 +68,7 @@ impl Oracle {
             gpu_triangle_ids.extend(first..first + m.triangles.len() as u32);
             triangles.extend(m.triangles.iter().map(|t| {
                 t.map(|i| {
-                    inst.world_from_object
+                    inst.render_from_object
                         .transform_point3(m.positions[i as usize].as_dvec3())
                 })
             }));
@@ -121,8 +121,8 @@ impl Oracle {
         let p = prim as usize;
         if p < self.shapes.len() {
             let s = &self.shapes[p];
-            let ol = s.object_from_world.transform_point3(o);
-            let dl = s.object_from_world.transform_vector3(d);
+            let ol = s.object_from_render.transform_point3(o);
+            let dl = s.object_from_render.transform_vector3(d);
             let (t, n) = match s.kind {
                 ShapeKind::Sphere => sphere(ol, dl, t_min, t_max)?,
                 ShapeKind::Box => unit_box(ol, dl, t_min, t_max)?,
@@ -131,7 +131,7 @@ impl Oracle {
                     torus(ol, dl, minor_radius as f64, t_min, t_max)?
                 }
             };
-            let normal = (s.object_from_world.matrix3.transpose() * n).normalize();
+            let normal = (s.object_from_render.matrix3.transpose() * n).normalize();
             Some(RefHit { t, prim, normal })
         } else {
             let [a, b, c] = self.triangles[p - self.shapes.len()];

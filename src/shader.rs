@@ -177,7 +177,7 @@ fn header(features: Features, kernel: Kernel) -> String {
          const SHAPE_PLANE: u32 = {}u;\n\
          const SHAPE_TORUS: u32 = {}u;\n",
         features.names().join(", "),
-        bvh::MAX_DEPTH,
+        bvh::MAX_BVH_DEPTH,
         crate::gpu::layout::WIDE_STACK_SIZE,
         code(ShapeKind::Sphere),
         code(ShapeKind::Box),

@@ -153,7 +153,7 @@ fn assert_representable(scene: &prism::scene::Scene, input: &str) {
         );
     }
     for shape in &scene.shapes {
-        let m = shape.world_from_object.as_affine3a();
+        let m = shape.render_from_object.as_affine3a();
         assert!(
             m.matrix3.is_finite() && m.translation.is_finite(),
             "a transform that is not finite in f32 accepted in:\n{input}"

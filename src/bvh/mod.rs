@@ -10,10 +10,10 @@ use std::time::Instant;
 
 /// Bins per axis for the SAH sweep.
 const BINS: usize = 16;
-/// Leaves hold at most this many primitives unless the tree is at `MAX_DEPTH`.
+/// Leaves hold at most this many primitives unless the tree is at `MAX_BVH_DEPTH`.
 pub const MAX_LEAF: usize = 4;
 /// Depth cap so the shader's fixed traversal stack can never overflow.
-pub const MAX_DEPTH: u32 = 48;
+pub const MAX_BVH_DEPTH: u32 = 48;
 /// Relative cost of one node visit and one primitive test in the SAH.
 const TRAVERSAL_COST: f32 = 1.0;
 const INTERSECTION_COST: f32 = 1.0;
@@ -203,7 +203,7 @@ fn build_node(prims: &mut [Prim], extent: Extent, first: usize, depth: u32) -> T
         first,
         count,
     };
-    if count <= 1 || depth >= MAX_DEPTH {
+    if count <= 1 || depth >= MAX_BVH_DEPTH {
         return leaf;
     }
 
@@ -478,7 +478,7 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&s| s == 1));
-        assert!(bvh.stats.depth <= MAX_DEPTH + 1);
+        assert!(bvh.stats.depth <= MAX_BVH_DEPTH + 1);
     }
 
     #[test]

@@ -109,16 +109,16 @@ pub struct ShapeFrame {
 /// resulting `world_from_frame`, so the two agree to f64 rounding of small numbers. The
 /// torus keeps its object space (anchor 0, e = 0): its solver works on the unit torus.
 pub fn shape_frame(shape: &Shape) -> ShapeFrame {
-    let world_from_object = shape.world_from_object;
+    let render_from_object = shape.render_from_object;
     if let ShapeKind::Torus { .. } = shape.kind {
         return ShapeFrame {
-            frame_from_world: world_from_object.inverse(),
-            world_from_frame: world_from_object,
+            frame_from_world: render_from_object.inverse(),
+            world_from_frame: render_from_object,
             anchor: Vec3::ZERO,
             exponent: 0,
         };
     }
-    let camera = world_from_object.inverse().translation;
+    let camera = render_from_object.inverse().translation;
     let anchor = match shape.kind {
         ShapeKind::Sphere => camera.try_normalize().unwrap_or(DVec3::Y),
         ShapeKind::Box => camera.clamp(DVec3::splat(-1.0), DVec3::ONE),
@@ -126,8 +126,8 @@ pub fn shape_frame(shape: &Shape) -> ShapeFrame {
     }
     .as_vec3();
     let a = anchor.as_dvec3();
-    let m = world_from_object.matrix3;
-    let t = world_from_object.translation;
+    let m = render_from_object.matrix3;
+    let t = render_from_object.translation;
     let r = shape.translation_error;
     let anchor_in_render_space = DVec3::from_array(std::array::from_fn(|i| {
         exact_sum(&[
@@ -173,8 +173,9 @@ fn exact_sum(terms: &[f64]) -> f64 {
     sum + error
 }
 
-/// World bounds of a bounded shape, rounded outward so f32 traversal never culls a hit.
-pub fn shape_bounds(kind: ShapeKind, world_from_object: &DAffine3) -> Aabb {
+/// Render-space bounds of a bounded shape, rounded outward so f32 traversal never culls a
+/// hit.
+pub fn shape_bounds(kind: ShapeKind, render_from_object: &DAffine3) -> Aabb {
     debug_assert!(kind != ShapeKind::Plane);
     // Object-space half extents: the unit cube, or the torus's ring and tube.
     let half = match kind {
@@ -184,7 +185,7 @@ pub fn shape_bounds(kind: ShapeKind, world_from_object: &DAffine3) -> Aabb {
         }
         _ => DVec3::ONE,
     };
-    transformed_bounds(-half, half, world_from_object)
+    transformed_bounds(-half, half, render_from_object)
 }
 
 /// Appends a BVH's nodes to `out`, its child links shifted by `node_base` and its leaves'
@@ -198,9 +199,9 @@ fn append_nodes(out: &mut Vec<GpuBvhNode>, bvh: &Bvh, node_base: u32, ref_base: 
     }));
 }
 
-/// World bounds of the object-space box [lo, hi] under `world_from_object`, rounded outward
-/// by a few f32 ulps so the shader's rounding never culls a hit.
-fn transformed_bounds(lo_object: DVec3, hi_object: DVec3, world_from_object: &DAffine3) -> Aabb {
+/// Render-space bounds of the object-space box [lo, hi] under `render_from_object`, rounded
+/// outward by a few f32 ulps so the shader's rounding never culls a hit.
+fn transformed_bounds(lo_object: DVec3, hi_object: DVec3, render_from_object: &DAffine3) -> Aabb {
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for i in 0..8 {
         let corner = DVec3::new(
@@ -208,7 +209,7 @@ fn transformed_bounds(lo_object: DVec3, hi_object: DVec3, world_from_object: &DA
             if i & 2 == 0 { lo_object.y } else { hi_object.y },
             if i & 4 == 0 { lo_object.z } else { hi_object.z },
         );
-        let p = world_from_object.transform_point3(corner);
+        let p = render_from_object.transform_point3(corner);
         lo = lo.min(p);
         hi = hi.max(p);
     }
@@ -450,7 +451,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
     };
     let mut boxes: Vec<Aabb> = bounded
         .iter()
-        .map(|(_, s)| shape_bounds(s.kind, &s.world_from_object))
+        .map(|(_, s)| shape_bounds(s.kind, &s.render_from_object))
         .collect();
     let mut refs: Vec<u32> = (0..bounded.len() as u32)
         .map(|i| SHAPE_REF_BIT | i)
@@ -473,7 +474,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         boxes.push(transformed_bounds(
             object.min.as_dvec3(),
             object.max.as_dvec3(),
-            &inst.world_from_object,
+            &inst.render_from_object,
         ));
         refs.push(INSTANCE_REF_BIT | i as u32);
     }
@@ -532,8 +533,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         .mesh_instances
         .iter()
         .map(|inst| GpuInstance {
-            object_from_world: affine(&inst.world_from_object.inverse()),
-            world_from_object: affine(&inst.world_from_object),
+            object_from_world: affine(&inst.render_from_object.inverse()),
+            world_from_object: affine(&inst.render_from_object),
             root: blas_roots[inst.mesh as usize],
             _pad: [0; 3],
         })

@@ -241,10 +241,10 @@ impl RenderOptions {
                 self.width, self.height
             )));
         }
-        if self.max_depth > crate::scene::MAX_DEPTH {
+        if self.max_depth > crate::scene::MAX_BOUNCES {
             return Err(Error::Usage(format!(
                 "max depth must be at most {}",
-                crate::scene::MAX_DEPTH
+                crate::scene::MAX_BOUNCES
             )));
         }
         if self.sampler == SamplerKind::Grid {

@@ -20,8 +20,9 @@ use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
-/// Deepest reflection/refraction tree the renderer accepts.
-pub const MAX_DEPTH: u32 = 16;
+/// Most reflection/refraction bounces (`render.max_depth`, `--max-depth`) the renderer
+/// accepts: the depth of the deepest ray tree.
+pub const MAX_BOUNCES: u32 = 16;
 
 /// Shadow rays per shadow test where a light does not say. Measured on
 /// scenes/soft_shadows_r1.toml against 1 and 20 (bench/peers/equal_error.py's ladder, sobol):
@@ -390,7 +391,7 @@ impl Ctx<'_> {
                     if instanced && let Some(&id) = instanced_ids.get(&key) {
                         mesh_instances.push(MeshInstance {
                             mesh: id,
-                            world_from_object: render_from_object,
+                            render_from_object,
                         });
                         continue;
                     }
@@ -420,7 +421,7 @@ impl Ctx<'_> {
                         instanced_meshes.push(loaded.mesh);
                         mesh_instances.push(MeshInstance {
                             mesh: id,
-                            world_from_object: render_from_object,
+                            render_from_object,
                         });
                     } else {
                         meshes.push(loaded.mesh);
@@ -615,10 +616,10 @@ impl Ctx<'_> {
         };
         let max_depth = match &r.max_depth {
             None => 3,
-            Some(d) if *d.get_ref() > MAX_DEPTH => {
+            Some(d) if *d.get_ref() > MAX_BOUNCES => {
                 return Err(self.error(
                     d.span(),
-                    format!("render.max_depth: expected 0..={MAX_DEPTH}"),
+                    format!("render.max_depth: expected 0..={MAX_BOUNCES}"),
                 ));
             }
             Some(d) => *d.get_ref(),

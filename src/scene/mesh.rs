@@ -14,11 +14,11 @@ pub struct LoadedMesh {
     pub warnings: Vec<String>,
 }
 
-/// Loads `path`, places it with `world_from_object`, and appends its MTL materials to
+/// Loads `path`, places it with `render_from_object`, and appends its MTL materials to
 /// `materials` unless `override_material` is given.
 pub fn load_obj(
     path: &Path,
-    world_from_object: &DAffine3,
+    render_from_object: &DAffine3,
     smooth: bool,
     override_material: Option<u32>,
     materials: &mut Vec<Material>,
@@ -76,7 +76,7 @@ pub fn load_obj(
         }
     }
 
-    let normal_from_object = world_from_object.matrix3.inverse().transpose();
+    let normal_from_object = render_from_object.matrix3.inverse().transpose();
     let mut mesh = Mesh::default();
     let mut normals = Vec::new();
     let mut all_have_normals = smooth;
@@ -99,7 +99,7 @@ pub fn load_obj(
             }
             let p = DVec3::new(p[0], p[1], p[2]);
             mesh.positions
-                .push(world_from_object.transform_point3(p).as_vec3());
+                .push(render_from_object.transform_point3(p).as_vec3());
         }
         if m.normals.len() == m.positions.len() {
             for n in m.normals.chunks_exact(3) {

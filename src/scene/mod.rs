@@ -12,7 +12,7 @@ pub use format::{
 };
 pub use image::{ColorSpace, Image};
 pub use load::{
-    DEFAULT_BVH, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_MAGNITUDE, MAX_SAMPLE_VALUE, MAX_SHADOW_RAYS,
+    DEFAULT_BVH, MAX_BOUNCES, MAX_IMAGE_SIDE, MAX_MAGNITUDE, MAX_SAMPLE_VALUE, MAX_SHADOW_RAYS,
     MAX_TEXTURE_FREQUENCY, check_grid_spp, load, parse_str,
 };
 
@@ -224,9 +224,10 @@ pub enum ShapeKind {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Shape {
     pub kind: ShapeKind,
-    /// Invertible; `load` rejects singular transforms.
-    pub world_from_object: DAffine3,
-    /// What f64 rounded off `world_from_object`'s translation when the shape was moved into
+    /// Object space to render space (the scene file's world less `render_origin`);
+    /// invertible: `load` rejects singular transforms.
+    pub render_from_object: DAffine3,
+    /// What f64 rounded off `render_from_object`'s translation when the shape was moved into
     /// render space (world − `render_origin`): the exact translation is the sum of the two.
     /// It matters only for shapes far larger than their distance from the camera: the
     /// centre of a ground sphere of radius 1e18 under a camera at height 3 lies at
@@ -250,7 +251,7 @@ impl Shape {
     /// The length of an axis of the shape's object space in the world that lies outside
     /// [`MIN_SHAPE_SIZE`], [`MAX_SHAPE_SIZE`] (the longest when too long), if one does.
     pub fn size_out_of_range(&self) -> Option<f64> {
-        let m = self.world_from_object.matrix3;
+        let m = self.render_from_object.matrix3;
         let lengths = [m.x_axis.length(), m.y_axis.length(), m.z_axis.length()];
         let longest = lengths.iter().copied().fold(0.0, f64::max);
         let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
@@ -278,7 +279,7 @@ impl Shape {
         let error = (t - (shifted - back)) + (-render_origin - back);
         Shape {
             kind,
-            world_from_object: DAffine3 {
+            render_from_object: DAffine3 {
                 matrix3: world_from_object.matrix3,
                 translation: shifted,
             },
@@ -309,7 +310,7 @@ pub struct MeshInstance {
     /// Index into [`Scene::instanced_meshes`].
     pub mesh: u32,
     /// Object space to render space; invertible.
-    pub world_from_object: DAffine3,
+    pub render_from_object: DAffine3,
 }
 
 /// A light source.
