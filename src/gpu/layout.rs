@@ -324,7 +324,7 @@ pub const SAMPLER_CODES: [(&str, u32); 7] = [
 /// Filter codes (`SceneInfo::filter`).
 pub const FILTER_CODES: [(&str, u32); 3] = [("BOX", 0), ("TENT", 1), ("GAUSSIAN", 2)];
 
-/// `SceneInfo` in scene.wgsl: per-render constants (uniform buffer).
+/// `SceneInfo` in scene.wgsl: per-render constants (a read-only storage buffer).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuSceneInfo {
@@ -362,7 +362,8 @@ pub struct GpuSceneInfo {
     pub strata_x: u32, // 136
     pub strata_y: u32,             // 140
     pub adaptive_min_spp: u32,     // 144
-    /// Stop when the standard error of the pixel mean (largest channel) is at most this.
+    /// Adaptive sampler: a pixel stops once the estimated standard error of its mean and of
+    /// its eight neighbours' (root mean square over the channels) is at most this.
     pub adaptive_threshold: f32, // 148
     /// Thin-lens radius (0: pinhole) and the distance in focus along the view direction.
     pub aperture: f32, // 152
