@@ -25,6 +25,10 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
+/// Largest preview window side: the window is drawn into a surface texture, and 8192 is
+/// the 2D texture side every WebGPU device supports (`wgpu::Limits::default()`).
+pub const MAX_WINDOW_SIDE: u32 = 8192;
+
 /// What `prism preview` was asked to do.
 pub struct PreviewOptions {
     pub scene_path: PathBuf,

@@ -361,6 +361,23 @@ fn option_values_out_of_range_are_named() {
             &["converge", "s.toml", "--max-spp", "0", "--out", "study"],
             "--max-spp must be at least 1",
         ),
+        // Every image size is checked by the one scene::check_image_side, naming the option.
+        (
+            &["render", "s.toml", "--width", "0"],
+            "--width: expected 1..=16384, got 0",
+        ),
+        (
+            &["render", "s.toml", "--height", "16385"],
+            "--height: expected 1..=16384, got 16385",
+        ),
+        (
+            &["converge", "s.toml", "--width", "0", "--out", "study"],
+            "--width: expected 1..=16384, got 0",
+        ),
+        (
+            &["preview", "s.toml", "--height", "8193"],
+            "--height: expected 1..=8192, got 8193",
+        ),
     ];
     for (args, message) in cases {
         let out = prism(args, &dir);

@@ -374,6 +374,15 @@ const CASES: &[Case] = &[
         expect: &["scene.toml:2:7", "render.spp: expected at least 1"],
     },
     Case {
+        name: "zero image size",
+        scene: "[camera]\nheight = 0\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:10",
+            "camera.height: expected 1..=16384, got 0",
+        ],
+    },
+    Case {
         name: "negative image size",
         scene: "[camera]\nwidth = -4\n",
         files: &[],

@@ -4,7 +4,7 @@
 use super::{load_scene, open_gpu, progress};
 use prism::converge::ConvergeEvent;
 use prism::render::{GpuOptions, RenderOptions};
-use prism::scene::SamplerKind;
+use prism::scene::{MAX_IMAGE_SIDE, SamplerKind, check_image_side};
 use prism::{Error, Prepared, report, say};
 use std::path::{Path, PathBuf};
 
@@ -61,6 +61,11 @@ pub fn run(args: &ConvergeArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> 
     }
     if args.reference_spp == Some(0) {
         return Err(Error::Usage("--reference-spp must be at least 1".into()).into());
+    }
+    for (name, side) in [("--width", args.width), ("--height", args.height)] {
+        if let Some(side) = side {
+            check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
+        }
     }
     if !(args.reference_seconds > 0.0 && args.reference_seconds.is_finite()) {
         return Err(Error::Usage(

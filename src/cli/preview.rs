@@ -3,6 +3,7 @@
 use super::open_gpu;
 use prism::Error;
 use prism::render::GpuOptions;
+use prism::scene::check_image_side;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -40,11 +41,8 @@ pub fn run(args: PreviewArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         frame_ms,
         auto_orbit,
     } = args;
-    if width == 0 || height == 0 || width > 8192 || height > 8192 {
-        return Err(Error::Usage(format!(
-            "preview size {width}x{height}: expected 1..=8192 on each side"
-        ))
-        .into());
+    for (name, side) in [("--width", width), ("--height", height)] {
+        check_image_side(name, side, prism::preview::MAX_WINDOW_SIDE).map_err(Error::Usage)?;
     }
     if let Some(missing) = missing_display() {
         return Err(Error::Usage(missing).into());

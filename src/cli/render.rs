@@ -4,6 +4,7 @@
 use super::{load_scene, open_gpu, progress, write_json};
 use anyhow::Context;
 use prism::render::{GpuOptions, RenderOptions};
+use prism::scene::{MAX_IMAGE_SIDE, check_image_side};
 use prism::{Error, Prepared, report, say};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -169,23 +170,14 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         ))
         .into());
     }
-    for (name, v) in [
-        ("--width", args.width),
-        ("--height", args.height),
-        ("--spp", args.spp),
-        ("--tile", Some(args.tile)),
-    ] {
-        if v == Some(0) {
-            return Err(Error::Usage(format!("{name} must be at least 1")).into());
+    for (name, side) in [("--width", args.width), ("--height", args.height)] {
+        if let Some(side) = side {
+            check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
         }
     }
-    for (name, v) in [("--width", args.width), ("--height", args.height)] {
-        if v.is_some_and(|v| v > prism::scene::MAX_IMAGE_SIDE) {
-            return Err(Error::Usage(format!(
-                "{name} must be at most {}",
-                prism::scene::MAX_IMAGE_SIDE
-            ))
-            .into());
+    for (name, v) in [("--spp", args.spp), ("--tile", Some(args.tile))] {
+        if v == Some(0) {
+            return Err(Error::Usage(format!("{name} must be at least 1")).into());
         }
     }
     let setup_start = Instant::now();
@@ -296,18 +288,6 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         return Ok(());
     }
     let gpu = open_gpu(gpu_options)?;
-    let max_side = gpu
-        .device
-        .limits()
-        .max_texture_dimension_2d
-        .max(prism::scene::MAX_IMAGE_SIDE);
-    if options.width > max_side || options.height > max_side {
-        return Err(Error::Usage(format!(
-            "image {}x{} exceeds the largest supported side {max_side}",
-            options.width, options.height
-        ))
-        .into());
-    }
     // A one-pixel render compiles the pipeline and runs it once: some drivers (lavapipe)
     // compile lazily at the first dispatch, and that belongs to setup, not render time.
     prepared.render(&gpu, &options.warm_up(), &mut |_, _| {})?;

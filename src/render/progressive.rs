@@ -11,7 +11,7 @@ use crate::gpu::Features;
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::{FrameSettings, sampling_features};
 use crate::scene::Scene;
-use crate::scene::{FilterKind, SamplerKind};
+use crate::scene::{FilterKind, MAX_IMAGE_SIDE, SamplerKind, check_image_side};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -218,10 +218,11 @@ impl RenderOptions {
 
     /// Checks that need the sampler: the grid wants a square sample count.
     pub fn validate(&self) -> Result<()> {
-        if self.width == 0 || self.height == 0 || self.spp == 0 || self.tile_size == 0 {
-            return Err(Error::Usage(
-                "width, height, spp and tile size must be at least 1".into(),
-            ));
+        for (name, side) in [("width", self.width), ("height", self.height)] {
+            check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
+        }
+        if self.spp == 0 || self.tile_size == 0 {
+            return Err(Error::Usage("spp and tile size must be at least 1".into()));
         }
         let end = self.sample_end.unwrap_or(self.spp);
         if self.first_sample >= end || end > self.spp {

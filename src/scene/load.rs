@@ -144,6 +144,17 @@ pub fn check_grid_spp(spp: u32) -> std::result::Result<(), String> {
 /// again at render time.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// The one check of an image side, for every place one is given: the scene file's
+/// `camera.width`, `--width`, [`RenderOptions`](crate::render::RenderOptions), the preview
+/// window. `name` says which in the message; `max_side` is [`MAX_IMAGE_SIDE`] for renders.
+pub fn check_image_side(name: &str, side: u32, max_side: u32) -> std::result::Result<(), String> {
+    if (1..=max_side).contains(&side) {
+        Ok(())
+    } else {
+        Err(format!("{name}: expected 1..={max_side}, got {side}"))
+    }
+}
+
 /// Reads and validates a scene file. Relative asset paths resolve against its folder.
 pub fn load(path: &Path) -> Result<Scene> {
     if path.is_dir() {
@@ -546,14 +557,8 @@ impl Ctx<'_> {
         let side = |v: &Option<Spanned<u32>>, what: &str| -> Result<u32> {
             let Some(v) = v else { return Ok(512) };
             let x = *v.get_ref();
-            if (1..=MAX_IMAGE_SIDE).contains(&x) {
-                Ok(x)
-            } else {
-                Err(self.error(
-                    v.span(),
-                    format!("{what}: expected 1..={MAX_IMAGE_SIDE}, got {x}"),
-                ))
-            }
+            check_image_side(what, x, MAX_IMAGE_SIDE).map_err(|m| self.error(v.span(), m))?;
+            Ok(x)
         };
         let aperture = self.number_or(
             &c.aperture,
