@@ -140,8 +140,7 @@ pub fn run(
             height: size,
             spp,
             triangles,
-            primitives: prepared.gpu.bvh_primitives + prepared.gpu.shapes.len()
-                - prepared.gpu.bounded_shape_count as usize,
+            primitives: prepared.gpu.primitive_count(),
             load_seconds,
             bvh_build_seconds: prepared.gpu.bvh_stats.build_seconds,
             sah_cost: prepared.gpu.bvh_stats.sah_cost,

@@ -1,6 +1,7 @@
 //! `prism merge`: partial renders (sample shards, tiles) combined into one image.
 
 use super::{progress, write_json};
+use prism::render::MergeStats;
 use prism::render::checkpoint::Checkpoint;
 use prism::report;
 use std::path::PathBuf;
@@ -52,18 +53,7 @@ pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
         acc.estimated_rmse
     );
     if let Some(path) = &args.stats {
-        let json = serde_json::json!({
-            "partials": args.parts,
-            "width": acc.width,
-            "height": acc.height,
-            "samples": merged.samples,
-            "rays": acc.rays.total(),
-            "rays_by_kind": acc.rays,
-            "seconds": acc.seconds,
-            "estimated_rmse": acc.estimated_rmse,
-            "gaps": merged.gaps,
-        });
-        write_json(path, &json)?;
+        write_json(path, &MergeStats::new(&merged, &args.parts))?;
     }
     Ok(())
 }

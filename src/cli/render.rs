@@ -3,7 +3,7 @@
 
 use super::{load_scene, open_gpu, progress, write_json};
 use anyhow::Context;
-use prism::render::{GpuOptions, RenderOptions};
+use prism::render::{GpuOptions, RenderOptions, RenderStats, ThisRun};
 use prism::scene::{MAX_IMAGE_SIDE, check_image_side};
 use prism::{Error, Prepared, report, say};
 use std::ops::Range;
@@ -357,14 +357,7 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
                 );
             }
         }
-        // This run's share: a resumed render's totals include the run it continues.
-        let (earlier_seconds, earlier_rays) = options
-            .resume
-            .as_ref()
-            .map_or((0.0, 0), |c| (c.seconds, c.rays.total()));
-        let seconds = image.seconds - earlier_seconds;
-        let rays = image.rays.total() - earlier_rays;
-        let mrays = rays as f64 / seconds.max(1e-9) / 1e6;
+        let run = ThisRun::new(&image, options.resume.as_deref());
         let frame_label = match &frames {
             Some(range) => format!(
                 "frame {frame} ({} of {}): ",
@@ -388,13 +381,16 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             format!("{} spp", options.spp)
         };
         report!(
-            "{frame_label}wrote {}: {fw}x{fh}, {samples}, {seconds:.3} s{}, {mrays:.2} Mrays/s ({rays} rays), setup {setup_seconds:.3} s, {}",
+            "{frame_label}wrote {}: {fw}x{fh}, {samples}, {:.3} s{}, {:.2} Mrays/s ({} rays), setup {setup_seconds:.3} s, {}",
             written.display(),
-            if earlier_seconds > 0.0 {
-                format!(" (+{earlier_seconds:.3} s before the resume)")
+            run.seconds,
+            if run.earlier_seconds > 0.0 {
+                format!(" (+{:.3} s before the resume)", run.earlier_seconds)
             } else {
                 String::new()
             },
+            run.mrays_per_s(),
+            run.rays,
             gpu.adapter_name()
         );
         let estimate = if image.estimated_rmse.is_finite() {
@@ -435,42 +431,15 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             );
         }
         if let Some(path) = stats.as_deref() {
-            let stats = serde_json::json!({
-                "scene": args.scene,
-                "output": output.as_path(),
-                "width": image.width,
-                "height": image.height,
-                "spp": options.spp,
-                "sampler": options.sampler.name(),
-                "filter": options.filter.name(),
-                "mean_spp": image.mean_spp(),
-                "estimated_rmse": image.estimated_rmse,
-                "stopped_by": image.stopped_by,
-                "seed": options.seed,
-                "seconds": image.seconds,
-                "setup_seconds": setup_seconds,
-                "bvh_build_seconds": prepared.gpu.bvh_stats.build_seconds,
-                "rays": rays,
-                "rays_by_kind": image.rays,
-                "mrays_per_s": mrays,
-                "nan_samples": image.rays.nan_samples,
-                "first_nan_pixel": image.rays.first_nan_pixel,
-                "max_depth": options.max_depth,
-                "pruned_branches": image.rays.pruned_branches,
-                "dropped_branches": image.rays.dropped_branches,
-                "rays_per_pixel": rays as f64 / (image.width as f64 * image.height as f64),
-                "adapter": gpu.adapter_name(),
-                "bvh_nodes": prepared.gpu.bvh_stats.nodes,
-                "bvh_depth": prepared.gpu.bvh_stats.depth,
-                "sah_cost": prepared.gpu.bvh_stats.sah_cost,
-                "primitives": prepared.gpu.bvh_primitives + prepared.gpu.shapes.len() - prepared.gpu.bounded_shape_count as usize,
-                "triangles": prepared.scene.triangle_count(),
-                "dropped_triangles": prepared.scene.dropped_triangles,
-                "gpu_scene_bytes": prepared.gpu.buffer_bytes(),
-                "features": prepared.gpu.features.names(),
-                "shader_features": options.shader_features(&prepared.gpu).names(),
-                "dispatches": image.dispatches,
-            });
+            let stats = RenderStats::new(
+                &prepared,
+                &options,
+                &image,
+                &args.scene,
+                &output,
+                setup_seconds,
+                gpu.adapter_name(),
+            );
             write_json(path, &stats)?;
         }
         if let Some(error) = &image.checkpoint_error {

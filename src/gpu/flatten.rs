@@ -40,11 +40,18 @@ pub struct GpuScene {
     pub texels: Vec<u32>,
     pub features: Features,
     pub bvh_stats: BvhStats,
-    /// Primitives in the BVH (bounded shapes + triangles).
+    /// Primitives in the top-level BVH: bounded shapes, the triangles of meshes placed once,
+    /// and instances.
     pub bvh_primitives: usize,
 }
 
 impl GpuScene {
+    /// What a ray is tested against at the top level: the BVH's primitives and the planes
+    /// outside it (for reports).
+    pub fn primitive_count(&self) -> usize {
+        self.bvh_primitives + self.shapes.len() - self.bounded_shape_count as usize
+    }
+
     /// Bytes of all scene buffers together, for reports.
     pub fn buffer_bytes(&self) -> usize {
         std::mem::size_of_val(self.nodes.as_slice())

@@ -8,10 +8,12 @@ pub mod merge;
 pub mod probe;
 pub mod progressive;
 pub mod session;
+pub mod stats;
 pub mod trace;
 
 pub use counts::RayCounts;
 pub use device::{Gpu, GpuOptions, list_adapters};
 pub use progressive::{Accumulation, RenderOptions, StopReason, estimated_rmse, render};
 pub use session::Session;
+pub use stats::{MergeStats, RenderStats, ThisRun};
 pub use trace::trace;

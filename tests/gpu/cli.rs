@@ -51,7 +51,19 @@ fn render_writes_png_exr_and_stats() {
         ] {
             assert!(json.get(key).is_some(), "stats lack {key}");
         }
+        // The whole set is RenderStats' (its unit test lists the 34 keys).
+        assert_eq!(json.as_object().map(|o| o.len()), Some(34), "{json:#}");
         assert_eq!(json["rays_by_kind"]["camera"], 48 * 32 * 2);
+        let by_kind = &json["rays_by_kind"];
+        let rays = ["camera", "shadow", "secondary"]
+            .iter()
+            .map(|k| by_kind[k].as_u64().unwrap())
+            .sum::<u64>();
+        assert_eq!(json["rays"], rays);
+        assert_eq!(json["rays_per_pixel"], rays as f64 / (48.0 * 32.0));
+        assert_eq!(json["output"], out.to_str().unwrap());
+        assert_eq!(json["stopped_by"], "samples_done");
+        assert_eq!(json["mean_spp"], 2.0);
     }
     // No temporary files are left beside the outputs.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
