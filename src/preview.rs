@@ -25,6 +25,10 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
+/// Largest preview window side: the window is drawn into a surface texture, and 8192 is
+/// the 2D texture side every WebGPU device supports (`wgpu::Limits::default()`).
+pub const MAX_WINDOW_SIDE: u32 = 8192;
+
 /// What `prism preview` was asked to do.
 pub struct PreviewOptions {
     pub scene_path: PathBuf,
@@ -603,7 +607,7 @@ impl<'g> App<'g> {
             KeyCode::BracketRight | KeyCode::BracketLeft => {
                 let d = &mut self.settings.max_depth;
                 *d = if code == KeyCode::BracketRight {
-                    (*d + 1).min(crate::scene::MAX_DEPTH)
+                    (*d + 1).min(crate::scene::MAX_BOUNCES)
                 } else {
                     d.saturating_sub(1)
                 };

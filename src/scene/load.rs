@@ -20,8 +20,9 @@ use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
-/// Deepest reflection/refraction tree the renderer accepts.
-pub const MAX_DEPTH: u32 = 16;
+/// Most reflection/refraction bounces (`render.max_depth`, `--max-depth`) the renderer
+/// accepts: the depth of the deepest ray tree.
+pub const MAX_BOUNCES: u32 = 16;
 
 /// Shadow rays per shadow test where a light does not say. Measured on
 /// scenes/soft_shadows_r1.toml against 1 and 20 (bench/peers/equal_error.py's ladder, sobol):
@@ -142,6 +143,17 @@ pub fn check_grid_spp(spp: u32) -> std::result::Result<(), String> {
 /// Largest image side accepted before the device is even asked; the device limit is checked
 /// again at render time.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// The one check of an image side, for every place one is given: the scene file's
+/// `camera.width`, `--width`, [`RenderOptions`](crate::render::RenderOptions), the preview
+/// window. `name` says which in the message; `max_side` is [`MAX_IMAGE_SIDE`] for renders.
+pub fn check_image_side(name: &str, side: u32, max_side: u32) -> std::result::Result<(), String> {
+    if (1..=max_side).contains(&side) {
+        Ok(())
+    } else {
+        Err(format!("{name}: expected 1..={max_side}, got {side}"))
+    }
+}
 
 /// Reads and validates a scene file. Relative asset paths resolve against its folder.
 pub fn load(path: &Path) -> Result<Scene> {
@@ -390,7 +402,7 @@ impl Ctx<'_> {
                     if instanced && let Some(&id) = instanced_ids.get(&key) {
                         mesh_instances.push(MeshInstance {
                             mesh: id,
-                            world_from_object: render_from_object,
+                            render_from_object,
                         });
                         continue;
                     }
@@ -420,7 +432,7 @@ impl Ctx<'_> {
                         instanced_meshes.push(loaded.mesh);
                         mesh_instances.push(MeshInstance {
                             mesh: id,
-                            world_from_object: render_from_object,
+                            render_from_object,
                         });
                     } else {
                         meshes.push(loaded.mesh);
@@ -545,14 +557,8 @@ impl Ctx<'_> {
         let side = |v: &Option<Spanned<u32>>, what: &str| -> Result<u32> {
             let Some(v) = v else { return Ok(512) };
             let x = *v.get_ref();
-            if (1..=MAX_IMAGE_SIDE).contains(&x) {
-                Ok(x)
-            } else {
-                Err(self.error(
-                    v.span(),
-                    format!("{what}: expected 1..={MAX_IMAGE_SIDE}, got {x}"),
-                ))
-            }
+            check_image_side(what, x, MAX_IMAGE_SIDE).map_err(|m| self.error(v.span(), m))?;
+            Ok(x)
         };
         let aperture = self.number_or(
             &c.aperture,
@@ -615,10 +621,10 @@ impl Ctx<'_> {
         };
         let max_depth = match &r.max_depth {
             None => 3,
-            Some(d) if *d.get_ref() > MAX_DEPTH => {
+            Some(d) if *d.get_ref() > MAX_BOUNCES => {
                 return Err(self.error(
                     d.span(),
-                    format!("render.max_depth: expected 0..={MAX_DEPTH}"),
+                    format!("render.max_depth: expected 0..={MAX_BOUNCES}"),
                 ));
             }
             Some(d) => *d.get_ref(),
