@@ -3,27 +3,6 @@
 // into dispatches. Direct lighting: ambient + Phong from each light, its visibility from
 // one hard shadow ray or N soft-shadow rays.
 
-// (low, high) u32 pairs: camera, shadow and secondary rays, NaN/Inf samples, pruned and
-// dropped branches; then the largest branch weight and leaf-weight sum as f32 bits.
-@group(FRAME_GROUP) @binding(COUNTERS_BINDING) var<storage, read_write> counters: array<atomic<u32>, COUNTER_WORDS>;
-
-const COUNT_CAMERA: u32 = 0u;
-const COUNT_SHADOW: u32 = 1u;
-const COUNT_SECONDARY: u32 = 2u;
-const COUNT_NAN: u32 = 3u;
-const COUNT_PRUNED: u32 = 4u;
-const COUNT_DROPPED: u32 = 5u;
-const COUNTS: u32 = 6u;
-
-var<workgroup> workgroup_counts: array<atomic<u32>, 8>;
-
-// Counts of one thread, flushed once per dispatch. Maxima are non-negative f32 bits.
-struct RayCounts {
-    n: array<u32, 6>,
-    max_branch_weight: u32,
-    max_weight_sum: u32,
-}
-
 // A ray cone (Akenine-Moller et al., "Texture Level of Detail Strategies for Real-Time
 // Ray Tracing", Ray Tracing Gems, 2019): its width where the ray starts and its spread
 // angle. Camera rays start at width 0 with the spread of one pixel; image textures read the
@@ -167,43 +146,6 @@ fn max3(v: vec3f) -> f32 {
 }
 
 //#if reflection || transparency
-// The media a ray is inside, innermost last (material ids), for n1/n2 and absorption.
-struct Media {
-    ids: vec4u,
-    count: u32,
-}
-
-fn media_top(media: Media) -> u32 {
-    if media.count == 0u {
-        return NONE;
-    }
-    return media.ids[media.count - 1u];
-}
-
-fn media_ior(media: Media) -> f32 {
-    let top = media_top(media);
-    return select(materials[top].ior, 1.0, top == NONE);
-}
-
-// Enters material `id` (push) or, if the ray is inside it already, leaves it (remove).
-fn media_toggle(media: Media, id: u32) -> Media {
-    var out = media;
-    for (var i = 0u; i < media.count; i++) {
-        if media.ids[i] == id {
-            for (var k = i; k + 1u < media.count; k++) {
-                out.ids[k] = media.ids[k + 1u];
-            }
-            out.count = media.count - 1u;
-            return out;
-        }
-    }
-    if media.count < MEDIA_DEPTH {
-        out.ids[media.count] = id;
-        out.count = media.count + 1u;
-    }
-    return out;
-}
-
 // A secondary ray waiting on the stack, with the weight its radiance counts with.
 // Only shaders with image textures carry the cone (nothing else reads it).
 struct PendingRay {
@@ -274,7 +216,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
     var stack: array<PendingRay, RAY_STACK_SIZE>;
     var start: Media;
     if scene_info.camera_medium != NONE {
-        start.ids.x = scene_info.camera_medium;
+        start.ids[0] = scene_info.camera_medium;
         start.count = 1u;
     }
     stack[0] = pending_ray(camera, vec3f(1.0), 0u, start, camera_cone());
@@ -420,14 +362,6 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
     accum_odd[index] = odd;
 }
 
-// 64-bit counters from u32 atomics: carry into the high word when the low word wraps.
-fn add_counter(slot: u32, amount: u32) {
-    let old = atomicAdd(&counters[2u * slot], amount);
-    if old + amount < old {
-        atomicAdd(&counters[2u * slot + 1u], 1u);
-    }
-}
-
 // The pixel this invocation renders and its first sample, or false past the tile or list.
 fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u>, first: ptr<function, u32>) -> bool {
 //#if sampler_adaptive
@@ -455,20 +389,8 @@ fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) grou
     if dispatch_pixel(gid.xy, group.x, local, &pixel, &first) {
         render_pixel(pixel, first, dispatch.sample_count, &counts);
         if counts.n[COUNT_NAN] != 0u {
-            atomicMax(&counters[2u * COUNTS + 2u], 0xffffffffu - (pixel.y * scene_info.width + pixel.x));
+            note_nan_pixel(pixel);
         }
     }
-    for (var k = 0u; k < COUNTS; k++) {
-        if counts.n[k] != 0u {
-            atomicAdd(&workgroup_counts[k], counts.n[k]);
-        }
-    }
-    atomicMax(&workgroup_counts[6], counts.max_branch_weight);
-    atomicMax(&workgroup_counts[7], counts.max_weight_sum);
-    workgroupBarrier();
-    if local < COUNTS {
-        add_counter(local, atomicLoad(&workgroup_counts[local]));
-    } else if local < COUNTS + 2u {
-        atomicMax(&counters[2u * COUNTS + local - COUNTS], atomicLoad(&workgroup_counts[local]));
-    }
+    flush_counts(counts, local);
 }

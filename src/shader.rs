@@ -7,7 +7,6 @@ use crate::bvh;
 use crate::error::{Error, Result};
 use crate::gpu::layout::{INSTANCE_REF_BIT, NONE, SHAPE_REF_BIT};
 use crate::gpu::{Feature, Features};
-use crate::scene::ShapeKind;
 
 /// Which kernel a module is assembled for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -77,6 +76,12 @@ const SOURCES: &[(&str, &str)] = &[
     ("film.wgsl", include_str!("../shaders/film.wgsl")),
     ("estimate.wgsl", include_str!("../shaders/estimate.wgsl")),
     ("camera.wgsl", include_str!("../shaders/camera.wgsl")),
+    ("counters.wgsl", include_str!("../shaders/counters.wgsl")),
+    (
+        "materials/material.wgsl",
+        include_str!("../shaders/materials/material.wgsl"),
+    ),
+    ("media.wgsl", include_str!("../shaders/media.wgsl")),
     ("lights.wgsl", include_str!("../shaders/lights.wgsl")),
     (
         "materials/phong.wgsl",
@@ -137,7 +142,13 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
             if sequence {
                 list.push("sobol.wgsl");
             }
-            list.extend(["samplers.wgsl", "film.wgsl", "camera.wgsl"]);
+            list.extend([
+                "samplers.wgsl",
+                "film.wgsl",
+                "camera.wgsl",
+                "counters.wgsl",
+                "materials/material.wgsl",
+            ]);
             if has(Feature::PointLights) {
                 list.push("lights.wgsl");
             }
@@ -154,6 +165,9 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
             if has(Feature::Refraction) || has(Feature::Fresnel) {
                 list.push("materials/dielectric.wgsl");
             }
+            if has(Feature::Reflection) || has(Feature::Transparency) {
+                list.push("media.wgsl");
+            }
             list.push("integrator.wgsl");
         }
         Kernel::Trace => list.push("trace_api.wgsl"),
@@ -164,48 +178,31 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
 
 /// Constants whose one true definition is on the Rust side.
 fn header(features: Features, kernel: Kernel) -> String {
-    let code = crate::gpu::flatten::shape_kind_code;
     format!(
         "// prism assembled shader: kernel {kernel:?}, features [{}]\n\
          const NONE: u32 = {NONE}u;\n\
          const SHAPE_REF_BIT: u32 = {SHAPE_REF_BIT}u;\n\
          const INSTANCE_REF_BIT: u32 = {INSTANCE_REF_BIT}u;\n\
          const BVH_STACK_SIZE: u32 = {}u;\n\
-         const WIDE_STACK_SIZE: u32 = {}u;\n\
-         const SHAPE_SPHERE: u32 = {}u;\n\
-         const SHAPE_BOX: u32 = {}u;\n\
-         const SHAPE_PLANE: u32 = {}u;\n\
-         const SHAPE_TORUS: u32 = {}u;\n",
+         const WIDE_STACK_SIZE: u32 = {}u;\n",
         features.names().join(", "),
         bvh::MAX_BVH_DEPTH,
         crate::gpu::layout::WIDE_STACK_SIZE,
-        code(ShapeKind::Sphere),
-        code(ShapeKind::Box),
-        code(ShapeKind::Plane),
-        code(ShapeKind::Torus { minor_radius: 0.0 }),
     ) + &shared_codes()
         + &crate::gpu::bindings::wgsl_constants()
 }
 
-/// Sampler, filter and light-flag codes, from their Rust tables.
+/// The code enums' values and the other shared constants, from their Rust definitions.
 fn shared_codes() -> String {
     use crate::gpu::layout::{
-        COUNTER_WORDS, FILTER_CODES, FRESNEL_CODES, IMAGE_FILTER_CODES, LIGHT_HARD_CONE,
-        LIGHT_SOLID_ANGLE, LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE,
-        SAMPLER_CODES, TEXTURE_CODES,
+        COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
+        COUNT_SLOTS, COUNTER_FIRST_NAN_PIXEL, COUNTER_MAX_BRANCH_WEIGHT, COUNTER_MAX_WEIGHT_SUM,
+        COUNTER_WORDS, LIGHT_HARD_CONE, LIGHT_SOLID_ANGLE, LIGHT_SPOT,
+        MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, code_constants,
     };
     let mut out = String::new();
-    let tables = [
-        ("SAMPLER", &SAMPLER_CODES[..]),
-        ("FILTER", &FILTER_CODES[..]),
-        ("FRESNEL", &FRESNEL_CODES[..]),
-        ("TEXTURE", &TEXTURE_CODES[..]),
-        ("IMAGE_FILTER", &IMAGE_FILTER_CODES[..]),
-    ];
-    for (prefix, table) in tables {
-        for (name, value) in table {
-            out.push_str(&format!("const {prefix}_{name}: u32 = {value}u;\n"));
-        }
+    for (name, value) in code_constants() {
+        out.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }
     for (name, value) in [
         ("LIGHT_SPOT", LIGHT_SPOT),
@@ -218,6 +215,16 @@ fn shared_codes() -> String {
         ("RAY_STACK_SIZE", RAY_STACK_SIZE),
         ("MEDIA_DEPTH", MEDIA_DEPTH),
         ("COUNTER_WORDS", COUNTER_WORDS as u32),
+        ("COUNT_CAMERA", COUNT_CAMERA),
+        ("COUNT_SHADOW", COUNT_SHADOW),
+        ("COUNT_SECONDARY", COUNT_SECONDARY),
+        ("COUNT_NAN", COUNT_NAN),
+        ("COUNT_PRUNED", COUNT_PRUNED),
+        ("COUNT_DROPPED", COUNT_DROPPED),
+        ("COUNTS", COUNT_SLOTS as u32),
+        ("COUNTER_MAX_BRANCH_WEIGHT", COUNTER_MAX_BRANCH_WEIGHT),
+        ("COUNTER_MAX_WEIGHT_SUM", COUNTER_MAX_WEIGHT_SUM),
+        ("COUNTER_FIRST_NAN_PIXEL", COUNTER_FIRST_NAN_PIXEL),
     ] {
         out.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }

@@ -1,30 +1,6 @@
-// Phong materials (GpuMaterial): ambient + diffuse + specular for the local term;
-// reflectivity, alpha, ior, transmission, absorption and fresnel drive the secondary rays
-// (integrator.wgsl, materials/dielectric.wgsl).
-
-struct Material {
-    diffuse: vec3f,
-    shininess: f32,
-    specular: vec3f,
-    ior: f32,
-    ambient: vec3f,
-    alpha: f32,
-    reflectivity: vec3f,
-    fresnel: u32,
-    transmission: vec3f,
-    flags: u32,
-    absorption: vec3f,
-    // Index into `textures`, or NONE.
-    texture: u32,
-    // Index of the bump record in `textures`, or NONE.
-    bump: u32,
-    // Index of the specular-colour texture, or NONE.
-    specular_map: u32,
-    // Ward roughness (along, across the tangent); (0, 0) keeps the Phong lobe.
-    anisotropy: vec2f,
-}
-
-@group(SCENE_GROUP) @binding(MATERIALS_BINDING) var<storage, read> materials: array<Material>;
+// The Phong shading model: ambient + diffuse + specular for the local term of a material
+// (materials/material.wgsl); its reflectivity, alpha, ior, transmission, absorption and
+// fresnel drive the secondary rays (integrator.wgsl, materials/dielectric.wgsl).
 
 // kd (N.L) + ks (R.V)^n for unit vectors towards the light (l) and the viewer (v), with
 // N.L > 0 already checked by the caller; an anisotropic material swaps the Phong lobe for

@@ -70,13 +70,13 @@ impl GpuScene {
     }
 }
 
-/// Shape kind constants, mirrored in shapes/shape.wgsl.
-pub fn shape_kind_code(kind: ShapeKind) -> u32 {
+/// The shader's code for a shape kind.
+pub fn shape_code(kind: ShapeKind) -> ShapeCode {
     match kind {
-        ShapeKind::Sphere => 0,
-        ShapeKind::Box => 1,
-        ShapeKind::Plane => 2,
-        ShapeKind::Torus { .. } => 3,
+        ShapeKind::Sphere => ShapeCode::Sphere,
+        ShapeKind::Box => ShapeCode::Box,
+        ShapeKind::Plane => ShapeCode::Plane,
+        ShapeKind::Torus { .. } => ShapeCode::Torus,
     }
 }
 
@@ -398,7 +398,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
             GpuShape {
                 frame_from_world: affine(&frame.frame_from_world),
                 world_from_frame: affine(&frame.world_from_frame),
-                kind: shape_kind_code(s.kind),
+                kind: shape_code(s.kind).code(),
                 material: s.material,
                 id: id as u32,
                 param: shape_param(s.kind),
@@ -569,14 +569,12 @@ pub fn flatten(scene: &Scene) -> GpuScene {
             ambient: m.ambient.to_array(),
             alpha: m.alpha,
             reflectivity: m.reflectivity.to_array(),
-            fresnel: code(
-                &FRESNEL_CODES,
-                match m.fresnel {
-                    FresnelKind::None => "none",
-                    FresnelKind::Exact => "exact",
-                    FresnelKind::Schlick => "schlick",
-                },
-            ),
+            fresnel: match m.fresnel {
+                FresnelKind::None => FresnelCode::None,
+                FresnelKind::Exact => FresnelCode::Exact,
+                FresnelKind::Schlick => FresnelCode::Schlick,
+            }
+            .code(),
             transmission: m.transmission.to_array(),
             flags: if m.transmissive_shadows {
                 MATERIAL_TRANSMISSIVE_SHADOWS
@@ -643,17 +641,17 @@ fn pack_images(images: &[Image]) -> (Vec<u32>, Vec<u32>) {
 
 fn gpu_texture(t: &Texture, scene: &Scene, image_offsets: &[u32]) -> GpuTexture {
     let kind = match t.kind {
-        TextureKind::Checker => "CHECKER",
-        TextureKind::Stripes => "STRIPES",
-        TextureKind::Brick => "BRICK",
-        TextureKind::Wood => "WOOD",
-        TextureKind::Marble => "MARBLE",
-        TextureKind::Noise => "NOISE",
-        TextureKind::Image => "IMAGE",
+        TextureKind::Checker => TextureCode::Checker,
+        TextureKind::Stripes => TextureCode::Stripes,
+        TextureKind::Brick => TextureCode::Brick,
+        TextureKind::Wood => TextureCode::Wood,
+        TextureKind::Marble => TextureCode::Marble,
+        TextureKind::Noise => TextureCode::Noise,
+        TextureKind::Image => TextureCode::Image,
     };
     let [uv_u, uv_v] = t.uv_transform;
     let mut g = GpuTexture {
-        kind: code(&TEXTURE_CODES, kind),
+        kind: kind.code(),
         octaves: t.octaves,
         fade: (t.fade == FadeKind::Quintic) as u32,
         seed: t.seed,
@@ -668,14 +666,12 @@ fn gpu_texture(t: &Texture, scene: &Scene, image_offsets: &[u32]) -> GpuTexture 
     };
     if let Some(s) = t.image {
         let image = &scene.images[s.image];
-        g.image_filter = code(
-            &IMAGE_FILTER_CODES,
-            match s.filter {
-                TextureFilter::Nearest => "NEAREST",
-                TextureFilter::Bilinear => "BILINEAR",
-                TextureFilter::Trilinear => "TRILINEAR",
-            },
-        );
+        g.image_filter = match s.filter {
+            TextureFilter::Nearest => ImageFilterCode::Nearest,
+            TextureFilter::Bilinear => ImageFilterCode::Bilinear,
+            TextureFilter::Trilinear => ImageFilterCode::Trilinear,
+        }
+        .code();
         g.image_size = [image.levels[0].width, image.levels[0].height];
         g.image_levels = image.levels.len() as u32;
         g.image_offset = image_offsets[s.image];
@@ -687,7 +683,7 @@ fn gpu_texture(t: &Texture, scene: &Scene, image_offsets: &[u32]) -> GpuTexture 
 /// A bump record: a texture of kind BUMP whose noise fields carry the bump's.
 fn gpu_bump(b: &Bump, render_origin: DVec3) -> GpuTexture {
     GpuTexture {
-        kind: code(&TEXTURE_CODES, "BUMP"),
+        kind: TextureCode::Bump.code(),
         octaves: b.octaves,
         fade: (b.fade == FadeKind::Quintic) as u32,
         seed: b.seed,
@@ -802,14 +798,6 @@ impl FrameSettings {
     }
 }
 
-fn code(table: &[(&str, u32)], name: &str) -> u32 {
-    table
-        .iter()
-        .find(|(n, _)| n.eq_ignore_ascii_case(name))
-        .map(|(_, c)| *c)
-        .expect("every kind has a code")
-}
-
 /// Per-render constants.
 pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSceneInfo {
     let (right, up, forward) = scene.camera.basis();
@@ -847,8 +835,22 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
         plane_count: gpu.shapes.len() as u32 - gpu.bounded_shape_count,
         bvh_node_count: gpu.nodes.len().max(gpu.wide_nodes.len()) as u32,
         spp: frame.spp,
-        pixel_sampler: code(&SAMPLER_CODES, frame.sampler.name()),
-        pixel_filter: code(&FILTER_CODES, frame.filter.name()),
+        pixel_sampler: match frame.sampler {
+            SamplerKind::Center => SamplerCode::Center,
+            SamplerKind::Grid => SamplerCode::Grid,
+            SamplerKind::Random => SamplerCode::Random,
+            SamplerKind::Jittered => SamplerCode::Jittered,
+            SamplerKind::Poisson => SamplerCode::Poisson,
+            SamplerKind::Adaptive => SamplerCode::Adaptive,
+            SamplerKind::Sobol => SamplerCode::Sobol,
+        }
+        .code(),
+        pixel_filter: match frame.filter {
+            FilterKind::Box => FilterCode::Box,
+            FilterKind::Tent => FilterCode::Tent,
+            FilterKind::Gaussian => FilterCode::Gaussian,
+        }
+        .code(),
         strata_x,
         strata_y,
         adaptive_min_spp: frame.adaptive_min_spp,

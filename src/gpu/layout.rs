@@ -241,7 +241,7 @@ pub struct GpuTexture {
     pub noise_amplitude: f32, // 60
     /// The render origin: mesh points (render space) plus this are world points.
     pub world_from_render: [f32; 3], // 64
-    /// `IMAGE_FILTER_CODES` value.
+    /// [`ImageFilterCode`].
     pub image_filter: u32, // 76
     /// Image: level-0 width and height in texels.
     pub image_size: [u32; 2], // 80
@@ -256,26 +256,8 @@ pub struct GpuTexture {
     pub _pad: [u32; 2], // 104
 }
 
-/// Image filter codes (`GpuTexture::filter`).
-pub const IMAGE_FILTER_CODES: [(&str, u32); 3] =
-    [("NEAREST", 0), ("BILINEAR", 1), ("TRILINEAR", 2)];
-
-/// Texture kind codes (`GpuTexture::kind`), mirrored as `TEXTURE_*` in the shader.
-pub const TEXTURE_CODES: [(&str, u32); 8] = [
-    ("CHECKER", 0),
-    ("STRIPES", 1),
-    ("BRICK", 2),
-    ("WOOD", 3),
-    ("MARBLE", 4),
-    ("NOISE", 5),
-    ("BUMP", 6),
-    ("IMAGE", 7),
-];
-
 /// Material flag: shadow rays pass through, filtered by the transmission.
 pub const MATERIAL_TRANSMISSIVE_SHADOWS: u32 = 1;
-/// Fresnel codes (`GpuMaterial::fresnel`).
-pub const FRESNEL_CODES: [(&str, u32); 3] = [("NONE", 0), ("EXACT", 1), ("SCHLICK", 2)];
 /// Capacity of the shader's pending-ray stack (a render may ask for less).
 pub const RAY_STACK_SIZE: u32 = 12;
 /// Media a ray can be nested in at once (glass in water in ...).
@@ -311,19 +293,6 @@ pub const LIGHT_SPOT: u32 = 1;
 pub const LIGHT_HARD_CONE: u32 = 2;
 pub const LIGHT_SOLID_ANGLE: u32 = 4;
 
-/// Sampler codes (`SceneInfo::sampler`), mirrored in samplers.wgsl.
-pub const SAMPLER_CODES: [(&str, u32); 7] = [
-    ("CENTER", 0),
-    ("GRID", 1),
-    ("RANDOM", 2),
-    ("JITTERED", 3),
-    ("POISSON", 4),
-    ("ADAPTIVE", 5),
-    ("SOBOL", 6),
-];
-/// Filter codes (`SceneInfo::filter`).
-pub const FILTER_CODES: [(&str, u32); 3] = [("BOX", 0), ("TENT", 1), ("GAUSSIAN", 2)];
-
 /// `SceneInfo` in scene.wgsl: per-render constants (a read-only storage buffer).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
@@ -354,9 +323,9 @@ pub struct GpuSceneInfo {
     pub bvh_node_count: u32,       // 120
     /// Samples per pixel of the whole render (the adaptive sampler's maximum).
     pub spp: u32, // 124
-    /// `SAMPLER_CODES` value.
+    /// [`SamplerCode`].
     pub pixel_sampler: u32, // 128
-    /// `FILTER_CODES` value.
+    /// [`FilterCode`].
     pub pixel_filter: u32, // 132
     /// Pixel strata along x (grid side; jittered: spp = strata_x · strata_y).
     pub strata_x: u32, // 136
@@ -438,12 +407,40 @@ pub struct GpuTraceParams {
     pub _pad: u32,      // 12
 }
 
-/// Counters the render kernel adds to: (low, high) u32 pairs for camera rays, shadow rays,
-/// secondary rays, NaN/Inf samples, branches pruned by weight, branches dropped from a full
-/// stack; then the largest branch weight and the largest per-camera-ray sum of leaf weights
-/// as f32 bits (non-negative floats order like their bits); then the first pixel with a
-/// NaN/Inf sample as u32::MAX − (y · width + x), so atomicMax keeps the first (0: none).
-pub const COUNTER_WORDS: usize = 15;
+/// The render kernel's counters (`counters` in shaders/counters.wgsl, which the shader
+/// reads as words: the slots and offsets below go into its header).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuCounters {
+    /// (low, high) u32 pairs, one per `COUNT_*` slot.
+    pub counts: [[u32; 2]; COUNT_SLOTS],
+    /// The largest branch weight and the largest per-camera-ray sum of leaf weights, as f32
+    /// bits (non-negative floats order like their bits, so atomicMax keeps the largest).
+    pub max_branch_weight: u32,
+    pub max_weight_sum: u32,
+    /// The first pixel with a NaN/Inf sample as u32::MAX − (y · width + x), so atomicMax
+    /// keeps the first in row-major order; 0: none.
+    pub first_nan_pixel: u32,
+}
+
+/// The count slots of [`GpuCounters::counts`].
+pub const COUNT_CAMERA: u32 = 0;
+pub const COUNT_SHADOW: u32 = 1;
+pub const COUNT_SECONDARY: u32 = 2;
+pub const COUNT_NAN: u32 = 3;
+pub const COUNT_PRUNED: u32 = 4;
+pub const COUNT_DROPPED: u32 = 5;
+pub const COUNT_SLOTS: usize = 6;
+
+pub const COUNTER_WORDS: usize = std::mem::size_of::<GpuCounters>() / 4;
+
+/// Word offsets of the fields after the counts, for the shader.
+pub const COUNTER_MAX_BRANCH_WEIGHT: u32 =
+    (std::mem::offset_of!(GpuCounters, max_branch_weight) / 4) as u32;
+pub const COUNTER_MAX_WEIGHT_SUM: u32 =
+    (std::mem::offset_of!(GpuCounters, max_weight_sum) / 4) as u32;
+pub const COUNTER_FIRST_NAN_PIXEL: u32 =
+    (std::mem::offset_of!(GpuCounters, first_nan_pixel) / 4) as u32;
 
 impl GpuHit {
     /// What a ray that hits nothing reports.
@@ -498,4 +495,90 @@ mod tests {
         // Measured 4.3e-5 rad (0.0025°): far below what shading can show.
         assert!(worst < 5e-5, "worst angular error {worst:e} rad");
     }
+}
+
+/// A `#[repr(u32)]` enum of codes a GPU record carries, with the WGSL constant of each
+/// (`PREFIX_NAME`), so the shader header is written from the enum.
+macro_rules! shader_codes {
+    ($(#[$doc:meta])* $name:ident $prefix:literal { $($variant:ident = $value:literal $wgsl:literal),* $(,)? }) => {
+        $(#[$doc])*
+        #[repr(u32)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum $name {
+            $($variant = $value),*
+        }
+
+        impl $name {
+            /// Every code and the name of its WGSL constant.
+            pub const ALL: &[($name, &str)] =
+                &[$(($name::$variant, concat!($prefix, "_", $wgsl))),*];
+
+            pub const fn code(self) -> u32 {
+                self as u32
+            }
+        }
+    };
+}
+
+shader_codes! {
+    /// `GpuShape::kind`.
+    ShapeCode "SHAPE" { Sphere = 0 "SPHERE", Box = 1 "BOX", Plane = 2 "PLANE", Torus = 3 "TORUS" }
+}
+
+shader_codes! {
+    /// `GpuSceneInfo::pixel_sampler`.
+    SamplerCode "SAMPLER" {
+        Center = 0 "CENTER",
+        Grid = 1 "GRID",
+        Random = 2 "RANDOM",
+        Jittered = 3 "JITTERED",
+        Poisson = 4 "POISSON",
+        Adaptive = 5 "ADAPTIVE",
+        Sobol = 6 "SOBOL",
+    }
+}
+
+shader_codes! {
+    /// `GpuSceneInfo::pixel_filter`.
+    FilterCode "FILTER" { Box = 0 "BOX", Tent = 1 "TENT", Gaussian = 2 "GAUSSIAN" }
+}
+
+shader_codes! {
+    /// `GpuMaterial::fresnel`.
+    FresnelCode "FRESNEL" { None = 0 "NONE", Exact = 1 "EXACT", Schlick = 2 "SCHLICK" }
+}
+
+shader_codes! {
+    /// `GpuTexture::kind`.
+    TextureCode "TEXTURE" {
+        Checker = 0 "CHECKER",
+        Stripes = 1 "STRIPES",
+        Brick = 2 "BRICK",
+        Wood = 3 "WOOD",
+        Marble = 4 "MARBLE",
+        Noise = 5 "NOISE",
+        Bump = 6 "BUMP",
+        Image = 7 "IMAGE",
+    }
+}
+
+shader_codes! {
+    /// `GpuTexture::image_filter`.
+    ImageFilterCode "IMAGE_FILTER" { Nearest = 0 "NEAREST", Bilinear = 1 "BILINEAR", Trilinear = 2 "TRILINEAR" }
+}
+
+/// Every code enum's WGSL constants, for the shader header.
+pub fn code_constants() -> Vec<(&'static str, u32)> {
+    fn all<T: Copy>(table: &[(T, &'static str)], code: fn(T) -> u32) -> Vec<(&'static str, u32)> {
+        table.iter().map(|&(v, name)| (name, code(v))).collect()
+    }
+    [
+        all(ShapeCode::ALL, ShapeCode::code),
+        all(SamplerCode::ALL, SamplerCode::code),
+        all(FilterCode::ALL, FilterCode::code),
+        all(FresnelCode::ALL, FresnelCode::code),
+        all(TextureCode::ALL, TextureCode::code),
+        all(ImageFilterCode::ALL, ImageFilterCode::code),
+    ]
+    .concat()
 }

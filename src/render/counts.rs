@@ -1,6 +1,11 @@
 //! The ray counters a render keeps on the GPU, read back with its film and saved in its
 //! checkpoints.
 
+use crate::gpu::layout::{
+    COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
+    COUNT_SLOTS,
+};
+
 /// Rays traced, by kind, samples dropped for being NaN/Inf, and the ray-tree bookkeeping.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct RayCounts {
@@ -23,16 +28,20 @@ pub struct RayCounts {
 }
 
 impl RayCounts {
-    /// The six counts in the order of the shader's counter slots.
-    pub fn counts(&self) -> [u64; 6] {
-        [
-            self.camera,
-            self.shadow,
-            self.secondary,
-            self.nan_samples,
-            self.pruned_branches,
-            self.dropped_branches,
-        ]
+    /// The counts by the shader's counter slots (`COUNT_*` in src/gpu/layout.rs).
+    pub fn counts(&self) -> [u64; COUNT_SLOTS] {
+        let mut slots = [0; COUNT_SLOTS];
+        for (slot, count) in [
+            (COUNT_CAMERA, self.camera),
+            (COUNT_SHADOW, self.shadow),
+            (COUNT_SECONDARY, self.secondary),
+            (COUNT_NAN, self.nan_samples),
+            (COUNT_PRUNED, self.pruned_branches),
+            (COUNT_DROPPED, self.dropped_branches),
+        ] {
+            slots[slot as usize] = count;
+        }
+        slots
     }
 
     pub fn total(&self) -> u64 {

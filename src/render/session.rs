@@ -13,7 +13,10 @@ use crate::gpu::Features;
 use crate::gpu::GpuScene;
 use crate::gpu::bindings::FRAME_GROUP;
 use crate::gpu::flatten::scene_info;
-use crate::gpu::layout::{COUNTER_WORDS, GpuDispatch};
+use crate::gpu::layout::{
+    COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
+    GpuCounters, GpuDispatch,
+};
 use crate::scene::{SamplerKind, Scene};
 use crate::shader::Kernel;
 use bytemuck::Zeroable;
@@ -269,21 +272,24 @@ impl<'g> Session<'g> {
 
     /// The ray counters alone (a few words read back).
     pub fn ray_counts(&self) -> Result<RayCounts> {
-        let counters: Vec<u32> =
-            bytemuck::pod_collect_to_vec(&read_back(self.gpu, &self.film.counters)?);
-        let wide = |k: usize| counters[2 * k] as u64 | (counters[2 * k + 1] as u64) << 32;
+        let words = read_back(self.gpu, &self.film.counters)?;
+        let c: GpuCounters = bytemuck::pod_read_unaligned(&words);
+        let wide = |slot: u32| {
+            let [low, high] = c.counts[slot as usize];
+            low as u64 | (high as u64) << 32
+        };
         let w = self.width;
         Ok(RayCounts {
-            camera: wide(0),
-            shadow: wide(1),
-            secondary: wide(2),
-            nan_samples: wide(3),
-            pruned_branches: wide(4),
-            dropped_branches: wide(5),
-            max_branch_weight: f32::from_bits(counters[12]),
-            max_weight_sum: f32::from_bits(counters[13]),
-            first_nan_pixel: (counters[14] != 0).then(|| {
-                let index = u32::MAX - counters[14];
+            camera: wide(COUNT_CAMERA),
+            shadow: wide(COUNT_SHADOW),
+            secondary: wide(COUNT_SECONDARY),
+            nan_samples: wide(COUNT_NAN),
+            pruned_branches: wide(COUNT_PRUNED),
+            dropped_branches: wide(COUNT_DROPPED),
+            max_branch_weight: f32::from_bits(c.max_branch_weight),
+            max_weight_sum: f32::from_bits(c.max_weight_sum),
+            first_nan_pixel: (c.first_nan_pixel != 0).then(|| {
+                let index = u32::MAX - c.first_nan_pixel;
                 [index % w, index / w]
             }),
         })
@@ -383,7 +389,7 @@ impl Film {
         let counters = storage(
             gpu,
             "ray counters",
-            &initial_counters(resume),
+            &[initial_counters(resume)],
             wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         )?;
         // Poisson-disk table: only a shader with that sampler declares the binding.
@@ -480,19 +486,17 @@ impl Film {
     }
 }
 
-/// Counter words to start from: zero, or a checkpoint's counts.
-fn initial_counters(resume: Option<&Checkpoint>) -> [u32; COUNTER_WORDS] {
-    let mut words = [0u32; COUNTER_WORDS];
-    if let Some(c) = resume {
-        let r = &c.rays;
-        for (k, v) in r.counts().into_iter().enumerate() {
-            words[2 * k] = v as u32;
-            words[2 * k + 1] = (v >> 32) as u32;
+/// The counters to start from: zero, or a checkpoint's counts.
+fn initial_counters(resume: Option<&Checkpoint>) -> GpuCounters {
+    let mut c = GpuCounters::zeroed();
+    if let Some(r) = resume.map(|c| &c.rays) {
+        for (slot, v) in r.counts().into_iter().enumerate() {
+            c.counts[slot] = [v as u32, (v >> 32) as u32];
         }
-        words[12] = r.max_branch_weight.to_bits();
-        words[13] = r.max_weight_sum.to_bits();
+        c.max_branch_weight = r.max_branch_weight.to_bits();
+        c.max_weight_sum = r.max_weight_sum.to_bits();
     }
-    words
+    c
 }
 
 /// Bytes of one accumulation buffer per pixel (a vec4f).

@@ -187,3 +187,41 @@ fn specialised_shader_renders_every_scene_bit_identically() {
     std::fs::remove_dir_all(scratch).ok();
     assert!(differing.is_empty(), "specialised != full: {differing:?}");
 }
+
+/// A session that rendered one camera, restarted for another and sampled again holds the
+/// image a fresh render of the second camera gives, bit for bit, with its ray counts: the
+/// restart clears every sum and counter and takes the new constants (the preview relies
+/// on it each time the camera moves).
+#[test]
+fn a_restarted_session_equals_a_fresh_render() {
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    let mut prepared = Prepared::new(load_scene("scenes/showcase.toml"));
+    let options = RenderOptions {
+        width: 40,
+        height: 30,
+        spp: 4,
+        ..RenderOptions::from_scene(&prepared.scene)
+    };
+    let session =
+        prism::render::Session::new(gpu, &prepared.scene, &prepared.gpu, &options, false).unwrap();
+    session
+        .add_samples([0, 0, 40, 30], 0, 3, &mut |_| {})
+        .unwrap();
+    // Move the camera and start over on the same session.
+    prepared.scene.camera.position += glam::DVec3::new(0.7, 0.3, -0.5);
+    session
+        .restart(&prepared.scene, &prepared.gpu, &options)
+        .unwrap();
+    session
+        .add_samples([0, 0, 40, 30], 0, 4, &mut |_| {})
+        .unwrap();
+    let restarted = session.read().unwrap();
+    let fresh = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+    assert_eq!(restarted.rays, fresh.rays, "ray counts");
+    assert!(
+        restarted.sum == fresh.sum && restarted.sum_sq == fresh.sum_sq,
+        "the restarted session's film differs from a fresh render"
+    );
+}
