@@ -30,11 +30,9 @@ pub fn run(what: Option<BenchCommand>, gpu_options: &GpuOptions) -> anyhow::Resu
     }
 }
 
+/// What the scene benchmarks render and how often, and where the rows go.
 #[derive(clap::Args, Clone)]
-pub struct SuiteArgs {
-    /// Scenes to render (the generated 1M-triangle mesh is made first when missing).
-    #[arg(default_values = suite::SCENES)]
-    scenes: Vec<PathBuf>,
+pub struct RenderRuns {
     /// Image side, pixels.
     #[arg(long, default_value_t = 256)]
     size: u32,
@@ -48,14 +46,25 @@ pub struct SuiteArgs {
     json: Option<PathBuf>,
 }
 
+#[derive(clap::Args, Clone)]
+pub struct SuiteArgs {
+    /// Scenes to render (the generated 1M-triangle mesh is made first when missing).
+    #[arg(default_values = suite::SCENES)]
+    scenes: Vec<PathBuf>,
+    #[command(flatten)]
+    runs: RenderRuns,
+}
+
 impl Default for SuiteArgs {
     fn default() -> SuiteArgs {
         SuiteArgs {
             scenes: suite::SCENES.iter().map(PathBuf::from).collect(),
-            size: 256,
-            spp: 4,
-            repeats: 3,
-            json: None,
+            runs: RenderRuns {
+                size: 256,
+                spp: 4,
+                repeats: 3,
+                json: None,
+            },
         }
     }
 }
@@ -65,17 +74,8 @@ pub struct SpecialisationArgs {
     /// Scenes to measure.
     #[arg(default_values = ["scenes/minimal.toml", "scenes/showcase.toml"])]
     scenes: Vec<PathBuf>,
-    /// Image side, pixels.
-    #[arg(long, default_value_t = 256)]
-    size: u32,
-    #[arg(long, default_value_t = 4)]
-    spp: u32,
-    /// Repeats per variant (the median is reported).
-    #[arg(long, default_value_t = 3)]
-    repeats: usize,
-    /// Write the rows as JSON.
-    #[arg(long)]
-    json: Option<PathBuf>,
+    #[command(flatten)]
+    runs: RenderRuns,
 }
 
 #[derive(clap::Args, Clone)]
@@ -152,17 +152,17 @@ pub fn suite(gpu_options: &GpuOptions, args: &SuiteArgs) -> anyhow::Result<()> {
     let rows = suite::run(
         &gpu,
         &paths,
-        args.size,
-        args.spp,
-        args.repeats.max(1),
+        args.runs.size,
+        args.runs.spp,
+        args.runs.repeats.max(1),
         &mut follow_steps(&bar),
     )?;
     bar.finish_and_clear();
     say!(
         "{}² pixels, {} spp (jittered), median of {}; adapter {}",
-        args.size,
-        args.spp,
-        args.repeats.max(1),
+        args.runs.size,
+        args.runs.spp,
+        args.runs.repeats.max(1),
         gpu.adapter_name()
     );
     say!(
@@ -192,7 +192,7 @@ pub fn suite(gpu_options: &GpuOptions, args: &SuiteArgs) -> anyhow::Result<()> {
                 .map_or("–".into(), |b| format!("{:.0}", b as f64 / 1e6)),
         );
     }
-    if let Some(path) = &args.json {
+    if let Some(path) = &args.runs.json {
         write_json(path, &rows)?;
     }
     Ok(())
@@ -269,7 +269,7 @@ pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
 }
 
 fn specialisation(gpu_options: &GpuOptions, args: &SpecialisationArgs) -> anyhow::Result<()> {
-    let (size, spp) = (args.size, args.spp);
+    let (size, spp) = (args.runs.size, args.runs.spp);
     let paths: Vec<&Path> = args.scenes.iter().map(PathBuf::as_path).collect();
     let bar = progress::bar("bench");
     let rows = prism::bench::specialisation(
@@ -277,7 +277,7 @@ fn specialisation(gpu_options: &GpuOptions, args: &SpecialisationArgs) -> anyhow
         gpu_options,
         size,
         spp,
-        args.repeats.max(1),
+        args.runs.repeats.max(1),
         &mut follow_steps(&bar),
     )?;
     bar.finish_and_clear();
@@ -303,7 +303,7 @@ fn specialisation(gpu_options: &GpuOptions, args: &SpecialisationArgs) -> anyhow
             );
         }
     }
-    if let Some(path) = &args.json {
+    if let Some(path) = &args.runs.json {
         write_json(path, &rows)?;
     }
     Ok(())

@@ -33,7 +33,8 @@ fn always(_: Features) -> bool {
     true
 }
 
-const fn frame(
+const fn binding(
+    group: u32,
     name: &'static str,
     index: u32,
     kernels: &'static [Kernel],
@@ -41,11 +42,20 @@ const fn frame(
 ) -> Binding {
     Binding {
         name,
-        group: FRAME_GROUP,
+        group,
         index,
         kernels,
         used,
     }
+}
+
+const fn frame(
+    name: &'static str,
+    index: u32,
+    kernels: &'static [Kernel],
+    used: fn(Features) -> bool,
+) -> Binding {
+    binding(FRAME_GROUP, name, index, kernels, used)
 }
 
 const fn scene(
@@ -54,13 +64,7 @@ const fn scene(
     kernels: &'static [Kernel],
     used: fn(Features) -> bool,
 ) -> Binding {
-    Binding {
-        name,
-        group: SCENE_GROUP,
-        index,
-        kernels,
-        used,
-    }
+    binding(SCENE_GROUP, name, index, kernels, used)
 }
 
 pub const SCENE_INFO: Binding = frame("SCENE_INFO", 0, ALL_KERNELS, always);

@@ -292,11 +292,7 @@ mod tests {
             "lavapipe (Vulkan, Mesa)".into(),
         );
         let value = serde_json::to_value(&stats).unwrap();
-        let Value::Object(map) = &value else {
-            panic!("not an object: {value}")
-        };
-        let mut keys: Vec<&str> = map.keys().map(String::as_str).collect();
-        keys.sort_unstable();
+        let keys = sorted_keys(&value);
         assert_eq!(
             keys,
             [
@@ -360,17 +356,23 @@ mod tests {
     }
 
     /// The keys `merge --stats` has always written; one partial of 1 of 3 samples leaves a gap.
+    /// The keys of a JSON object, sorted.
+    fn sorted_keys(value: &Value) -> Vec<&str> {
+        let Value::Object(map) = value else {
+            panic!("not an object: {value}")
+        };
+        let mut keys: Vec<&str> = map.keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        keys
+    }
+
     #[test]
     fn merge_stats_keys_and_values() {
         let parts = [checkpoint(1.5, 8)];
         let names = [PathBuf::from("a.prism")];
         let stats = MergeStats::new(&merge(&parts, &names).unwrap(), &names);
         let value = serde_json::to_value(&stats).unwrap();
-        let Value::Object(map) = &value else {
-            panic!("not an object: {value}")
-        };
-        let mut keys: Vec<&str> = map.keys().map(String::as_str).collect();
-        keys.sort_unstable();
+        let keys = sorted_keys(&value);
         assert_eq!(
             keys,
             [
