@@ -95,7 +95,7 @@ pub fn converge(
                     spp,
                     done,
                     total,
-                })
+                });
             })?;
             let image = acc.mean();
             if image.len() != reference.len() {

@@ -35,8 +35,6 @@ struct Cli {
 }
 
 // Parsed once per run: the size of the render variant costs nothing worth a Box.
-
-// Parsed once per run: the size of the render variant costs nothing worth a Box.
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
@@ -104,6 +102,7 @@ fn main() -> ExitCode {
 /// that variable is unset (containers, CI, ssh): a successful first render that looks like
 /// a failure. Where neither it nor WAYLAND_DISPLAY is set there is no compositor to reach,
 /// so pointing it at a folder that cannot exist makes the connection fail silently.
+#[allow(unsafe_code)]
 fn keep_the_display_stack_quiet() {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none()
         && std::env::var_os("WAYLAND_DISPLAY").is_none()

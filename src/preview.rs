@@ -57,7 +57,7 @@ fn without_source_location(message: &str) -> &str {
 }
 
 /// Opens the window and runs until it is closed or `frames` have been shown.
-pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
+pub fn run(gpu: &Gpu, options: PreviewOptions) -> anyhow::Result<()> {
     let scene = crate::scene::load(&options.scene_path)?;
     let event_loop = EventLoop::new().map_err(|e| {
         anyhow::anyhow!(
@@ -66,7 +66,7 @@ pub fn run(gpu: Gpu, options: PreviewOptions) -> anyhow::Result<()> {
         )
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
-    let mut app = App::new(&gpu, options, scene)?;
+    let mut app = App::new(gpu, options, scene)?;
     event_loop.run_app(&mut app)?;
     // Rates count from the first frame on screen: window creation and the shader compile
     // before it are start-up, not frame time.

@@ -92,7 +92,7 @@ fn mutate(rng: &mut TestRng, text: &str) -> String {
             }
             _ => {
                 // Replace a number with an extreme one.
-                if let Some(p) = s[at..].iter().position(|c| c.is_ascii_digit()) {
+                if let Some(p) = s[at..].iter().position(char::is_ascii_digit) {
                     let w = EXTREME[(rng.next_u64() % EXTREME.len() as u64) as usize];
                     s.splice(at + p..at + p + 1, w.chars());
                 }
@@ -175,7 +175,7 @@ fn mutated_scene_files_never_panic() {
     std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     let mut seeds: Vec<String> = std::fs::read_dir(repo_path("scenes"))
         .unwrap()
-        .filter_map(|e| e.ok())
+        .filter_map(std::result::Result::ok)
         .filter(|e| e.path().extension().is_some_and(|x| x == "toml"))
         .map(|e| {
             std::fs::read_to_string(e.path())

@@ -292,7 +292,7 @@ impl Bins {
         bins
     }
 
-    fn merge(mut self, o: Bins) -> Bins {
+    fn merge(mut self, o: &Bins) -> Bins {
         for axis in 0..3 {
             for b in 0..BINS {
                 self.min[axis][b] = self.min[axis][b].min(o.min[axis][b]);
@@ -325,7 +325,7 @@ fn best_split(prims: &[Prim], extent: &Extent) -> Option<Split> {
         prims
             .par_chunks(PARALLEL_THRESHOLD)
             .map(|chunk| Bins::of(chunk, lo, scale))
-            .reduce(Bins::new, Bins::merge)
+            .reduce(Bins::new, |a, b| a.merge(&b))
     } else {
         Bins::of(prims, lo, scale)
     };

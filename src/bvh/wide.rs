@@ -708,7 +708,7 @@ mod tests {
     /// Every decoded slot contains the union of its subtree's primitive boxes; every
     /// primitive appears once; meta, imask and the bases are consistent.
     fn check(wide: &WideBvh, boxes: &[Aabb]) {
-        check_tight(wide, boxes, true)
+        check_tight(wide, boxes, true);
     }
 
     /// With `tight`, also that each decoded bound lies at most one cell (plus the ulps of

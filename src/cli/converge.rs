@@ -157,7 +157,7 @@ pub fn run(args: &ConvergeArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> 
                         r.seconds,
                         r.rmse,
                         estimate(r.estimated_rmse)
-                    )
+                    );
                 });
             }
         },

@@ -49,7 +49,7 @@ pub fn run(args: PreviewArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     }
     prism::output::check_outputs(&[("--screenshot", screenshot.as_path())])?;
     prism::preview::run(
-        open_gpu(gpu_options)?,
+        &open_gpu(gpu_options)?,
         prism::preview::PreviewOptions {
             scene_path: scene,
             width,

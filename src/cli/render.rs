@@ -163,7 +163,7 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    if !matches!(ext.as_deref(), Some("png") | Some("exr")) {
+    if !matches!(ext.as_deref(), Some("png" | "exr")) {
         return Err(Error::Usage(format!(
             "{}: output must end in .png or .exr",
             args.output.display()
@@ -328,7 +328,7 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             // A tile writes its own pixels (the region's size), an image the whole.
             None => {
                 let (w, h) = image.film_size();
-                prism::output::write_image(output.as_path(), w, h, &image.mean())?
+                prism::output::write_image(output.as_path(), w, h, &image.mean())?;
             }
         }
         let taken_most = image.sum.iter().map(|s| s[3]).fold(0.0, f32::max);

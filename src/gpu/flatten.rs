@@ -319,7 +319,7 @@ pub fn scene_features(scene: &Scene) -> Features {
             f.insert(Feature::Textures);
             match t.kind {
                 TextureKind::Wood | TextureKind::Marble | TextureKind::Noise => {
-                    f.insert(Feature::Noise)
+                    f.insert(Feature::Noise);
                 }
                 TextureKind::Image => f.insert(Feature::ImageTextures),
                 _ => {}

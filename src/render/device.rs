@@ -107,8 +107,8 @@ pub struct Gpu {
 
 fn backends(name: Option<&str>) -> Result<wgpu::Backends> {
     Ok(match name.map(str::to_ascii_lowercase).as_deref() {
-        None | Some("vulkan") | Some("vk") => wgpu::Backends::VULKAN,
-        Some("gl") | Some("opengl") => wgpu::Backends::GL,
+        None | Some("vulkan" | "vk") => wgpu::Backends::VULKAN,
+        Some("gl" | "opengl") => wgpu::Backends::GL,
         Some("metal") => wgpu::Backends::METAL,
         Some("dx12") => wgpu::Backends::DX12,
         Some("all") => wgpu::Backends::all(),
@@ -207,12 +207,13 @@ impl Gpu {
         // Errors outside an error scope must not abort the process; they surface through
         // the scopes around each operation, this only keeps wgpu from panicking.
         device.on_uncaptured_error(Arc::new(|e| {
-            crate::report!("prism: uncaptured GPU error: {e}")
+            crate::report!("prism: uncaptured GPU error: {e}");
         }));
         let disk_cache = cache_file.map(|file| {
             let data = std::fs::read(&file).ok();
             // SAFETY: the data was written by `get_data` of a cache for an adapter with the
             // same cache key (the file name); `fallback` makes wgpu ignore data it rejects.
+            #[allow(unsafe_code)]
             let cache = unsafe {
                 device.create_pipeline_cache(&wgpu::PipelineCacheDescriptor {
                     label: Some("prism"),

@@ -501,7 +501,7 @@ pub fn render(
         let pass_start = Instant::now();
         let before = sample_begin as u64 * region_pixels;
         done += session.add_samples(region, sample_begin, sample_count, &mut |d| {
-            progress(before + d, total)
+            progress(before + d, total);
         })?;
         passes += 1;
         sample_begin += sample_count;

@@ -200,7 +200,7 @@ pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
         let span = e.span().unwrap_or(0..0);
         ctx.error(span.clone(), plain_message(e.message(), &source[span]))
     })?;
-    ctx.scene(file, base_dir)
+    ctx.scene(&file, base_dir)
 }
 
 /// Source text and its path, to turn byte spans into `file:line:column` errors; the images
@@ -317,7 +317,7 @@ impl Ctx<'_> {
         }
     }
 
-    fn scene(&self, file: SceneFile, base_dir: &Path) -> Result<Scene> {
+    fn scene(&self, file: &SceneFile, base_dir: &Path) -> Result<Scene> {
         let camera = self.camera(&file.camera)?;
         let render = self.render(&file.render)?;
 
@@ -536,12 +536,12 @@ impl Ctx<'_> {
             .look_at
             .as_ref()
             .or(c.position.as_ref())
-            .map_or(0..0, |s| s.span());
+            .map_or(0..0, Spanned::span);
         if forward.length_squared() == 0.0 {
             return Err(self.error(here, "camera.look_at: must differ from camera.position"));
         }
         if forward.normalize().cross(up.normalize()).length() < 1e-6 {
-            let span = c.up.as_ref().map_or(here, |s| s.span());
+            let span = c.up.as_ref().map_or(here, Spanned::span);
             return Err(self.error(
                 span,
                 "camera.up: must not be parallel to the view direction",

@@ -52,7 +52,11 @@ fn render_writes_png_exr_and_stats() {
             assert!(json.get(key).is_some(), "stats lack {key}");
         }
         // The whole set is RenderStats' (its unit test lists the 34 keys).
-        assert_eq!(json.as_object().map(|o| o.len()), Some(34), "{json:#}");
+        assert_eq!(
+            json.as_object().map(serde_json::Map::len),
+            Some(34),
+            "{json:#}"
+        );
         assert_eq!(json["rays_by_kind"]["camera"], 48 * 32 * 2);
         let by_kind = &json["rays_by_kind"];
         let rays = ["camera", "shadow", "secondary"]
@@ -68,7 +72,7 @@ fn render_writes_png_exr_and_stats() {
     // No temporary files are left beside the outputs.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
-        .filter_map(|e| e.ok())
+        .filter_map(std::result::Result::ok)
         .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
         .collect();
     assert!(leftovers.is_empty());

@@ -341,9 +341,9 @@ fn analytic_visible_fraction(x: f64) -> f64 {
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if (crossing(mid) > 0.0) == increasing {
-            hi = mid
+            hi = mid;
         } else {
-            lo = mid
+            lo = mid;
         }
     }
     let c = 0.5 * (lo + hi) / r;
