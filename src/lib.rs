@@ -43,6 +43,7 @@ pub mod gpu;
 pub mod metrics;
 pub mod noise;
 pub mod output;
+#[cfg(feature = "preview")]
 pub mod preview;
 pub mod reference;
 pub mod render;

@@ -56,8 +56,17 @@ enum Command {
     #[command(allow_negative_numbers = true)]
     Diff(cli::diff::DiffArgs),
     /// A window that refines the render while you move the camera (X11; see README).
+    #[cfg(feature = "preview")]
     #[command(allow_negative_numbers = true)]
     Preview(cli::preview::PreviewArgs),
+    /// Not in this build (built with --no-default-features): the interactive window.
+    #[cfg(not(feature = "preview"))]
+    #[command(disable_help_flag = true)]
+    Preview {
+        /// Whatever was given; the command only explains that it is missing.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+        ignored: Vec<std::ffi::OsString>,
+    },
     /// Benchmarks (figures live here, never in timed tests): `suite` (the default), `trace`
     /// and `specialisation`.
     Bench {
@@ -68,7 +77,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if !matches!(cli.command, Command::Preview(_)) {
+    if !matches!(cli.command, Command::Preview { .. }) {
         keep_the_display_stack_quiet();
     }
     match run(cli) {
@@ -131,7 +140,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Converge(args) => cli::converge::run(&args, &gpu_options),
         Command::Merge(args) => cli::merge::run(&args),
         Command::Diff(args) => cli::diff::run(&args),
+        #[cfg(feature = "preview")]
         Command::Preview(args) => cli::preview::run(args, &gpu_options),
+        #[cfg(not(feature = "preview"))]
+        Command::Preview { .. } => cli::preview_not_built(),
         Command::Bench { what } => cli::bench::run(what, &gpu_options),
     }
 }

@@ -374,12 +374,17 @@ fn option_values_out_of_range_are_named() {
             &["converge", "s.toml", "--width", "0", "--out", "study"],
             "--width: expected 1..=16384, got 0",
         ),
-        (
-            &["preview", "s.toml", "--height", "8193"],
-            "--height: expected 1..=8192, got 8193",
-        ),
     ];
-    for (args, message) in cases {
+    let preview: &[(&[&str], &str)] = &[(
+        &["preview", "s.toml", "--height", "8193"],
+        "--height: expected 1..=8192, got 8193",
+    )];
+    let with_preview = if cfg!(feature = "preview") {
+        preview
+    } else {
+        &[]
+    };
+    for (args, message) in cases.iter().chain(with_preview) {
         let out = prism(args, &dir);
         let text = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
@@ -413,6 +418,7 @@ fn invalid_utf8_is_located() {
 
 /// Without a display the preview says so and what to do, not the windowing library's
 /// error with a path into the cargo registry.
+#[cfg(feature = "preview")]
 #[test]
 fn preview_without_a_display_says_what_to_do() {
     let dir = scratch("no-display");
@@ -431,6 +437,29 @@ fn preview_without_a_display_says_what_to_do() {
         "{text}"
     );
     assert!(!text.contains(".rs:"), "a source location leaked: {text}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// A headless build (`--no-default-features`) keeps `prism preview` to say that it has no
+/// window and how to get one, whatever the arguments, with the usage exit status.
+#[cfg(not(feature = "preview"))]
+#[test]
+fn preview_in_a_headless_build_says_it_is_missing() {
+    let dir = scratch("headless");
+    for args in [
+        &["preview"][..],
+        &["preview", "s.toml", "--width", "64"],
+        &["preview", "--help"],
+    ] {
+        let out = prism(args, &dir);
+        let text = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
+        assert!(
+            text.contains("built without the preview window")
+                && text.contains("--no-default-features"),
+            "{args:?}: {text}"
+        );
+    }
     std::fs::remove_dir_all(dir).ok();
 }
 

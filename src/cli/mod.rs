@@ -6,6 +6,7 @@ pub mod converge;
 pub mod diff;
 pub mod info;
 pub mod merge;
+#[cfg(feature = "preview")]
 pub mod preview;
 pub mod progress;
 pub mod render;
@@ -33,6 +34,20 @@ pub fn load_scene(path: &Path) -> prism::Result<prism::scene::Scene> {
         report!("warning: {}: {warning}", path.display());
     }
     Ok(scene)
+}
+
+/// `prism preview` in a build without the window: the command stays, so a script or the
+/// README's instructions meet this explanation rather than clap's "unrecognized
+/// subcommand", which reads like a typo or an old version.
+#[cfg(not(feature = "preview"))]
+pub fn preview_not_built() -> anyhow::Result<()> {
+    Err(Error::Usage(
+        "this prism was built without the preview window (cargo build --no-default-features): \
+         build it with the default features for `prism preview`, or render headless with \
+         `prism render`"
+            .into(),
+    )
+    .into())
 }
 
 /// Pretty JSON, written atomically like every output.

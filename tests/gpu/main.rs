@@ -10,6 +10,8 @@ mod golden;
 mod images;
 mod instances;
 mod meaning;
+// The window exists only in builds with the `preview` feature (the default).
+#[cfg(feature = "preview")]
 mod preview;
 mod ray;
 mod reliability;
