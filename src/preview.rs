@@ -957,6 +957,7 @@ fn with_settings(scene: &Scene, settings: &Settings) -> Scene {
                 *rays = 1;
             }
         }
+        scene.note_edit("sphere lights as point lights");
     }
     scene
 }

@@ -254,6 +254,37 @@ fn corrupt_and_truncated_partials_are_refused() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// A checkpoint or partial of format 3 (whose keys hashed a printout of the loaded scene,
+/// where format 4's hash the files' bytes) could never match a render now: it is refused as
+/// the older format, with what to do, by `--resume` and by `merge`.
+#[test]
+fn format_3_checkpoints_are_refused_as_older() {
+    let dir = scratch("format3");
+    let path = dir.join("old.prism");
+    partial().save(&path).unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[..8], b"PRISMCK4");
+    bytes[7] = b'3';
+    std::fs::write(&path, &bytes).unwrap();
+    std::fs::write(dir.join("s.toml"), "[camera]\nwidth = 8\nheight = 8\n").unwrap();
+    for args in [
+        &["render", "s.toml", "-o", "r.png", "--resume", "old.prism"][..],
+        &["merge", "old.prism", "-o", "m.png"],
+    ] {
+        let out = prism(args, &dir);
+        let text = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {text}");
+        assert!(
+            text.contains("old.prism")
+                && text.contains("format 3, written by an older prism")
+                && text.contains("render it again"),
+            "{args:?}: {text}"
+        );
+    }
+    assert!(!dir.join("r.png").exists() && !dir.join("m.png").exists());
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// `prism diff` cannot be passed by a broken image: NaN or Inf pixels fail (exit 1) with
 /// or without a threshold, and a threshold that is not a number is refused (exit 2).
 #[test]

@@ -243,9 +243,12 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     if let Some(message) = prepared.scene.chain_gain_error(options.max_depth) {
         return Err(Error::Usage(message).into());
     }
+    // Once per render: here for the resume check before the device opens, then handed to
+    // the render (again after each frame's camera and seed below).
+    let mut identity = options.identity(&prepared.scene);
     if let (Some(path), Some(checkpoint)) = (&args.resume, &options.resume) {
         options
-            .check_resume(&options.identity(&prepared.scene), checkpoint)
+            .check_resume(&identity, checkpoint)
             .map_err(|e| Error::Usage(format!("--resume {}: {e}", path.display())))?;
     }
 
@@ -312,19 +315,19 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             prepared.scene.camera = prepared.scene.camera_at(frame);
             // Each frame its own noise, reproducibly.
             options.seed = base_seed.wrapping_add(frame.wrapping_mul(0x9e37_79b9));
+            identity = options.identity(&prepared.scene);
         }
         let bar = progress::bar("render");
-        let image = prepared.render(
+        let image = prepared.render_with_identity(
             &gpu,
             &options,
+            &identity,
             &mut progress::follow_render(&bar, options.time_limit),
         )?;
         bar.finish_and_clear();
 
         match partial.as_deref() {
-            Some(path) => image
-                .checkpoint(&options.identity(&prepared.scene))
-                .save(path)?,
+            Some(path) => image.checkpoint().save(path)?,
             // A tile writes its own pixels (the region's size), an image the whole.
             None => {
                 let (w, h) = image.film_size();

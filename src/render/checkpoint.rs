@@ -8,7 +8,11 @@ use super::counts::RayCounts;
 use crate::error::{Error, Result};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"PRISMCK3";
+/// Format 4 has format 3's layout, but its keys hash the scene's bytes
+/// ([`Scene::content_hash`](crate::scene::Scene::content_hash)) where format 3 hashed a
+/// printout of the loaded scene: a format-3 file could only fail to match, so it is
+/// refused as the older format it is rather than as "another scene".
+const MAGIC: &[u8; 8] = b"PRISMCK4";
 /// Bytes before the per-pixel data; the last 8 hold the checksum. After the per-pixel data
 /// come the settings text's length (u32) and the text.
 const HEADER: usize = 136;
@@ -20,6 +24,7 @@ const CHECKSUM_AT: usize = 128;
 /// What a render's samples depend on, so a checkpoint continues only its own render and a
 /// mismatch can say what differs: a hash of the whole (`key`), of the scene alone, and the
 /// settings as `name value` fields joined by `|` (size, seed, sampler, filter, depth...).
+/// Made by [`RenderOptions::identity`](crate::render::RenderOptions::identity).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderIdentity {
     pub key: u64,
@@ -71,13 +76,6 @@ pub struct Checkpoint {
     pub sum_odd: Vec<[f32; 4]>,
     /// The samples come from a sequence sampler's two replicates (how error is estimated).
     pub sequence: bool,
-}
-
-/// FNV-1a: a stable hash (std's hasher may change between releases).
-pub fn stable_hash(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
 }
 
 /// CRC-32 of a checkpoint's bytes, the checksum field itself read as zeros.

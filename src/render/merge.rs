@@ -142,6 +142,7 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
             samples_done: samples,
             region: [0, 0, first.width, first.height],
             checkpoint_error: None,
+            identity: first.identity.clone(),
         },
         samples,
         gaps,

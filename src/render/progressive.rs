@@ -2,7 +2,7 @@
 //! speed, the stop rules (samples, target error, time limit, interrupt), adaptive rounds
 //! and checkpoints; the sums are read back at the end (and for each checkpoint).
 
-use super::checkpoint::{Checkpoint, RenderIdentity, stable_hash};
+use super::checkpoint::{Checkpoint, RenderIdentity};
 use super::counts::RayCounts;
 use super::device::Gpu;
 use super::session::Session;
@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::gpu::Features;
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::{FrameSettings, sampling_features};
+use crate::hash::StableHasher;
 use crate::scene::Scene;
 use crate::scene::{FilterKind, MAX_IMAGE_SIDE, SamplerKind, check_image_side};
 use std::path::PathBuf;
@@ -111,12 +112,9 @@ impl RenderOptions {
         }
     }
 
-    /// Identifies the samples a render takes: the scene and every setting that changes
-    /// them (the sample count only extends them). Checkpoints and partials carry it.
     /// Whether checkpoint `c` can continue into this render: same scene and settings,
-    /// same tile and first sample, and an spp its sampler can go on to.
-    /// `identity` is this render's ([`RenderOptions::identity`], which formats the whole
-    /// scene: callers compute it once).
+    /// same tile and first sample, and an spp its sampler can go on to. `identity` is this
+    /// render's ([`RenderOptions::identity`]).
     pub fn check_resume(&self, identity: &RenderIdentity, c: &Checkpoint) -> Result<()> {
         let region = self.region.unwrap_or([0, 0, self.width, self.height]);
         let mut differences = Vec::new();
@@ -156,9 +154,15 @@ impl RenderOptions {
         Ok(())
     }
 
-    /// What this render's samples depend on (everything but spp and the sample range).
+    /// Identifies the samples a render takes: the scene and every setting that changes
+    /// them (everything but spp, which only extends them, and the sample range).
+    /// Checkpoints and partials carry it. The scene's part is its
+    /// [`content_hash`](Scene::content_hash), made once as its files were read, with its
+    /// camera and render settings as they stand: `--frames` moves the camera and `--bvh`
+    /// picks the tree after loading. So a render is keyed by the bytes of its files,
+    /// whatever their size, in a few hundred bytes of hashing; a render computes it once
+    /// and hands it on ([`Accumulation::identity`]).
     pub fn identity(&self, scene: &Scene) -> RenderIdentity {
-        let scene_text = format!("{scene:?}");
         let settings = format!(
             "size {}x{}|seed {}|sampler {}|filter {}|max depth {}|min weight {}|adaptive {} {}|ray stack {}",
             self.width,
@@ -172,9 +176,17 @@ impl RenderOptions {
             self.adaptive_threshold,
             self.ray_stack_limit
         );
+        let mut scene_hash = StableHasher::new();
+        scene_hash.write(&scene.content_hash.to_le_bytes());
+        scene_hash.write_field(format!("{:?}", scene.camera).as_bytes());
+        scene_hash.write_field(format!("{:?}", scene.render).as_bytes());
+        let scene_key = scene_hash.finish();
+        let mut key = StableHasher::new();
+        key.write(&scene_key.to_le_bytes());
+        key.write_field(settings.as_bytes());
         RenderIdentity {
-            key: stable_hash(&format!("{scene_text}|{settings}")),
-            scene_key: stable_hash(&scene_text),
+            key: key.finish(),
+            scene_key,
             settings,
         }
     }
@@ -297,6 +309,8 @@ pub struct Accumulation {
     /// Why the checkpoint (`RenderOptions::checkpoint`) could not be saved, if it could
     /// not: the render goes on and its image is still written; the caller reports this.
     pub checkpoint_error: Option<String>,
+    /// The render's scene and settings, which its checkpoints and partials carry.
+    pub identity: RenderIdentity,
 }
 
 /// What ended a render.
@@ -325,10 +339,10 @@ impl StopReason {
 }
 
 impl Accumulation {
-    /// The accumulation as a checkpoint of the render `identity` describes.
-    pub fn checkpoint(&self, identity: &RenderIdentity) -> Checkpoint {
+    /// The accumulation as a checkpoint (or partial) of its render.
+    pub fn checkpoint(&self) -> Checkpoint {
         Checkpoint {
-            identity: identity.clone(),
+            identity: self.identity.clone(),
             width: self.width,
             height: self.height,
             sample_begin: self.sample_begin,
@@ -371,14 +385,21 @@ impl Accumulation {
 }
 
 /// Renders `gpu_scene` and calls `progress(done, total)` after each dispatch completes.
+/// `identity` is `options.identity(scene)`, computed once by the caller (the CLI checks a
+/// resume against it before it opens the device); the render checks a resume against it
+/// too and labels its checkpoints and its result with it.
 pub fn render(
     gpu: &Gpu,
     scene: &Scene,
     gpu_scene: &GpuScene,
     options: &RenderOptions,
+    identity: &RenderIdentity,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Accumulation> {
     options.validate()?;
+    if let Some(c) = &options.resume {
+        options.check_resume(identity, c)?;
+    }
     if options.time_limit.is_some() {
         // Drivers that compile at the first dispatch (lavapipe: seconds for a large kernel
         // on a cold cache) would otherwise spend the time limit compiling: one pixel's
@@ -387,7 +408,14 @@ pub fn render(
             target_error: options.target_error.map(|_| f32::INFINITY),
             ..options.warm_up()
         };
-        render(gpu, scene, gpu_scene, &warm, &mut |_, _| {})?;
+        render(
+            gpu,
+            scene,
+            gpu_scene,
+            &warm,
+            &warm.identity(scene),
+            &mut |_, _| {},
+        )?;
     }
     let (w, h) = (options.width, options.height);
     let adaptive = options.sampler == SamplerKind::Adaptive;
@@ -406,13 +434,9 @@ pub fn render(
     // the pass length can follow the measured speed without changing the image.
     let max_batch = session.max_batch(options.spp);
 
-    let identity = options.identity(scene);
     let (mut sample_begin, earlier_seconds) = match &options.resume {
         None => (options.first_sample, 0.0),
-        Some(c) => {
-            options.check_resume(&identity, c)?;
-            (c.samples_done, c.seconds)
-        }
+        Some(c) => (c.samples_done, c.seconds),
     };
     let start = Instant::now();
     let mut last_save = Instant::now();
@@ -444,6 +468,7 @@ pub fn render(
             samples_done,
             region,
             checkpoint_error: None,
+            identity: identity.clone(),
         })
     };
     // A periodic checkpoint that cannot be saved (disk full, folder gone) must not cost the
@@ -465,7 +490,7 @@ pub fn render(
                 longest_pass,
                 dispatches,
             )?
-            .checkpoint(&identity)
+            .checkpoint()
             .save(path);
             *last_save = Instant::now();
         }
@@ -595,7 +620,7 @@ pub fn render(
     let mut acc = snapshot(sample_begin, stopped_by, passes, longest_pass, done)?;
     // The final save decides: once it succeeds, an earlier failed save no longer matters.
     if let Some(path) = &options.checkpoint {
-        acc.checkpoint_error = match acc.checkpoint(&identity).save(path) {
+        acc.checkpoint_error = match acc.checkpoint().save(path) {
             Ok(()) => None,
             Err(e) => Some(e.to_string()),
         };

@@ -236,6 +236,7 @@ mod tests {
             region: [0, 0, 4, 2],
             longest_pass_seconds: 1.0,
             checkpoint_error: None,
+            identity: earlier.identity.clone(),
         }
     }
 

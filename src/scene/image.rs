@@ -40,11 +40,16 @@ pub struct MipLevel {
 }
 
 impl Image {
-    /// Decodes `path` and builds its mip chain; with `max_size`, levels larger than it
-    /// along either side are dropped (the image-resolution limit a scene may impose).
-    pub fn load(path: &Path, color_space: ColorSpace, max_size: Option<u32>) -> Result<Image> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let decoded = image::load_from_memory(&bytes).map_err(|e| Error::Asset {
+    /// Decodes the bytes of the file `path` and builds its mip chain; with `max_size`,
+    /// levels larger than it along either side are dropped (the image-resolution limit a
+    /// scene may impose). The caller reads the file: the scene loader hashes its bytes.
+    pub fn decode(
+        path: &Path,
+        bytes: &[u8],
+        color_space: ColorSpace,
+        max_size: Option<u32>,
+    ) -> Result<Image> {
+        let decoded = image::load_from_memory(bytes).map_err(|e| Error::Asset {
             path: path.to_path_buf(),
             message: format!("not a readable PNG/JPEG image: {e}"),
         })?;

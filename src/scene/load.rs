@@ -13,6 +13,7 @@ use super::{
     RenderSettings, Scene, Shape, ShapeKind, Spot, Texture,
 };
 use crate::error::{Error, Result};
+use crate::hash::StableHasher;
 use glam::{DAffine3, DMat3, DQuat, DVec3, EulerRot, Vec3};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -189,12 +190,17 @@ pub fn load(path: &Path) -> Result<Scene> {
 }
 
 /// Validates scene text; `path` is only used in messages, `base_dir` to resolve assets.
+/// The scene's [`content_hash`](Scene::content_hash) is of `source` and the assets it
+/// reads, so a scene written in code is keyed like the same text in a file.
 pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
+    let mut content = StableHasher::new();
+    content.write_field(source.as_bytes());
     let ctx = Ctx {
         path,
         source,
         base_dir,
         images: RefCell::new(Vec::new()),
+        content: RefCell::new(content),
     };
     let file: SceneFile = toml::from_str(source).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
@@ -204,12 +210,13 @@ pub fn parse_str(source: &str, path: &Path, base_dir: &Path) -> Result<Scene> {
 }
 
 /// Source text and its path, to turn byte spans into `file:line:column` errors; the images
-/// textures have loaded so far, each file decoded once.
+/// textures have loaded so far, each file decoded once; the hash of every byte read.
 struct Ctx<'a> {
     path: &'a Path,
     source: &'a str,
     base_dir: &'a Path,
     images: RefCell<Vec<Image>>,
+    content: RefCell<StableHasher>,
 }
 
 impl Ctx<'_> {
@@ -416,6 +423,7 @@ impl Ctx<'_> {
                         key.1,
                         material,
                         &mut materials,
+                        &mut self.content.borrow_mut(),
                     )
                     .map_err(|e| match e {
                         Error::Io { source, .. } => self.error(
@@ -487,6 +495,7 @@ impl Ctx<'_> {
             dropped_triangles,
             animation,
             render_origin: origin,
+            content_hash: self.content.borrow().finish(),
         })
     }
 
@@ -844,7 +853,13 @@ impl Ctx<'_> {
         }) {
             return Ok(i);
         }
-        let image = Image::load(&path, color_space, max_size).map_err(|e| match e {
+        let image = std::fs::read(&path)
+            .map_err(|e| Error::io(&path, e))
+            .and_then(|bytes| {
+                self.content.borrow_mut().write_field(&bytes);
+                Image::decode(&path, &bytes, color_space, max_size)
+            });
+        let image = image.map_err(|e| match e {
             Error::Io { source, .. } => self.error(
                 file.span(),
                 format!("{what}.file: cannot read {}: {source}", path.display()),

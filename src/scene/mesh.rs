@@ -2,7 +2,10 @@
 
 use super::{Material, Mesh};
 use crate::error::{Error, Result};
+use crate::hash::StableHasher;
 use glam::{DAffine3, DVec3, Vec3};
+use std::cell::RefCell;
+use std::io::Read;
 use std::path::Path;
 
 /// A mesh as loaded, plus what was dropped on the way.
@@ -15,13 +18,15 @@ pub struct LoadedMesh {
 }
 
 /// Loads `path`, places it with `render_from_object`, and appends its MTL materials to
-/// `materials` unless `override_material` is given.
+/// `materials` unless `override_material` is given. The bytes of the OBJ and of each MTL
+/// file it names go into `content` as they are read.
 pub fn load_obj(
     path: &Path,
     render_from_object: &DAffine3,
     smooth: bool,
     override_material: Option<u32>,
     materials: &mut Vec<Material>,
+    content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
     // Open it ourselves first: tobj's OpenFileFailed says nothing about why.
     std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
@@ -50,13 +55,32 @@ pub fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    check_mtl_colours(path)?;
+    let not_an_obj = |e: tobj::LoadError| asset_error(format!("not a valid OBJ file: {e}"));
+    // Read as tobj::load_obj reads (its errors included), but through our hands, so the
+    // bytes parsed are the bytes hashed.
+    let bytes = read_like_tobj(path).map_err(not_an_obj)?;
+    content.write_field(&bytes);
+    check_mtl_colours(path, &bytes)?;
+    let mtl_bytes = RefCell::new(Vec::new());
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let load_mtl = |name: &Path| {
+        let bytes = read_like_tobj(&dir.join(name))?;
+        let parsed = tobj::load_mtl_buf(&mut bytes.as_slice());
+        mtl_bytes.borrow_mut().push(bytes);
+        parsed
+    };
     // tobj panics on some malformed input (found by tests/fuzz.rs); a panic there must
     // become an error about the file, never a crash.
-    let loaded = std::panic::catch_unwind(|| tobj::load_obj(path, &options)).map_err(|_| {
+    let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tobj::load_obj_buf(&mut bytes.as_slice(), &options, load_mtl)
+    }))
+    .map_err(|_| {
         asset_error("the OBJ/MTL reader failed on malformed data in this file or its MTL".into())
     })?;
-    let (models, mtl) = loaded.map_err(|e| asset_error(format!("not a valid OBJ file: {e}")))?;
+    for mtl in mtl_bytes.into_inner() {
+        content.write_field(&mtl);
+    }
+    let (models, mtl) = loaded.map_err(not_an_obj)?;
 
     // MTL materials map onto ours; a missing MTL only matters when no material is given.
     let mut mtl_ids = Vec::new();
@@ -173,15 +197,23 @@ pub fn load_obj(
     })
 }
 
-/// Colour lines (Ka/Kd/Ks/Ke/Tf) of the MTL files an OBJ names need three numbers: tobj
-/// panics on fewer, and a message with the line is better than its failure anyway.
-fn check_mtl_colours(obj: &Path) -> Result<()> {
+/// A file's bytes with the errors tobj's own readers give: OpenFileFailed where it cannot
+/// be opened (a missing MTL is a warning, not an error), ReadError where it cannot be read.
+fn read_like_tobj(path: &Path) -> std::result::Result<Vec<u8>, tobj::LoadError> {
+    let mut file = std::fs::File::open(path).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+    let mut bytes = Vec::new();
+    file.read_to_end(&mut bytes)
+        .map_err(|_| tobj::LoadError::ReadError)?;
+    Ok(bytes)
+}
+
+/// Colour lines (Ka/Kd/Ks/Ke/Tf) of the MTL files an OBJ (whose bytes are `obj_bytes`)
+/// names need three numbers: tobj panics on fewer, and a message with the line is better
+/// than its failure anyway.
+fn check_mtl_colours(obj: &Path, obj_bytes: &[u8]) -> Result<()> {
     // Bytes, not strings: tobj also reads files that are not valid UTF-8 (cargo fuzz found
     // the MTL crash behind an OBJ with stray bytes).
-    let Ok(bytes) = std::fs::read(obj) else {
-        return Ok(());
-    };
-    let text = String::from_utf8_lossy(&bytes);
+    let text = String::from_utf8_lossy(obj_bytes);
     let dir = obj.parent().unwrap_or(Path::new("."));
     for lib in text
         .lines()

@@ -379,6 +379,14 @@ pub struct Scene {
     /// What loaded but is likely not what was meant (no lights, a missing MTL file), for
     /// the caller to show.
     pub warnings: Vec<String>,
+    /// A [`StableHasher`](crate::hash::StableHasher) of the bytes the loader read: the scene
+    /// text, then each OBJ, MTL and image file in the order read. Computed once, as the
+    /// files are read, so keying a render costs nothing however large its meshes and
+    /// images; [`RenderOptions::identity`](crate::render::RenderOptions::identity) adds the
+    /// camera and render settings as they stand, which callers change after loading. It is
+    /// of bytes, not meaning: a comment or a space changes it. Code that edits anything else
+    /// in a loaded scene mixes a description of the edit in ([`Scene::note_edit`]).
+    pub content_hash: u64,
 }
 
 /// A camera path: keyframes (frame, position, look_at) in increasing frame order.
@@ -414,6 +422,16 @@ impl Scene {
 }
 
 impl Scene {
+    /// Records an edit made in code to a loaded scene's objects, materials or lights (the
+    /// camera and render settings need none), so the edited scene does not share the
+    /// file's key.
+    pub fn note_edit(&mut self, what: &str) {
+        let mut hash = crate::hash::StableHasher::new();
+        hash.write(&self.content_hash.to_le_bytes());
+        hash.write_field(what.as_bytes());
+        self.content_hash = hash.finish();
+    }
+
     /// Why `max_depth` bounces would carry a sample past [`MAX_SAMPLE_VALUE`] through some
     /// material's reflectivity or transmission (the loader checks the scene's own depth; this
     /// is for a depth given on the command line).

@@ -207,7 +207,9 @@ fn buffers_beyond_the_device_limit_are_refused_with_the_figures() {
         spp: 1,
         ..RenderOptions::from_scene(&base)
     };
-    let err = prism::render::render(gpu, &base, &scene, &options, &mut |_, _| {}).unwrap_err();
+    let identity = options.identity(&base);
+    let err =
+        prism::render::render(gpu, &base, &scene, &options, &identity, &mut |_, _| {}).unwrap_err();
     let text = err.to_string();
     assert_eq!(err.exit_code(), 2);
     assert!(

@@ -30,7 +30,7 @@ fn part(
     prepared
         .render(gpu().unwrap(), &o, &mut |_, _| {})
         .unwrap()
-        .checkpoint(&o.identity(&prepared.scene))
+        .checkpoint()
 }
 
 #[test]
