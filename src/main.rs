@@ -35,8 +35,6 @@ struct Cli {
 }
 
 // Parsed once per run: the size of the render variant costs nothing worth a Box.
-
-// Parsed once per run: the size of the render variant costs nothing worth a Box.
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
@@ -58,8 +56,17 @@ enum Command {
     #[command(allow_negative_numbers = true)]
     Diff(cli::diff::DiffArgs),
     /// A window that refines the render while you move the camera (X11; see README).
+    #[cfg(feature = "preview")]
     #[command(allow_negative_numbers = true)]
     Preview(cli::preview::PreviewArgs),
+    /// Not in this build (built with --no-default-features): the interactive window.
+    #[cfg(not(feature = "preview"))]
+    #[command(disable_help_flag = true)]
+    Preview {
+        /// Whatever was given; the command only explains that it is missing.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+        ignored: Vec<std::ffi::OsString>,
+    },
     /// Benchmarks (figures live here, never in timed tests): `suite` (the default), `trace`
     /// and `specialisation`.
     Bench {
@@ -70,7 +77,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if !matches!(cli.command, Command::Preview(_)) {
+    if !matches!(cli.command, Command::Preview { .. }) {
         keep_the_display_stack_quiet();
     }
     match run(cli) {
@@ -104,6 +111,7 @@ fn main() -> ExitCode {
 /// that variable is unset (containers, CI, ssh): a successful first render that looks like
 /// a failure. Where neither it nor WAYLAND_DISPLAY is set there is no compositor to reach,
 /// so pointing it at a folder that cannot exist makes the connection fail silently.
+#[allow(unsafe_code)]
 fn keep_the_display_stack_quiet() {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none()
         && std::env::var_os("WAYLAND_DISPLAY").is_none()
@@ -132,7 +140,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Converge(args) => cli::converge::run(&args, &gpu_options),
         Command::Merge(args) => cli::merge::run(&args),
         Command::Diff(args) => cli::diff::run(&args),
+        #[cfg(feature = "preview")]
         Command::Preview(args) => cli::preview::run(args, &gpu_options),
+        #[cfg(not(feature = "preview"))]
+        Command::Preview { .. } => cli::preview_not_built(),
         Command::Bench { what } => cli::bench::run(what, &gpu_options),
     }
 }
