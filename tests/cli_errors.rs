@@ -392,6 +392,11 @@ fn option_values_out_of_range_are_named() {
             &["converge", "s.toml", "--max-spp", "0", "--out", "study"],
             "--max-spp must be at least 1",
         ),
+        // Bounces, like image sizes, by one check naming the option (scene::check_bounces).
+        (
+            &["render", "s.toml", "--max-depth", "17"],
+            "--max-depth: expected 0..=16, got 17",
+        ),
         // Every image size is checked by the one scene::check_image_side, naming the option.
         (
             &["render", "s.toml", "--width", "0"],

@@ -149,6 +149,15 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "too many bounces",
+        scene: "[render]\nmax_depth = 17\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:13",
+            "render.max_depth: expected 0..=16, got 17",
+        ],
+    },
+    Case {
         name: "transmission compounding past f32",
         scene: "[materials.m]\ntransmission = [1e30, 1, 1]\n",
         files: &[],

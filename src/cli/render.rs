@@ -195,7 +195,10 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.full_shader = args.full_shader;
     options.sampler = args.sampler.unwrap_or(options.sampler);
     options.filter = args.filter.unwrap_or(options.filter);
-    options.max_depth = args.max_depth.unwrap_or(options.max_depth);
+    if let Some(depth) = args.max_depth {
+        prism::scene::check_bounces("--max-depth", depth).map_err(Error::Usage)?;
+        options.max_depth = depth;
+    }
     if let Some(range) = &args.samples {
         options.first_sample = range.start;
         options.sample_end = Some(range.end);

@@ -254,12 +254,7 @@ impl RenderOptions {
                 self.width, self.height
             )));
         }
-        if self.max_depth > crate::scene::MAX_BOUNCES {
-            return Err(Error::Usage(format!(
-                "max depth must be at most {}",
-                crate::scene::MAX_BOUNCES
-            )));
-        }
+        crate::scene::check_bounces("max depth", self.max_depth).map_err(Error::Usage)?;
         if self.sampler == SamplerKind::Grid {
             crate::scene::check_grid_spp(self.spp).map_err(Error::Usage)?;
         }

@@ -156,6 +156,16 @@ pub fn check_image_side(name: &str, side: u32, max_side: u32) -> std::result::Re
     }
 }
 
+/// The one check of a bounce count, for the scene file's `render.max_depth`, `--max-depth`
+/// and [`RenderOptions`](crate::render::RenderOptions); `name` says which in the message.
+pub fn check_bounces(name: &str, depth: u32) -> std::result::Result<(), String> {
+    if depth <= MAX_BOUNCES {
+        Ok(())
+    } else {
+        Err(format!("{name}: expected 0..={MAX_BOUNCES}, got {depth}"))
+    }
+}
+
 /// Reads and validates a scene file. Relative asset paths resolve against its folder.
 pub fn load(path: &Path) -> Result<Scene> {
     if path.is_dir() {
@@ -630,13 +640,11 @@ impl Ctx<'_> {
         };
         let max_depth = match &r.max_depth {
             None => 3,
-            Some(d) if *d.get_ref() > MAX_BOUNCES => {
-                return Err(self.error(
-                    d.span(),
-                    format!("render.max_depth: expected 0..={MAX_BOUNCES}"),
-                ));
+            Some(d) => {
+                check_bounces("render.max_depth", *d.get_ref())
+                    .map_err(|message| self.error(d.span(), message))?;
+                *d.get_ref()
             }
-            Some(d) => *d.get_ref(),
         };
         Ok(RenderSettings {
             max_depth,

@@ -13,7 +13,7 @@ pub use format::{
 pub use image::{ColorSpace, Image};
 pub use load::{
     DEFAULT_BVH, MAX_BOUNCES, MAX_IMAGE_SIDE, MAX_MAGNITUDE, MAX_SAMPLE_VALUE, MAX_SHADOW_RAYS,
-    MAX_TEXTURE_FREQUENCY, check_grid_spp, check_image_side, load, parse_str,
+    MAX_TEXTURE_FREQUENCY, check_bounces, check_grid_spp, check_image_side, load, parse_str,
 };
 
 use glam::{DAffine3, DVec3, Vec3};
