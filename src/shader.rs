@@ -35,6 +35,10 @@ const SOURCES: &[(&str, &str)] = &[
     ("rng.wgsl", include_str!("../shaders/rng.wgsl")),
     ("scene.wgsl", include_str!("../shaders/scene.wgsl")),
     (
+        "shapes/frame.wgsl",
+        include_str!("../shaders/shapes/frame.wgsl"),
+    ),
+    (
         "shapes/shape.wgsl",
         include_str!("../shaders/shapes/shape.wgsl"),
     ),
@@ -119,12 +123,14 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
         list.extend(["samplers.wgsl", "film.wgsl", "estimate.wgsl"]);
         return list;
     }
+    // The shape record and frame, each kind, then the dispatch over them.
     let optional = [
-        ("shapes/shape.wgsl", shapes),
+        ("shapes/frame.wgsl", shapes),
         ("shapes/sphere.wgsl", has(Feature::Spheres)),
         ("shapes/box.wgsl", has(Feature::Boxes)),
         ("shapes/plane.wgsl", has(Feature::Planes)),
         ("shapes/torus.wgsl", has(Feature::Tori)),
+        ("shapes/shape.wgsl", shapes),
         ("shapes/triangle.wgsl", has(Feature::Triangles)),
     ];
     list.extend(optional.iter().filter(|(_, on)| *on).map(|(f, _)| *f));

@@ -1,4 +1,4 @@
-// The cube [-1, 1]^3 in its anchored frame (shape.wgsl): slabs [-1 - a, 1 - a] scaled by
+// The cube [-1, 1]^3 in its anchored frame (shapes/frame.wgsl): slabs [-1 - a, 1 - a] scaled by
 // 2^e. The anchor is the camera clamped into the cube, so the faces nearest the camera
 // are the slab bounds it was clamped to, where 1 - a is exactly 0. Slab test in the frame
 // (safe_inverse is in common.wgsl).
@@ -56,3 +56,27 @@ fn unit_box_uv(p: vec3f, n: vec3f) -> vec2f {
     }
     return q.xy;
 }
+
+// A hit at frame point p_hit on the cube with anchor a, scale 2^e.
+fn unit_box_surface(p_hit: vec3f, a: vec3f, e: i32) -> UnitSurface {
+    let slabs = unit_box_slabs(a, e);
+    let n = unit_box_normal(p_hit, slabs[0], slabs[1]);
+    // Reproject onto the face: o + t d has an error that grows with t.
+    let p = select(p_hit, select(slabs[0], slabs[1], n > vec3f(0.0)), n != vec3f(0.0));
+    let q = select(ldexp(p, vec3i(-e)) + a, n, n != vec3f(0.0));
+    return UnitSurface(p, q, n, unit_box_uv(q, n), 0.0);
+}
+
+//#if anisotropic || image_textures
+// dp/du and dp/dv of unit_box_uv on the face with normal n: uv = (q.zy | q.xz | q.xy)
+// with q = (p + 1) / 2.
+fn unit_box_dp_duv(n: vec3f) -> array<vec3f, 2> {
+    if n.x != 0.0 {
+        return array<vec3f, 2>(vec3f(0.0, 0.0, 2.0), vec3f(0.0, 2.0, 0.0));
+    }
+    if n.y != 0.0 {
+        return array<vec3f, 2>(vec3f(2.0, 0.0, 0.0), vec3f(0.0, 0.0, 2.0));
+    }
+    return array<vec3f, 2>(vec3f(2.0, 0.0, 0.0), vec3f(0.0, 2.0, 0.0));
+}
+//#endif

@@ -1,4 +1,4 @@
-// The unit sphere in its anchored frame (shape.wgsl): the anchor a is a point of the
+// The unit sphere in its anchored frame (shapes/frame.wgsl): the anchor a is a point of the
 // sphere, so in frame coordinates p (k = 2^e) the sphere is |p/k + a|^2 = |a|^2, i.e.
 //   f(p) = |p|^2/k + 2 p.a = 0,
 // the equation expanded so that the large terms (|a|^2 against 1) cancel exactly instead
@@ -70,3 +70,23 @@ fn unit_sphere_uv(n: vec3f) -> vec2f {
     let inv_pi = 0.31830989;
     return vec2f(0.5 + atan2(n.z, n.x) * inv_two_pi, 0.5 - asin(clamp(n.y, -1.0, 1.0)) * inv_pi);
 }
+
+// A hit at frame point p_hit on the sphere with anchor a, scale 2^e.
+fn unit_sphere_surface(p_hit: vec3f, a: vec3f, e: i32) -> UnitSurface {
+    // Reproject onto the sphere: removes the error of o + t d.
+    let p = unit_sphere_reproject(p_hit, a, e);
+    let n = normalize(ldexp(p, vec3i(-e)) + a);
+    return UnitSurface(p, n, n, unit_sphere_uv(n), SPHERE_REPROJECT_ERROR * length(p));
+}
+
+//#if anisotropic || image_textures
+// dp/du and dp/dv of unit_sphere_uv at p (the derivatives of the lecture's formulas):
+// v = 1/2 - asin(y)/pi, so dp/dv = -pi dp/dtheta; dp/du is zero at the poles.
+fn unit_sphere_dp_duv(p: vec3f) -> array<vec3f, 2> {
+    let two_pi = 6.2831853;
+    let around = two_pi * vec3f(-p.z, 0.0, p.x);
+    let rho = length(p.xz);
+    let radial = select(vec3f(0.0), vec3f(p.x, 0.0, p.z) / rho, rho > 0.0);
+    return array<vec3f, 2>(around, -3.14159265 * (vec3f(0.0, rho, 0.0) - p.y * radial));
+}
+//#endif

@@ -220,3 +220,21 @@ fn unit_torus_uv(p: vec3f) -> vec2f {
     let rho = length(p.xz);
     return vec2f(0.5 + atan2(p.z, p.x) * inv_two_pi, 0.5 + atan2(p.y, rho - 1.0) * inv_two_pi);
 }
+
+// A hit at object point p_hit on the torus of minor radius k (its frame is object space).
+fn unit_torus_surface_at(p_hit: vec3f, k: f32) -> UnitSurface {
+    let surface = unit_torus_surface(p_hit, k);
+    return UnitSurface(surface[0], surface[0], surface[1], unit_torus_uv(surface[0]), 0.0);
+}
+
+//#if anisotropic || image_textures
+// dp/du and dp/dv of unit_torus_uv at p: v = 1/2 + psi/2pi around the tube, so
+// dp/dpsi = (rho - 1) y-hat - y radial.
+fn unit_torus_dp_duv(p: vec3f) -> array<vec3f, 2> {
+    let two_pi = 6.2831853;
+    let around = two_pi * vec3f(-p.z, 0.0, p.x);
+    let rho = length(p.xz);
+    let radial = select(vec3f(0.0), vec3f(p.x, 0.0, p.z) / rho, rho > 0.0);
+    return array<vec3f, 2>(around, two_pi * (vec3f(0.0, rho - 1.0, 0.0) - p.y * radial));
+}
+//#endif
