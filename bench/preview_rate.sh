@@ -7,7 +7,6 @@ prism=${1:-target/release/prism}
 scene=${2:-scenes/showcase.toml}
 rounds=${3:-3}
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
 # The copy sits beside the original so relative asset paths still resolve.
 copy="$(dirname "$scene")/.preview_rate_$$.toml"
 trap 'rm -rf "$work" "$copy"' EXIT

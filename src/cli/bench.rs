@@ -2,7 +2,6 @@
 //! (`prism::bench`).
 
 use super::{progress, write_json};
-use prism::bench::BenchStep;
 use prism::bench::{bigmesh, suite, trace};
 use prism::render::{Gpu, GpuOptions};
 use prism::{report, say};
@@ -131,15 +130,6 @@ fn ensure_bigmesh_for(paths: &[&Path]) -> prism::Result<()> {
     Ok(())
 }
 
-/// A benchmark's steps moving `bar`, the current one named beside it.
-fn follow_steps(bar: &indicatif::ProgressBar) -> impl FnMut(BenchStep) + '_ {
-    |step| {
-        bar.set_length(step.total as u64);
-        bar.set_position(step.done as u64);
-        bar.set_message(step.what.to_string());
-    }
-}
-
 fn opt(v: Option<f64>) -> String {
     v.map_or("–".into(), |x| format!("{x:.2}"))
 }
@@ -155,7 +145,7 @@ pub fn suite(gpu_options: &GpuOptions, args: &SuiteArgs) -> anyhow::Result<()> {
         args.runs.size,
         args.runs.spp,
         args.runs.repeats.max(1),
-        &mut follow_steps(&bar),
+        &mut progress::follow_steps(&bar),
     )?;
     bar.finish_and_clear();
     say!(
@@ -223,7 +213,7 @@ pub fn trace(gpu_options: &GpuOptions, args: &TraceArgs) -> anyhow::Result<()> {
         bvh_kinds: &args.bvh,
         dump: args.dump_rays.as_deref(),
     };
-    let report = trace::run(&gpu, &meshes, &plan, &mut follow_steps(&bar))?;
+    let report = trace::run(&gpu, &meshes, &plan, &mut progress::follow_steps(&bar))?;
     bar.finish_and_clear();
     say!("adapter {}, median of {}", report.adapter, report.repeats);
     say!(
@@ -278,7 +268,7 @@ fn specialisation(gpu_options: &GpuOptions, args: &SpecialisationArgs) -> anyhow
         size,
         spp,
         args.runs.repeats.max(1),
-        &mut follow_steps(&bar),
+        &mut progress::follow_steps(&bar),
     )?;
     bar.finish_and_clear();
     say!("| scene | shader | WGSL bytes | compile s | render s ({size}², {spp} spp) |");

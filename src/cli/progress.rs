@@ -34,3 +34,12 @@ pub fn follow_render(bar: &ProgressBar, time_limit: Option<f64>) -> impl FnMut(u
         }
     }
 }
+
+/// A benchmark's steps moving `bar`, the current one named beside it.
+pub fn follow_steps(bar: &ProgressBar) -> impl FnMut(prism::bench::BenchStep) + '_ {
+    |step| {
+        bar.set_length(step.total as u64);
+        bar.set_position(step.done as u64);
+        bar.set_message(step.what.to_string());
+    }
+}

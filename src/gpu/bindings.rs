@@ -49,67 +49,69 @@ const fn binding(
     }
 }
 
-const fn frame(
-    name: &'static str,
-    index: u32,
-    kernels: &'static [Kernel],
-    used: fn(Features) -> bool,
-) -> Binding {
-    binding(FRAME_GROUP, name, index, kernels, used)
-}
-
-const fn scene(
-    name: &'static str,
-    index: u32,
-    kernels: &'static [Kernel],
-    used: fn(Features) -> bool,
-) -> Binding {
-    binding(SCENE_GROUP, name, index, kernels, used)
-}
-
-pub const SCENE_INFO: Binding = frame("SCENE_INFO", 0, ALL_KERNELS, always);
-pub const DISPATCH: Binding = frame("DISPATCH", 1, FILM_KERNELS, always);
-pub const ACCUM_SUM: Binding = frame("ACCUM_SUM", 2, FILM_KERNELS, always);
-pub const ACCUM_SQ: Binding = frame("ACCUM_SQ", 3, FILM_KERNELS, always);
-pub const COUNTERS: Binding = frame("COUNTERS", 4, RENDER, always);
-pub const ACCUM_ODD: Binding = frame("ACCUM_ODD", 5, FILM_KERNELS, always);
-pub const TRACE_PARAMS: Binding = frame("TRACE_PARAMS", 5, &[Kernel::Trace], always);
-pub const TRACE_RAYS: Binding = frame("TRACE_RAYS", 6, &[Kernel::Trace], always);
-pub const TRACE_HITS: Binding = frame("TRACE_HITS", 7, &[Kernel::Trace], always);
-pub const POISSON_POINTS: Binding = frame("POISSON_POINTS", 8, RENDER, |f| {
+pub const SCENE_INFO: Binding = binding(FRAME_GROUP, "SCENE_INFO", 0, ALL_KERNELS, always);
+pub const DISPATCH: Binding = binding(FRAME_GROUP, "DISPATCH", 1, FILM_KERNELS, always);
+pub const ACCUM_SUM: Binding = binding(FRAME_GROUP, "ACCUM_SUM", 2, FILM_KERNELS, always);
+pub const ACCUM_SQ: Binding = binding(FRAME_GROUP, "ACCUM_SQ", 3, FILM_KERNELS, always);
+pub const COUNTERS: Binding = binding(FRAME_GROUP, "COUNTERS", 4, RENDER, always);
+pub const ACCUM_ODD: Binding = binding(FRAME_GROUP, "ACCUM_ODD", 5, FILM_KERNELS, always);
+pub const TRACE_PARAMS: Binding = binding(FRAME_GROUP, "TRACE_PARAMS", 5, &[Kernel::Trace], always);
+pub const TRACE_RAYS: Binding = binding(FRAME_GROUP, "TRACE_RAYS", 6, &[Kernel::Trace], always);
+pub const TRACE_HITS: Binding = binding(FRAME_GROUP, "TRACE_HITS", 7, &[Kernel::Trace], always);
+pub const POISSON_POINTS: Binding = binding(FRAME_GROUP, "POISSON_POINTS", 8, RENDER, |f| {
     f.contains(Feature::SamplerPoisson)
 });
 /// The probe modules' output (tests; see `shader::assemble_probe`).
-pub const PROBE_OUT: Binding = frame("PROBE_OUT", 9, &[], always);
-pub const ACTIVE_PIXELS: Binding = frame("ACTIVE_PIXELS", 10, FILM_KERNELS, |f| {
+pub const PROBE_OUT: Binding = binding(FRAME_GROUP, "PROBE_OUT", 9, &[], always);
+pub const ACTIVE_PIXELS: Binding = binding(FRAME_GROUP, "ACTIVE_PIXELS", 10, FILM_KERNELS, |f| {
     f.contains(Feature::SamplerAdaptive)
 });
-pub const ACTIVE_COUNT: Binding = frame("ACTIVE_COUNT", 11, &[Kernel::Estimate], |f| {
-    f.contains(Feature::SamplerAdaptive)
-});
-pub const ERROR_PARTIALS: Binding = frame("ERROR_PARTIALS", 12, &[Kernel::Estimate], always);
+pub const ACTIVE_COUNT: Binding =
+    binding(FRAME_GROUP, "ACTIVE_COUNT", 11, &[Kernel::Estimate], |f| {
+        f.contains(Feature::SamplerAdaptive)
+    });
+pub const ERROR_PARTIALS: Binding = binding(
+    FRAME_GROUP,
+    "ERROR_PARTIALS",
+    12,
+    &[Kernel::Estimate],
+    always,
+);
 
 /// The BVH nodes of whichever tree the scene has (binary or wide).
-pub const NODES: Binding = scene("NODES", 0, TRACING_KERNELS, always);
-pub const PRIM_REFS: Binding = scene("PRIM_REFS", 1, TRACING_KERNELS, always);
-pub const TRIANGLES: Binding = scene("TRIANGLES", 2, TRACING_KERNELS, |f| {
+pub const NODES: Binding = binding(SCENE_GROUP, "NODES", 0, TRACING_KERNELS, always);
+pub const PRIM_REFS: Binding = binding(SCENE_GROUP, "PRIM_REFS", 1, TRACING_KERNELS, always);
+pub const TRIANGLES: Binding = binding(SCENE_GROUP, "TRIANGLES", 2, TRACING_KERNELS, |f| {
     f.contains(Feature::Triangles)
 });
-pub const TRIANGLE_NORMALS: Binding = scene("TRIANGLE_NORMALS", 3, TRACING_KERNELS, |f| {
-    f.contains(Feature::VertexNormals)
+pub const TRIANGLE_NORMALS: Binding =
+    binding(SCENE_GROUP, "TRIANGLE_NORMALS", 3, TRACING_KERNELS, |f| {
+        f.contains(Feature::VertexNormals)
+    });
+pub const SHAPES: Binding = binding(
+    SCENE_GROUP,
+    "SHAPES",
+    4,
+    TRACING_KERNELS,
+    Features::has_shapes,
+);
+pub const MATERIALS: Binding = binding(SCENE_GROUP, "MATERIALS", 5, RENDER, always);
+pub const LIGHTS: Binding = binding(SCENE_GROUP, "LIGHTS", 6, RENDER, |f| {
+    f.contains(Feature::PointLights)
 });
-pub const SHAPES: Binding = scene("SHAPES", 4, TRACING_KERNELS, Features::has_shapes);
-pub const MATERIALS: Binding = scene("MATERIALS", 5, RENDER, always);
-pub const LIGHTS: Binding = scene("LIGHTS", 6, RENDER, |f| f.contains(Feature::PointLights));
-pub const TEXTURES: Binding = scene("TEXTURES", 7, RENDER, |f| f.contains(Feature::Textures));
-pub const NOISE_PERMUTATION: Binding = scene("NOISE_PERMUTATION", 8, RENDER, |f| {
+pub const TEXTURES: Binding = binding(SCENE_GROUP, "TEXTURES", 7, RENDER, |f| {
+    f.contains(Feature::Textures)
+});
+pub const NOISE_PERMUTATION: Binding = binding(SCENE_GROUP, "NOISE_PERMUTATION", 8, RENDER, |f| {
     f.contains(Feature::Noise)
 });
-pub const TEXELS: Binding = scene("TEXELS", 9, RENDER, |f| f.contains(Feature::ImageTextures));
-pub const TRIANGLE_UVS: Binding = scene("TRIANGLE_UVS", 10, TRACING_KERNELS, |f| {
+pub const TEXELS: Binding = binding(SCENE_GROUP, "TEXELS", 9, RENDER, |f| {
+    f.contains(Feature::ImageTextures)
+});
+pub const TRIANGLE_UVS: Binding = binding(SCENE_GROUP, "TRIANGLE_UVS", 10, TRACING_KERNELS, |f| {
     f.contains(Feature::MeshUvs) && f.contains(Feature::Triangles)
 });
-pub const INSTANCES: Binding = scene("INSTANCES", 11, TRACING_KERNELS, |f| {
+pub const INSTANCES: Binding = binding(SCENE_GROUP, "INSTANCES", 11, TRACING_KERNELS, |f| {
     f.contains(Feature::Instances)
 });
 

@@ -42,8 +42,8 @@ pub struct Session<'g> {
     _scene_buffers: SceneBuffers,
     scene_bind: wgpu::BindGroup,
     film: Film,
+    /// The image's width (the first NaN pixel is counted in its rows).
     width: u32,
-    height: u32,
     region: [u32; 4],
     tile: u32,
     film_params: GpuDispatch,
@@ -114,7 +114,6 @@ impl<'g> Session<'g> {
             scene_bind,
             film,
             width: w,
-            height: h,
             region,
             tile: options.tile_size.min(w.max(h)),
             film_params,
@@ -126,14 +125,10 @@ impl<'g> Session<'g> {
         self.region
     }
 
-    /// Pixels of the tiles one dispatch covers.
-    pub fn tile_pixels(&self) -> u64 {
-        self.tile as u64 * self.tile as u64
-    }
-
     /// The most samples one dispatch of a whole tile may take (at most `spp`).
     pub fn max_batch(&self, spp: u32) -> u32 {
-        (SAMPLES_PER_DISPATCH / self.tile_pixels()).clamp(1, spp as u64) as u32
+        let tile_pixels = self.tile as u64 * self.tile as u64;
+        (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, spp as u64) as u32
     }
 
     /// Adds samples `begin..begin + count` to the pixels of `area` (x, y, width, height,
@@ -335,11 +330,6 @@ impl<'g> Session<'g> {
     /// draws it on the GPU (the preview) with a read-only storage binding.
     pub fn sum_buffer(&self) -> &wgpu::Buffer {
         &self.film.sum
-    }
-
-    /// The image the film belongs to: width and height.
-    pub fn image_size(&self) -> (u32, u32) {
-        (self.width, self.height)
     }
 }
 
