@@ -73,9 +73,9 @@ fn descend_to_leaf(start: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f
 //#if instances
 // Tests the triangles of instance `index` through its BLAS, with the ray in the mesh's
 // object space (direction not renormalised, so t is the same in both spaces).
-fn intersect_instance(index: u32, world_ray: Ray, t_min: f32, hit: ptr<function, Hit>, any_hit: bool) -> bool {
+fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function, Hit>, any_hit: bool) -> bool {
     let inst = instances[index];
-    let ray = Ray(affine_point(inst.object_from_world, world_ray.origin), affine_vector(inst.object_from_world, world_ray.direction));
+    let ray = Ray(affine_point(inst.object_from_render, render_ray.origin), affine_vector(inst.object_from_render, render_ray.direction));
     let inv_d = safe_inverse(ray.direction);
     let tri_ray = triangle_ray(ray);
     if node_entry(bvh_nodes[inst.root], ray.origin, inv_d, t_min, (*hit).t) == F32_MAX {

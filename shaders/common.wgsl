@@ -25,9 +25,9 @@ fn affine_vector(m: Affine, v: vec3f) -> vec3f {
     return vec3f(dot(m.r0.xyz, v), dot(m.r1.xyz, v), dot(m.r2.xyz, v));
 }
 
-// Normals map with the inverse transpose: given object_from_world, that is its transpose.
-fn affine_normal(object_from_world: Affine, n: vec3f) -> vec3f {
-    return normalize(object_from_world.r0.xyz * n.x + object_from_world.r1.xyz * n.y + object_from_world.r2.xyz * n.z);
+// Normals map with the inverse transpose: given object_from_render, that is its transpose.
+fn affine_normal(object_from_render: Affine, n: vec3f) -> vec3f {
+    return normalize(object_from_render.r0.xyz * n.x + object_from_render.r1.xyz * n.y + object_from_render.r2.xyz * n.z);
 }
 
 // Relative rounding error of a computed hit point, per unit of the magnitudes it was

@@ -3,8 +3,8 @@
 // are in bvh.wgsl or wide_bvh.wgsl (`intersect_instance`); this file holds what both share.
 
 struct Instance {
-    object_from_world: Affine,
-    world_from_object: Affine,
+    object_from_render: Affine,
+    render_from_object: Affine,
     root: u32,
 }
 
@@ -14,15 +14,15 @@ struct Instance {
 // 3D textures see the object-space point, so they move with the instance.
 fn instanced_surface(object: Surface, inst: Instance) -> Surface {
     var s = object;
-    let m = inst.world_from_object;
+    let m = inst.render_from_object;
     s.p = affine_point(m, object.p);
     // The object-space error, scaled by the map's largest row sum, plus the map's own.
     let gain = max(max(dot(abs(m.r0.xyz), vec3f(1.0)), dot(abs(m.r1.xyz), vec3f(1.0))), dot(abs(m.r2.xyz), vec3f(1.0)));
     s.error = affine_point_error(m, object.p) + gain * object.error;
     // The winding's normal, as if the vertices had been moved: a mirroring map turns it.
     let det = dot(m.r0.xyz, cross(m.r1.xyz, m.r2.xyz));
-    s.ng = sign(det) * affine_normal(inst.object_from_world, object.ng);
-    s.ns = affine_normal(inst.object_from_world, object.ns);
+    s.ng = sign(det) * affine_normal(inst.object_from_render, object.ng);
+    s.ns = affine_normal(inst.object_from_render, object.ns);
     s.solid_in_render_space = false;
 //#if anisotropic
     s.tangent = lathe_tangent(s.ng);

@@ -50,15 +50,15 @@ fn expected() -> Vec<Expected> {
         fields!(
             GpuInstance,
             "Instance",
-            [object_from_world, world_from_object, root, _pad]
+            [object_from_render, render_from_object, root, _pad]
         ),
         fields!(GpuAffine, "Affine", [r0, r1, r2]),
         fields!(
             GpuShape,
             "Shape",
             [
-                frame_from_world,
-                world_from_frame,
+                frame_from_render,
+                render_from_frame,
                 kind,
                 material,
                 id,

@@ -8,8 +8,8 @@
 // frame direction is not renormalised, so the ray parameter t is the same in every space.
 
 struct Shape {
-    frame_from_world: Affine,
-    world_from_frame: Affine,
+    frame_from_render: Affine,
+    render_from_frame: Affine,
     kind: u32,
     material: u32,
     id: u32,

@@ -4,8 +4,8 @@
 // Tests shape `index`; on a hit nearer than (*hit).t records it and returns true.
 fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) -> bool {
     let shape = shapes[index];
-    let o = affine_point(shape.frame_from_world, ray.origin);
-    let d = affine_vector(shape.frame_from_world, ray.direction);
+    let o = affine_point(shape.frame_from_render, ray.origin);
+    let d = affine_vector(shape.frame_from_render, ray.direction);
     var t = -1.0;
 //#if spheres
     if shape.kind == SHAPE_SPHERE {
@@ -41,8 +41,8 @@ fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) ->
 // space (what normals, uv, their derivatives and 3D textures are functions of).
 fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     let shape = shapes[index];
-    let o = affine_point(shape.frame_from_world, ray.origin);
-    let d = affine_vector(shape.frame_from_world, ray.direction);
+    let o = affine_point(shape.frame_from_render, ray.origin);
+    let d = affine_vector(shape.frame_from_render, ray.direction);
     let e = shape.frame_exponent;
     let p_hit = o + t * d;
     // The plane's surface is where the ray meets it; the others replace it.
@@ -73,12 +73,12 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     let uv = u.uv;
     let frame_error = u.frame_error;
     var s: Surface;
-    s.p = affine_point(shape.world_from_frame, p);
-    s.error = affine_point_error(shape.world_from_frame, p) + affine_vector_bound(shape.world_from_frame, frame_error);
+    s.p = affine_point(shape.render_from_frame, p);
+    s.error = affine_point_error(shape.render_from_frame, p) + affine_vector_bound(shape.render_from_frame, frame_error);
     s.solid_point = q;
     s.solid_in_render_space = false;
 //#if anisotropic || image_textures
-    // Object-space derivatives; world_from_frame maps frame vectors, 2^e of object ones.
+    // Object-space derivatives; render_from_frame maps frame vectors, 2^e of object ones.
     let dp = unit_shape_dp_duv(shape.kind, q, n);
 //#endif
 //#if anisotropic
@@ -86,14 +86,14 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
     if dot(dp_du, dp_du) == 0.0 {
         dp_du = vec3f(1.0, 0.0, 0.0);
     }
-    s.tangent = normalize(affine_vector(shape.world_from_frame, dp_du));
+    s.tangent = normalize(affine_vector(shape.render_from_frame, dp_du));
 //#endif
 //#if image_textures
-    s.dp_du = affine_vector(shape.world_from_frame, ldexp(dp[0], vec3i(e)));
-    s.dp_dv = affine_vector(shape.world_from_frame, ldexp(dp[1], vec3i(e)));
+    s.dp_du = affine_vector(shape.render_from_frame, ldexp(dp[0], vec3i(e)));
+    s.dp_dv = affine_vector(shape.render_from_frame, ldexp(dp[1], vec3i(e)));
     // The ray cone's spread changes by the curvature where it reflects: 1/radius for
     // spheres and the tube of a torus (their uniform scale), flat elsewhere.
-    let w = shape.world_from_frame;
+    let w = shape.render_from_frame;
     let scale = ldexp(pow(abs(dot(w.r0.xyz, cross(w.r1.xyz, w.r2.xyz))), 1.0 / 3.0), e);
     if shape.kind == SHAPE_SPHERE {
         s.curvature = 1.0 / scale;
@@ -102,7 +102,7 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
         s.curvature = 1.0 / (shape.param * scale);
     }
 //#endif
-    s.ng = affine_normal(shape.frame_from_world, n);
+    s.ng = affine_normal(shape.frame_from_render, n);
     s.ns = s.ng;
     s.uv = uv;
     s.material = shape.material;

@@ -92,8 +92,8 @@ fn shape_param(kind: ShapeKind) -> f32 {
 /// scaled by 2^`exponent`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShapeFrame {
-    pub frame_from_world: DAffine3,
-    pub world_from_frame: DAffine3,
+    pub frame_from_render: DAffine3,
+    pub render_from_frame: DAffine3,
     /// The frame's origin in object space, as the shader gets it (f32).
     pub anchor: Vec3,
     pub exponent: i32,
@@ -112,15 +112,15 @@ pub struct ShapeFrame {
 /// (centre −10⁷ − h plus radius times 1), so it is summed as if in twice f64's precision:
 /// the products split exactly by `mul_add`, the sums in double-double, with the shape's
 /// `translation_error` put back (Ogita, Rump and Oishi, "Accurate Sum and Dot Product",
-/// SIAM J. Sci. Comput. 26(6), 2005). `frame_from_world` is the f64 inverse of the
-/// resulting `world_from_frame`, so the two agree to f64 rounding of small numbers. The
+/// SIAM J. Sci. Comput. 26(6), 2005). `frame_from_render` is the f64 inverse of the
+/// resulting `render_from_frame`, so the two agree to f64 rounding of small numbers. The
 /// torus keeps its object space (anchor 0, e = 0): its solver works on the unit torus.
 pub fn shape_frame(shape: &Shape) -> ShapeFrame {
     let render_from_object = shape.render_from_object;
     if let ShapeKind::Torus { .. } = shape.kind {
         return ShapeFrame {
-            frame_from_world: render_from_object.inverse(),
-            world_from_frame: render_from_object,
+            frame_from_render: render_from_object.inverse(),
+            render_from_frame: render_from_object,
             anchor: Vec3::ZERO,
             exponent: 0,
         };
@@ -155,13 +155,13 @@ pub fn shape_frame(shape: &Shape) -> ShapeFrame {
         .max(m.z_axis.length());
     // Within f32's normal range either way (the loader bounds shape sizes far inside it).
     let exponent = (size.log2().round() as i32).clamp(-120, 120);
-    let world_from_frame = DAffine3::from_mat3_translation(
+    let render_from_frame = DAffine3::from_mat3_translation(
         m * DMat3::from_diagonal(DVec3::splat(2f64.powi(-exponent))),
         anchor_in_render_space,
     );
     ShapeFrame {
-        frame_from_world: world_from_frame.inverse(),
-        world_from_frame,
+        frame_from_render: render_from_frame.inverse(),
+        render_from_frame,
         anchor,
         exponent,
     }
@@ -396,8 +396,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         .map(|&(id, s)| {
             let frame = shape_frame(s);
             GpuShape {
-                frame_from_world: affine(&frame.frame_from_world),
-                world_from_frame: affine(&frame.world_from_frame),
+                frame_from_render: affine(&frame.frame_from_render),
+                render_from_frame: affine(&frame.render_from_frame),
                 kind: shape_code(s.kind).code(),
                 material: s.material,
                 id: id as u32,
@@ -540,8 +540,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         .mesh_instances
         .iter()
         .map(|inst| GpuInstance {
-            object_from_world: affine(&inst.render_from_object.inverse()),
-            world_from_object: affine(&inst.render_from_object),
+            object_from_render: affine(&inst.render_from_object.inverse()),
+            render_from_object: affine(&inst.render_from_object),
             root: blas_roots[inst.mesh as usize],
             _pad: [0; 3],
         })

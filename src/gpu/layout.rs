@@ -152,10 +152,10 @@ pub fn decode_octahedral(code: u32) -> glam::DVec3 {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuInstance {
-    pub object_from_world: GpuAffine, // 0
-    pub world_from_object: GpuAffine, // 48
-    pub root: u32,                    // 96
-    pub _pad: [u32; 3],               // 100
+    pub object_from_render: GpuAffine, // 0
+    pub render_from_object: GpuAffine, // 48
+    pub root: u32,                     // 96
+    pub _pad: [u32; 3],                // 100
 }
 
 /// `Affine` in common.wgsl: a 3×4 row-major affine map, `p' = (r·(p, 1))` per row.
@@ -177,11 +177,11 @@ pub struct GpuAffine {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuShape {
-    pub frame_from_world: GpuAffine, // 0
-    pub world_from_frame: GpuAffine, // 48
+    pub frame_from_render: GpuAffine, // 0
+    pub render_from_frame: GpuAffine, // 48
     /// `SHAPE_*` constant of shape.wgsl.
     pub kind: u32, // 96
-    pub material: u32,               // 100
+    pub material: u32,                // 100
     /// Primitive id reported by `trace` (the shape's index in the scene).
     pub id: u32, // 104
     /// Torus: minor radius in object space (the major radius is 1).
