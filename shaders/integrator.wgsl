@@ -13,7 +13,7 @@ struct Cone {
 }
 
 fn camera_cone() -> Cone {
-    return Cone(0.0, 2.0 * scene_info.tan_half_fov_y / f32(scene_info.height));
+    return Cone(0.0, 2.0 * frame_info.tan_half_fov_y / f32(scene_info.height));
 }
 
 // The cone after a hit at distance t: a mirror keeps the width there and widens the spread
@@ -215,8 +215,8 @@ fn push_branch(stack: ptr<function, array<PendingRay, RAY_STACK_SIZE>>, sp: ptr<
 fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
     var stack: array<PendingRay, RAY_STACK_SIZE>;
     var start: Media;
-    if scene_info.camera_medium != NONE {
-        start.ids[0] = scene_info.camera_medium;
+    if frame_info.camera_medium != NONE {
+        start.ids[0] = frame_info.camera_medium;
         start.count = 1u;
     }
     stack[0] = pending_ray(camera, vec3f(1.0), 0u, start, camera_cone());

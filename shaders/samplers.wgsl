@@ -48,10 +48,10 @@ fn take_pairs(s: ptr<function, SampleState>, n: u32) -> u32 {
 fn pair_key(s: SampleState, pair: u32) -> vec4u {
 //#if sampler_sobol || sampler_adaptive
     if uses_sequence() {
-        return vec4u(pcg4d(vec4u(s.pixel, scene_info.seed ^ (s.replicate * 0x9e3779b9u), pair)).xyz, 0u);
+        return vec4u(pcg4d(vec4u(s.pixel, frame_info.seed ^ (s.replicate * 0x9e3779b9u), pair)).xyz, 0u);
     }
 //#endif
-    let seed_hash = pcg4d(vec4u(scene_info.seed, 0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u)).x;
+    let seed_hash = pcg4d(vec4u(frame_info.seed, 0x9e3779b9u, 0x85ebca6bu, 0xc2b2ae35u)).x;
     return vec4u(s.pixel.x ^ seed_hash, s.pixel.y, pair, 0u);
 }
 
@@ -124,7 +124,7 @@ fn pattern_point(pixel: vec2u, k: u32, u: vec2f) -> vec2f {
         // Strata are visited in an order of their own for each pixel and block, so a render
         // that stops early has an unbiased (if less even) set of strata, not the first rows.
         let strata = scene_info.strata_x * scene_info.strata_y;
-        let order = pcg4d(vec4u(pixel, scene_info.seed, 0x4a495454u + k / strata)).x;
+        let order = pcg4d(vec4u(pixel, frame_info.seed, 0x4a495454u + k / strata)).x;
         let s = permute_index(k % strata, strata, order);
         let cell = vec2f(f32(s % scene_info.strata_x), f32(s / scene_info.strata_x));
         p = (cell + u) / vec2f(f32(scene_info.strata_x), f32(scene_info.strata_y));
@@ -134,7 +134,7 @@ fn pattern_point(pixel: vec2u, k: u32, u: vec2f) -> vec2f {
     if scene_info.pixel_sampler == SAMPLER_POISSON {
         // A random toroidal shift per pixel decorrelates neighbours and keeps the
         // pattern's minimum distance.
-        let h = pcg4d(vec4u(pixel, scene_info.seed, 0x504f4953u));
+        let h = pcg4d(vec4u(pixel, frame_info.seed, 0x504f4953u));
         let shift = vec2f(h.xy >> vec2u(8u)) * (1.0 / 16777216.0);
         p = fract(poisson_points[k % arrayLength(&poisson_points)] + shift);
     }

@@ -52,9 +52,9 @@ pub fn specialisation(
     for path in scenes {
         let prepared = Prepared::new(crate::scene::load(path)?);
         let mut options = RenderOptions::from_scene(&prepared.scene);
-        options.width = size;
-        options.height = size;
-        options.spp = spp;
+        options.settings.width = size;
+        options.settings.height = size;
+        options.settings.spp = spp;
         let mut times = [(Vec::new(), Vec::new()), (Vec::new(), Vec::new())];
         for _ in 0..repeats {
             for (variant, full) in [false, true].into_iter().enumerate() {

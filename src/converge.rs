@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::render::{Gpu, RenderOptions};
-use crate::scene::SamplerKind;
+use crate::scene::{RenderSettings, SamplerKind};
 use crate::{Prepared, metrics};
 use std::path::Path;
 
@@ -77,15 +77,18 @@ pub fn converge(
                 continue;
             }
             let mut options = RenderOptions {
-                sampler,
-                spp,
+                settings: RenderSettings {
+                    sampler,
+                    spp,
+                    ..base.settings.clone()
+                },
                 ..base.clone()
             };
             if sampler == SamplerKind::Adaptive {
                 // A ladder of thresholds instead of sample counts, so adaptive spans the
                 // same range of errors; the cap leaves room for the pixels that need it.
-                options.adaptive_threshold = ADAPTIVE_LADDER_START / (spp as f32).sqrt();
-                options.spp = (4 * largest).max(options.adaptive_min_spp);
+                options.settings.adaptive_threshold = ADAPTIVE_LADDER_START / (spp as f32).sqrt();
+                options.settings.spp = (4 * largest).max(options.settings.adaptive_min_spp);
             }
             // Compile outside the timing: the study measures rendering.
             prepared.render(gpu, &options.warm_up(), &mut |_, _| {})?;

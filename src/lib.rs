@@ -84,19 +84,7 @@ impl Prepared {
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<render::Accumulation> {
         let identity = options.identity(&self.scene);
-        self.render_with_identity(gpu, options, &identity, progress)
-    }
-
-    /// [`Prepared::render`] for a caller that has computed `options.identity(&self.scene)`
-    /// already (to check a resume before opening the device): the render uses that one.
-    pub fn render_with_identity(
-        &self,
-        gpu: &render::Gpu,
-        options: &render::RenderOptions,
-        identity: &render::checkpoint::RenderIdentity,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<render::Accumulation> {
-        render::render(gpu, &self.scene, &self.gpu, options, identity, progress)
+        render::render(gpu, &self.scene, &self.gpu, options, &identity, progress)
     }
 
     /// Casts `rays` through the renderer's traversal: closest hits, or any hit for shadow

@@ -223,7 +223,7 @@ impl<'g> App<'g> {
             self.bind_films();
         }
         let start = Instant::now();
-        let rays = self.films.restart(&self.prepared, &self.settings, w, h)?;
+        let rays = self.films.restart(&self.prepared)?;
         self.count(rays, start.elapsed().as_secs_f64());
         Ok(())
     }
@@ -770,13 +770,10 @@ impl<'g> Films<'g> {
             &options_for(prepared, settings, w, h),
             true,
         )?;
-        let low = Session::new(
-            gpu,
-            &prepared.scene,
-            &prepared.gpu,
-            &options_for(prepared, settings, low_size.0, low_size.1),
-            false,
-        )?;
+        // One sample per restart: the quarter-resolution look is sample 0 of a 1-spp image.
+        let mut low_options = options_for(prepared, settings, low_size.0, low_size.1);
+        low_options.settings.spp = 1;
+        let low = Session::new(gpu, &prepared.scene, &prepared.gpu, &low_options, false)?;
         Ok(Films {
             full,
             low,
@@ -801,23 +798,12 @@ impl<'g> Films<'g> {
 
     /// Clears both films for the scene's current camera and renders the quarter-resolution
     /// look (one sample); returns its rays and those of the full film not yet counted.
-    fn restart(
-        &mut self,
-        prepared: &Prepared,
-        settings: &Settings,
-        w: u32,
-        h: u32,
-    ) -> anyhow::Result<u64> {
+    fn restart(&mut self, prepared: &Prepared) -> anyhow::Result<u64> {
         let (lw, lh) = self.low_size;
         let (uncounted, _) = self.count_rays()?;
-        let (scene, gpu_scene) = (&prepared.scene, &prepared.gpu);
-        self.full
-            .restart(scene, gpu_scene, &options_for(prepared, settings, w, h))?;
-        let low_options = RenderOptions {
-            spp: 1,
-            ..options_for(prepared, settings, lw, lh)
-        };
-        self.low.restart(scene, gpu_scene, &low_options)?;
+        let (camera, seed) = (&prepared.scene.camera, prepared.scene.render.seed);
+        self.full.restart(camera, seed)?;
+        self.low.restart(camera, seed)?;
         self.low.add_samples([0, 0, lw, lh], 0, 1, &mut |_| {})?;
         self.sample = 0;
         self.row = 0;
@@ -832,10 +818,10 @@ impl<'g> Films<'g> {
 /// sample k where a full render does.
 fn options_for(prepared: &Prepared, settings: &Settings, width: u32, height: u32) -> RenderOptions {
     let mut o = RenderOptions::from_scene(&prepared.scene);
-    o.width = width;
-    o.height = height;
-    o.sampler = settings.sampler;
-    o.max_depth = settings.max_depth;
+    o.settings.width = width;
+    o.settings.height = height;
+    o.settings.sampler = settings.sampler;
+    o.settings.max_depth = settings.max_depth;
     o
 }
 

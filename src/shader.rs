@@ -270,6 +270,7 @@ pub fn assemble_probe(features: Features, body: &str) -> String {
          @compute @workgroup_size(64, 1, 1)\n\
          fn probe_main(@builtin(global_invocation_id) gid: vec3u) {\n\
          \x20   _ = scene_info.width;\n\
+         \x20   _ = frame_info.seed;\n\
          \x20   if gid.x < arrayLength(&probe_out) {\n\
          \x20       probe_out[gid.x] = probe(gid.x);\n\
          \x20   }\n\

@@ -10,7 +10,7 @@ use super::{BenchStep, median};
 use crate::Prepared;
 use crate::error::Result;
 use crate::render::{Gpu, RayCounts, RenderOptions};
-use crate::scene::{Light, SamplerKind};
+use crate::scene::{Light, RenderSettings, SamplerKind};
 use std::path::Path;
 use std::time::Instant;
 
@@ -88,13 +88,13 @@ pub fn run(
         let scene = crate::scene::load(path)?;
         let load_seconds = start.elapsed().as_secs_f64();
         let prepared = Prepared::new(scene.clone());
-        let options = RenderOptions {
+        let options = RenderOptions::new(RenderSettings {
             width: size,
             height: size,
             spp,
             sampler: SamplerKind::Jittered,
-            ..RenderOptions::from_scene(&scene)
-        };
+            ..scene.render.clone()
+        });
         let start = Instant::now();
         prepared.render(gpu, &options.warm_up(), &mut |_, _| {})?;
         let pipeline_seconds = start.elapsed().as_secs_f64();
@@ -104,7 +104,10 @@ pub fn run(
         unlit.lights.retain(|l| matches!(l, Light::Ambient { .. }));
         let unlit = Prepared::new(unlit);
         let flat = RenderOptions {
-            max_depth: 0,
+            settings: RenderSettings {
+                max_depth: 0,
+                ..options.settings.clone()
+            },
             ..options.clone()
         };
         let variants = [(&unlit, &flat), (&prepared, &flat), (&prepared, &options)];

@@ -4,7 +4,7 @@
 use super::{load_scene, open_gpu, progress};
 use prism::converge::ConvergeEvent;
 use prism::render::{GpuOptions, RenderOptions};
-use prism::scene::{MAX_IMAGE_SIDE, SamplerKind, check_image_side};
+use prism::scene::{MAX_IMAGE_SIDE, RenderSettings, SamplerKind, check_image_side};
 use prism::{Error, Prepared, report, say};
 use std::path::{Path, PathBuf};
 
@@ -88,8 +88,8 @@ pub fn run(args: &ConvergeArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> 
     prism::output::check_outputs(&outputs)?;
     let prepared = Prepared::new(load_scene(&args.scene)?);
     let mut base = RenderOptions::from_scene(&prepared.scene);
-    base.width = args.width.unwrap_or(base.width);
-    base.height = args.height.unwrap_or(base.height);
+    base.settings.width = args.width.unwrap_or(base.settings.width);
+    base.settings.height = args.height.unwrap_or(base.settings.height);
     base.validate()?;
     let gpu = open_gpu(gpu_options)?;
     let reference = match &args.reference {
@@ -167,8 +167,8 @@ pub fn run(args: &ConvergeArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> 
     let title = format!(
         "{}: error against time ({}x{})",
         args.scene.display(),
-        base.width,
-        base.height
+        base.settings.width,
+        base.settings.height
     );
     prism::converge::plot(&plot, &rows, &title, reference.estimated_rmse)?;
     say!("| sampler | spp | seconds | RMSE | estimated RMSE | efficiency 1/(MSE·s) |");
@@ -201,12 +201,12 @@ pub fn run(args: &ConvergeArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> 
 
 fn read_reference(path: &Path, base: &RenderOptions) -> anyhow::Result<Reference> {
     let (w, h, pixels) = prism::output::read_image(path)?;
-    if (w, h) != (base.width, base.height) {
+    if (w, h) != (base.settings.width, base.settings.height) {
         return Err(Error::Usage(format!(
             "{}: the reference is {w}x{h}, the study renders {}x{}",
             path.display(),
-            base.width,
-            base.height
+            base.settings.width,
+            base.settings.height
         ))
         .into());
     }
@@ -227,26 +227,29 @@ fn render_reference(
     out: &Path,
 ) -> anyhow::Result<Reference> {
     let mut options = RenderOptions {
-        sampler: SamplerKind::Sobol,
-        seed: base.seed.wrapping_add(0x5eed),
+        settings: RenderSettings {
+            sampler: SamplerKind::Sobol,
+            seed: base.settings.seed.wrapping_add(0x5eed),
+            ..base.settings.clone()
+        },
         ..base.clone()
     };
     match args.reference_spp {
         Some(spp) => {
-            options.spp = spp;
+            options.settings.spp = spp;
             report!(
                 "rendering the reference: {spp} spp (sobol) at {}x{}",
-                base.width,
-                base.height
+                base.settings.width,
+                base.settings.height
             );
         }
         None => {
-            options.spp = REFERENCE_SPP_CAP;
+            options.settings.spp = REFERENCE_SPP_CAP;
             options.time_limit = Some(args.reference_seconds);
             report!(
                 "rendering the reference: sobol at {}x{} for about {} (--reference-seconds; or --reference-spp N)",
-                base.width,
-                base.height,
+                base.settings.width,
+                base.settings.height,
                 duration(args.reference_seconds)
             );
         }
@@ -259,7 +262,7 @@ fn render_reference(
     )?;
     bar.finish_and_clear();
     let pixels = acc.mean();
-    prism::output::write_image(out, base.width, base.height, &pixels)?;
+    prism::output::write_image(out, base.settings.width, base.settings.height, &pixels)?;
     let estimated = acc.estimated_rmse.is_finite().then_some(acc.estimated_rmse);
     report!(
         "wrote {}: {:.0} spp in {:.1} s, estimated RMSE {}",

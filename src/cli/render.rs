@@ -3,7 +3,8 @@
 
 use super::{load_scene, open_gpu, progress, write_json};
 use anyhow::Context;
-use prism::render::{GpuOptions, RenderOptions, RenderStats, ThisRun};
+use prism::render::progressive::{render_in, session_for, warm_up};
+use prism::render::{GpuOptions, RenderOptions, RenderPlan, RenderStats, ThisRun};
 use prism::scene::{MAX_IMAGE_SIDE, check_image_side};
 use prism::{Error, Prepared, report, say};
 use std::ops::Range;
@@ -187,17 +188,17 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     }
     let mut prepared = Prepared::new(scene);
     let mut options = RenderOptions::from_scene(&prepared.scene);
-    options.width = args.width.unwrap_or(options.width);
-    options.height = args.height.unwrap_or(options.height);
-    options.spp = args.spp.unwrap_or(options.spp);
-    options.seed = args.seed.unwrap_or(options.seed);
+    options.settings.width = args.width.unwrap_or(options.settings.width);
+    options.settings.height = args.height.unwrap_or(options.settings.height);
+    options.settings.spp = args.spp.unwrap_or(options.settings.spp);
+    options.settings.seed = args.seed.unwrap_or(options.settings.seed);
     options.tile_size = args.tile;
     options.full_shader = args.full_shader;
-    options.sampler = args.sampler.unwrap_or(options.sampler);
-    options.filter = args.filter.unwrap_or(options.filter);
+    options.settings.sampler = args.sampler.unwrap_or(options.settings.sampler);
+    options.settings.filter = args.filter.unwrap_or(options.settings.filter);
     if let Some(depth) = args.max_depth {
         prism::scene::check_bounces("--max-depth", depth).map_err(Error::Usage)?;
-        options.max_depth = depth;
+        options.settings.max_depth = depth;
     }
     if let Some(range) = &args.samples {
         options.first_sample = range.start;
@@ -234,29 +235,27 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         );
     }
     if let Some(t) = args.adaptive_threshold {
-        options.adaptive_threshold = error_target("--adaptive-threshold")(t)?;
+        options.settings.adaptive_threshold = error_target("--adaptive-threshold")(t)?;
     } else if let Some(t) = options.target_error {
-        options.adaptive_threshold = t;
+        options.settings.adaptive_threshold = t;
     }
     if (args.target_error.is_some() || args.time_limit.is_some()) && args.spp.is_none() {
         // With a stop rule the sample count is only a cap.
-        options.spp = EARLY_STOP_SPP_CAP;
+        options.settings.spp = EARLY_STOP_SPP_CAP;
     }
     options.validate()?;
-    if let Some(message) = prepared.scene.chain_gain_error(options.max_depth) {
+    if let Some(message) = prepared.scene.chain_gain_error(options.settings.max_depth) {
         return Err(Error::Usage(message).into());
     }
-    // Once per render: here for the resume check before the device opens, then handed to
-    // the render (again after each frame's camera and seed below).
-    let mut identity = options.identity(&prepared.scene);
-    if let (Some(path), Some(checkpoint)) = (&args.resume, &options.resume) {
-        options
-            .check_resume(&identity, checkpoint)
-            .map_err(|e| Error::Usage(format!("--resume {}: {e}", path.display())))?;
-    }
-
     let frames = match &args.frames {
         None => None,
+        Some(range) if range.len() > 1 && (args.resume.is_some() || args.checkpoint.is_some()) => {
+            return Err(Error::Usage(format!(
+                "--frames {}..{}: --checkpoint and --resume keep one image's samples; render the frames one at a time (--frames N..N+1) to checkpoint them",
+                range.start, range.end
+            ))
+            .into());
+        }
         Some(range) => {
             let total = prepared.scene.animation.as_ref().map_or(1, |a| a.frames);
             if range.end > total {
@@ -269,37 +268,35 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             Some(range.clone())
         }
     };
+    // Once per render: here for the resume check before the device opens, then handed to
+    // the render (again after each frame's camera and seed below).
+    let mut identity = options.identity(&prepared.scene);
+    if let (Some(path), Some(checkpoint)) = (&args.resume, &options.resume) {
+        options
+            .check_resume(&identity, checkpoint)
+            .map_err(|e| Error::Usage(format!("--resume {}: {e}", path.display())))?;
+    }
+
     if args.dry_run {
-        let frame_count = prepared.scene.animation.as_ref().map_or(1, |a| a.frames);
-        let settings = serde_json::json!({
-            "scene": args.scene,
-            "output": args.partial.as_ref().unwrap_or(&args.output),
-            "width": options.width,
-            "height": options.height,
-            "spp": options.spp,
-            "samples": [options.first_sample, options.sample_end.unwrap_or(options.spp)],
-            "region": options.region,
-            "sampler": options.sampler.name(),
-            "filter": options.filter.name(),
-            "seed": options.seed,
-            "max_depth": options.max_depth,
-            "target_error": options.target_error,
-            "time_limit": options.time_limit,
-            "frames": frames.as_ref().map(|r| [r.start, r.end]),
-            "scene_frames": frame_count,
-            "triangles": prepared.scene.triangle_count(),
-            "features": prepared.gpu.features.names(),
-        });
-        say!("{settings:#}");
+        let plan = RenderPlan::new(
+            &prepared,
+            &options,
+            &args.scene,
+            args.partial.as_ref().unwrap_or(&args.output),
+            frames.clone(),
+        );
+        let json = serde_json::to_string_pretty(&plan).expect("a plan serialises");
+        say!("{json}");
         return Ok(());
     }
     let gpu = open_gpu(gpu_options)?;
-    // A one-pixel render compiles the pipeline and runs it once: some drivers (lavapipe)
-    // compile lazily at the first dispatch, and that belongs to setup, not render time.
-    prepared.render(&gpu, &options.warm_up(), &mut |_, _| {})?;
+    warm_up(&gpu, &prepared.scene, &prepared.gpu, &options)?;
+    // One session for every frame: the scene is uploaded and the film allocated once,
+    // each frame restarts it with its camera and seed.
+    let mut session = session_for(&gpu, &prepared.scene, &prepared.gpu, &options)?;
     let setup_seconds = setup_start.elapsed().as_secs_f64();
 
-    let base_seed = options.seed;
+    let base_seed = options.settings.seed;
     for frame in frames.clone().unwrap_or(0..1) {
         let per_frame = |p: Option<&Path>| {
             p.map(|p| {
@@ -317,12 +314,14 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         if frames.is_some() {
             prepared.scene.camera = prepared.scene.camera_at(frame);
             // Each frame its own noise, reproducibly.
-            options.seed = base_seed.wrapping_add(frame.wrapping_mul(0x9e37_79b9));
+            options.settings.seed = base_seed.wrapping_add(frame.wrapping_mul(0x9e37_79b9));
             identity = options.identity(&prepared.scene);
+            session.restart(&prepared.scene.camera, options.settings.seed)?;
         }
         let bar = progress::bar("render");
-        let image = prepared.render_with_identity(
+        let image = render_in(
             &gpu,
+            &session,
             &options,
             &identity,
             &mut progress::follow_render(&bar, options.time_limit),
@@ -377,14 +376,18 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         let samples = if options.sample_end.is_some() || options.first_sample > 0 {
             format!(
                 "samples {}..{} of {}",
-                image.sample_begin, image.samples_done, options.spp
+                image.sample_begin, image.samples_done, options.settings.spp
             )
         } else if image.stopped_by != prism::render::StopReason::SamplesDone
-            || options.sampler == prism::scene::SamplerKind::Adaptive
+            || options.settings.sampler == prism::scene::SamplerKind::Adaptive
         {
-            format!("{:.1} spp (at most {})", image.mean_spp(), options.spp)
+            format!(
+                "{:.1} spp (at most {})",
+                image.mean_spp(),
+                options.settings.spp
+            )
         } else {
-            format!("{} spp", options.spp)
+            format!("{} spp", options.settings.spp)
         };
         report!(
             "{frame_label}wrote {}: {fw}x{fh}, {samples}, {:.3} s{}, {:.2} Mrays/s ({} rays), setup {setup_seconds:.3} s, {}",

@@ -50,6 +50,8 @@ const fn binding(
 }
 
 pub const SCENE_INFO: Binding = binding(FRAME_GROUP, "SCENE_INFO", 0, ALL_KERNELS, always);
+/// The per-frame constants (camera, seed): only the render kernel samples and looks.
+pub const FRAME_INFO: Binding = binding(FRAME_GROUP, "FRAME_INFO", 13, RENDER, always);
 pub const DISPATCH: Binding = binding(FRAME_GROUP, "DISPATCH", 1, FILM_KERNELS, always);
 pub const ACCUM_SUM: Binding = binding(FRAME_GROUP, "ACCUM_SUM", 2, FILM_KERNELS, always);
 pub const ACCUM_SQ: Binding = binding(FRAME_GROUP, "ACCUM_SQ", 3, FILM_KERNELS, always);
@@ -118,6 +120,7 @@ pub const INSTANCES: Binding = binding(SCENE_GROUP, "INSTANCES", 11, TRACING_KER
 /// The table.
 pub const ALL: &[&Binding] = &[
     &SCENE_INFO,
+    &FRAME_INFO,
     &DISPATCH,
     &ACCUM_SUM,
     &ACCUM_SQ,

@@ -4,8 +4,9 @@ use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
-    Bump, BvhKind, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light, LightSelection,
-    SamplerKind, Scene, Shape, ShapeKind, Texture, TextureFilter, TextureKind,
+    Bump, BvhKind, Camera, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light,
+    LightSelection, RenderSettings, SamplerKind, Scene, Shape, ShapeKind, Texture, TextureFilter,
+    TextureKind,
 };
 use bytemuck::Zeroable;
 use glam::{DAffine3, DMat3, DVec3, Vec3};
@@ -760,82 +761,36 @@ fn gpu_light(l: &Light) -> Option<GpuLight> {
 /// Most strata of one jittered pattern; beyond it the pattern repeats in blocks of 256.
 pub const JITTER_STRATA_MAX: u32 = 1024;
 
-/// What a render asks of the image's sampling: the part of the per-render constants that
-/// does not come from the scene's content.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FrameSettings {
-    pub width: u32,
-    pub height: u32,
-    pub seed: u32,
-    pub spp: u32,
-    pub sampler: SamplerKind,
-    pub filter: FilterKind,
-    pub adaptive_min_spp: u32,
-    pub adaptive_threshold: f32,
-    pub max_depth: u32,
-    pub min_weight: f32,
-    /// Pending rays the shader may keep at once (1..=`RAY_STACK_SIZE`).
-    pub ray_stack_limit: u32,
-}
-
-impl FrameSettings {
-    /// One pixel, one centred sample, no secondary rays: for kernels that only need the
-    /// scene constants (the trace API, probe kernels).
-    pub fn single_pixel() -> FrameSettings {
-        FrameSettings {
-            width: 1,
-            height: 1,
-            seed: 0,
-            spp: 1,
-            sampler: SamplerKind::Center,
-            filter: FilterKind::Box,
-            adaptive_min_spp: 2,
-            adaptive_threshold: 1.0,
-            max_depth: 0,
-            min_weight: 0.0,
-            ray_stack_limit: 1,
-        }
-    }
-}
-
-/// Per-render constants.
-pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSceneInfo {
-    let (right, up, forward) = scene.camera.basis();
-    let (strata_x, strata_y) = match frame.sampler {
+/// The constants of a render session: the scene's buffer counts and lights, and what
+/// `settings` ask of each sample. Written once per session; [`frame_info`] holds what
+/// changes between frames.
+pub fn scene_info(scene: &Scene, gpu: &GpuScene, settings: &RenderSettings) -> GpuSceneInfo {
+    let (strata_x, strata_y) = match settings.sampler {
         SamplerKind::Grid => {
-            let n = (frame.spp as f64).sqrt().round() as u32;
+            let n = (settings.spp as f64).sqrt().round() as u32;
             (n, n)
         }
         // Long or open-ended renders (stop rules set a high cap) cycle through blocks of
         // 256 strata, so a pixel is stratified at every multiple of 256 samples.
-        _ => crate::sampling::strata(if frame.spp <= JITTER_STRATA_MAX {
-            frame.spp
+        _ => crate::sampling::strata(if settings.spp <= JITTER_STRATA_MAX {
+            settings.spp
         } else {
             256
         }),
     };
     GpuSceneInfo {
-        camera_position: scene.camera.position.as_vec3().to_array(),
-        tan_half_fov_y: (scene.camera.fov_y_deg.to_radians() * 0.5).tan() as f32,
-        camera_right: right.as_vec3().to_array(),
-        aspect: frame.width as f32 / frame.height as f32,
-        camera_up: up.as_vec3().to_array(),
+        background: settings.background.to_array(),
         _pad0: 0.0,
-        camera_forward: forward.as_vec3().to_array(),
-        _pad1: 0.0,
-        background: scene.render.background.to_array(),
-        _pad2: 0.0,
         ambient: scene.ambient().to_array(),
-        _pad3: 0.0,
-        width: frame.width,
-        height: frame.height,
-        seed: frame.seed,
+        _pad1: 0.0,
+        width: settings.width,
+        height: settings.height,
         light_count: gpu.lights.len() as u32,
         bounded_shape_count: gpu.bounded_shape_count,
         plane_count: gpu.shapes.len() as u32 - gpu.bounded_shape_count,
         bvh_node_count: gpu.nodes.len().max(gpu.wide_nodes.len()) as u32,
-        spp: frame.spp,
-        pixel_sampler: match frame.sampler {
+        spp: settings.spp,
+        pixel_sampler: match settings.sampler {
             SamplerKind::Center => SamplerCode::Center,
             SamplerKind::Grid => SamplerCode::Grid,
             SamplerKind::Random => SamplerCode::Random,
@@ -845,7 +800,7 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
             SamplerKind::Sobol => SamplerCode::Sobol,
         }
         .code(),
-        pixel_filter: match frame.filter {
+        pixel_filter: match settings.filter {
             FilterKind::Box => FilterCode::Box,
             FilterKind::Tent => FilterCode::Tent,
             FilterKind::Gaussian => FilterCode::Gaussian,
@@ -853,15 +808,33 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, frame: &FrameSettings) -> GpuSc
         .code(),
         strata_x,
         strata_y,
-        adaptive_min_spp: frame.adaptive_min_spp,
-        adaptive_threshold: frame.adaptive_threshold,
-        aperture: scene.camera.aperture as f32,
-        focus_distance: scene.camera.focus_distance as f32,
-        max_depth: frame.max_depth,
-        min_weight: frame.min_weight,
-        camera_medium: scene.camera.medium.unwrap_or(NONE),
-        ray_stack_limit: frame.ray_stack_limit.clamp(1, RAY_STACK_SIZE),
-        light_selection: (scene.render.light_selection == LightSelection::Contribution) as u32,
-        _pad4: [0; 3],
+        adaptive_min_spp: settings.adaptive_min_spp,
+        adaptive_threshold: settings.adaptive_threshold,
+        max_depth: settings.max_depth,
+        min_weight: settings.min_weight,
+        ray_stack_limit: settings
+            .ray_stack_limit
+            .map_or(RAY_STACK_SIZE, |l| l.clamp(1, RAY_STACK_SIZE)),
+        light_selection: (settings.light_selection == LightSelection::Contribution) as u32,
+        _pad2: [0; 3],
+    }
+}
+
+/// The constants of one frame: `camera` (in render space) on a `settings.width` ×
+/// `settings.height` image, sampled with `settings.seed`.
+pub fn frame_info(camera: &Camera, settings: &RenderSettings) -> GpuFrameInfo {
+    let (right, up, forward) = camera.basis();
+    GpuFrameInfo {
+        camera_position: camera.position.as_vec3().to_array(),
+        tan_half_fov_y: (camera.fov_y_deg.to_radians() * 0.5).tan() as f32,
+        camera_right: right.as_vec3().to_array(),
+        aspect: settings.width as f32 / settings.height as f32,
+        camera_up: up.as_vec3().to_array(),
+        aperture: camera.aperture as f32,
+        camera_forward: forward.as_vec3().to_array(),
+        focus_distance: camera.focus_distance as f32,
+        seed: settings.seed,
+        camera_medium: camera.medium.unwrap_or(NONE),
+        _pad: [0; 2],
     }
 }

@@ -293,10 +293,53 @@ pub const LIGHT_SPOT: u32 = 1;
 pub const LIGHT_HARD_CONE: u32 = 2;
 pub const LIGHT_SOLID_ANGLE: u32 = 4;
 
-/// `SceneInfo` in scene.wgsl: per-render constants (a read-only storage buffer).
+/// `SceneInfo` in scene.wgsl: the constants of one render session, written once: the
+/// scene's buffer counts and what the render settings ask of each sample (a read-only
+/// storage buffer).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
 pub struct GpuSceneInfo {
+    /// Radiance of rays that hit nothing.
+    pub background: [f32; 3], // 0
+    pub _pad0: f32, // 12
+    /// Sum of the ambient lights.
+    pub ambient: [f32; 3], // 16
+    pub _pad1: f32, // 28
+    pub width: u32, // 32
+    pub height: u32, // 36
+    pub light_count: u32, // 40
+    /// Shapes `[0, bounded_shape_count)` are in the BVH; planes follow them.
+    pub bounded_shape_count: u32, // 44
+    pub plane_count: u32, // 48
+    pub bvh_node_count: u32, // 52
+    /// Samples per pixel of the whole render (the adaptive sampler's maximum).
+    pub spp: u32, // 56
+    /// [`SamplerCode`].
+    pub pixel_sampler: u32, // 60
+    /// [`FilterCode`].
+    pub pixel_filter: u32, // 64
+    /// Pixel strata along x (grid side; jittered: spp = strata_x · strata_y).
+    pub strata_x: u32, // 68
+    pub strata_y: u32, // 72
+    pub adaptive_min_spp: u32, // 76
+    /// Adaptive sampler: a pixel stops once the estimated standard error of its mean and of
+    /// its eight neighbours' (root mean square over the channels) is at most this.
+    pub adaptive_threshold: f32, // 80
+    /// Reflection/refraction bounces; 0: direct light only.
+    pub max_depth: u32, // 84
+    pub min_weight: f32, // 88
+    /// Pending rays kept at once (≤ `RAY_STACK_SIZE`); fuller stacks drop the lightest.
+    pub ray_stack_limit: u32, // 92
+    /// 1: each shaded point shadow-tests one light chosen by contribution; 0: every light.
+    pub light_selection: u32, // 96
+    pub _pad2: [u32; 3], // 100
+}
+
+/// `FrameInfo` in scene.wgsl: what changes from one frame to the next within a session
+/// (an animation's frames, the preview's moving camera): the camera and the seed.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuFrameInfo {
     pub camera_position: [f32; 3], // 0
     /// tan(fov_y / 2).
     pub tan_half_fov_y: f32, // 12
@@ -304,49 +347,15 @@ pub struct GpuSceneInfo {
     /// width / height.
     pub aspect: f32, // 28
     pub camera_up: [f32; 3],       // 32
-    pub _pad0: f32,                // 44
+    /// Thin-lens radius (0: pinhole).
+    pub aperture: f32, // 44
     pub camera_forward: [f32; 3],  // 48
-    pub _pad1: f32,                // 60
-    /// Radiance of rays that hit nothing.
-    pub background: [f32; 3], // 64
-    pub _pad2: f32,                // 76
-    /// Sum of the ambient lights.
-    pub ambient: [f32; 3], // 80
-    pub _pad3: f32,                // 92
-    pub width: u32,                // 96
-    pub height: u32,               // 100
-    pub seed: u32,                 // 104
-    pub light_count: u32,          // 108
-    /// Shapes `[0, bounded_shape_count)` are in the BVH; planes follow them.
-    pub bounded_shape_count: u32, // 112
-    pub plane_count: u32,          // 116
-    pub bvh_node_count: u32,       // 120
-    /// Samples per pixel of the whole render (the adaptive sampler's maximum).
-    pub spp: u32, // 124
-    /// [`SamplerCode`].
-    pub pixel_sampler: u32, // 128
-    /// [`FilterCode`].
-    pub pixel_filter: u32, // 132
-    /// Pixel strata along x (grid side; jittered: spp = strata_x · strata_y).
-    pub strata_x: u32, // 136
-    pub strata_y: u32,             // 140
-    pub adaptive_min_spp: u32,     // 144
-    /// Adaptive sampler: a pixel stops once the estimated standard error of its mean and of
-    /// its eight neighbours' (root mean square over the channels) is at most this.
-    pub adaptive_threshold: f32, // 148
-    /// Thin-lens radius (0: pinhole) and the distance in focus along the view direction.
-    pub aperture: f32, // 152
-    pub focus_distance: f32,       // 156
-    /// Reflection/refraction bounces; 0: direct light only.
-    pub max_depth: u32, // 160
-    pub min_weight: f32,           // 164
+    /// Distance in focus along the view direction.
+    pub focus_distance: f32, // 60
+    pub seed: u32,                 // 64
     /// Material whose medium the camera is in, or `NONE`.
-    pub camera_medium: u32, // 168
-    /// Pending rays kept at once (≤ `RAY_STACK_SIZE`); fuller stacks drop the lightest.
-    pub ray_stack_limit: u32, // 172
-    /// 1: each shaded point shadow-tests one light chosen by contribution; 0: every light.
-    pub light_selection: u32, // 176
-    pub _pad4: [u32; 3],           // 180
+    pub camera_medium: u32, // 68
+    pub _pad: [u32; 2],            // 72
 }
 
 /// `Dispatch` in film.wgsl: which tile and which samples one dispatch renders.

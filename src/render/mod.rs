@@ -15,5 +15,5 @@ pub use counts::RayCounts;
 pub use device::{Gpu, GpuOptions, list_adapters};
 pub use progressive::{Accumulation, RenderOptions, StopReason, estimated_rmse, render};
 pub use session::Session;
-pub use stats::{MergeStats, RenderStats, ThisRun};
+pub use stats::{MergeStats, RenderPlan, RenderStats, ThisRun};
 pub use trace::trace;

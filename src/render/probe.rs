@@ -4,20 +4,41 @@
 use super::buffers::{entry, read_back, storage};
 use super::device::Gpu;
 use crate::error::Result;
-use crate::gpu::layout::GpuSceneInfo;
+use crate::gpu::GpuScene;
+use crate::gpu::flatten::{frame_info, scene_info};
+use crate::gpu::layout::{GpuFrameInfo, GpuSceneInfo};
 use crate::gpu::{Feature, Features};
+use crate::scene::{RenderSettings, Scene};
 use wgpu::util::DeviceExt;
 
-/// Evaluates `body`'s `fn probe(i: u32) -> vec4f` for i in 0..n with the constants `info`
-/// (and a Poisson table when `features` has that sampler).
+/// What a probe kernel reads: the render's constants, and a Poisson-disk table where the
+/// features have that sampler.
+pub struct ProbeConstants {
+    pub scene: GpuSceneInfo,
+    pub frame: GpuFrameInfo,
+    pub poisson: Vec<[f32; 2]>,
+}
+
+impl ProbeConstants {
+    /// The constants a render of `scene` with `settings` has (without a Poisson table).
+    pub fn new(scene: &Scene, gpu_scene: &GpuScene, settings: &RenderSettings) -> Self {
+        ProbeConstants {
+            scene: scene_info(scene, gpu_scene, settings),
+            frame: frame_info(&scene.camera, settings),
+            poisson: Vec::new(),
+        }
+    }
+}
+
+/// Evaluates `body`'s `fn probe(i: u32) -> vec4f` for i in 0..n with `constants`.
 pub fn probe(
     gpu: &Gpu,
     features: Features,
-    info: &GpuSceneInfo,
-    poisson: &[[f32; 2]],
+    constants: &ProbeConstants,
     body: &str,
     n: u32,
 ) -> Result<Vec<[f32; 4]>> {
+    let poisson = &constants.poisson[..];
     let wgsl = crate::shader::assemble_probe(features, body);
     crate::shader::validate(&wgsl)?;
     let out = gpu.scoped("running a probe kernel", || -> Result<wgpu::Buffer> {
@@ -37,13 +58,16 @@ pub fn probe(
                 compilation_options: Default::default(),
                 cache: None,
             });
-        let info_buf = gpu
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("scene info"),
-                contents: bytemuck::bytes_of(info),
-                usage: wgpu::BufferUsages::STORAGE,
-            });
+        let constant = |label: &str, contents: &[u8]| {
+            gpu.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage: wgpu::BufferUsages::STORAGE,
+                })
+        };
+        let info_buf = constant("scene info", bytemuck::bytes_of(&constants.scene));
+        let frame_buf = constant("frame info", bytemuck::bytes_of(&constants.frame));
         let out = storage(
             gpu,
             "probe output",
@@ -60,9 +84,10 @@ pub fn probe(
         } else {
             None
         };
-        use crate::gpu::bindings::{POISSON_POINTS, PROBE_OUT, SCENE_INFO};
+        use crate::gpu::bindings::{FRAME_INFO, POISSON_POINTS, PROBE_OUT, SCENE_INFO};
         let mut entries = vec![
             entry(SCENE_INFO.index, &info_buf),
+            entry(FRAME_INFO.index, &frame_buf),
             entry(PROBE_OUT.index, &out),
         ];
         if let Some(p) = &poisson_buf {

@@ -9,10 +9,10 @@ use super::session::Session;
 use crate::error::{Error, Result};
 use crate::gpu::Features;
 use crate::gpu::GpuScene;
-use crate::gpu::flatten::{FrameSettings, sampling_features};
+use crate::gpu::flatten::sampling_features;
 use crate::hash::StableHasher;
-use crate::scene::Scene;
-use crate::scene::{FilterKind, MAX_IMAGE_SIDE, SamplerKind, check_image_side};
+use crate::scene::{MAX_IMAGE_SIDE, SamplerKind, check_image_side};
+use crate::scene::{RenderSettings, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,21 +29,12 @@ pub const PASS_SECONDS: f64 = 0.1;
 /// runs long enough to trip a GPU watchdog and the progress bar keeps moving.
 pub const SAMPLES_PER_DISPATCH: u64 = 1 << 18;
 
-/// What to render. Everything defaults from the scene file.
+/// What to render and how the run goes. The image's settings are the scene's, changed
+/// as the caller asks; the rest is run control, which does not change the samples.
 #[derive(Debug, Clone)]
 pub struct RenderOptions {
-    pub width: u32,
-    pub height: u32,
-    pub spp: u32,
-    pub seed: u32,
-    pub sampler: SamplerKind,
-    pub filter: FilterKind,
-    /// Reflection/refraction bounces; 0 traces only camera and shadow rays.
-    pub max_depth: u32,
-    /// Branches whose weight falls below this are left out (and counted).
-    pub min_weight: f32,
-    /// Pending secondary rays kept at once (at most `RAY_STACK_SIZE`, the default).
-    pub ray_stack_limit: u32,
+    /// The image and its sampling: what the render session is made with.
+    pub settings: RenderSettings,
     /// Sample indices to take, `first_sample..sample_end` (default `0..spp`): a
     /// `--samples A..B` shard. `spp` stays the whole render's count, which sets the patterns.
     pub first_sample: u32,
@@ -61,8 +52,6 @@ pub struct RenderOptions {
     pub target_error: Option<f32>,
     /// Stop after the first pass that ends past this many seconds (spp is the cap).
     pub time_limit: Option<f64>,
-    pub adaptive_min_spp: u32,
-    pub adaptive_threshold: f32,
     /// Side of the square tiles one dispatch covers.
     pub tile_size: u32,
     /// Use the shader with every feature instead of the scene's specialised one (for
@@ -71,17 +60,15 @@ pub struct RenderOptions {
 }
 
 impl RenderOptions {
-    /// The scene's own size, samples and seed.
+    /// The scene's own settings, run to its sample count.
     pub fn from_scene(scene: &Scene) -> RenderOptions {
+        RenderOptions::new(scene.render.clone())
+    }
+
+    /// `settings`, run to their sample count with no shard, stop rule or checkpoint.
+    pub fn new(settings: RenderSettings) -> RenderOptions {
         RenderOptions {
-            width: scene.camera.width,
-            height: scene.camera.height,
-            spp: scene.render.spp,
-            seed: scene.render.seed,
-            sampler: scene.render.sampler,
-            max_depth: scene.render.max_depth,
-            min_weight: scene.render.min_weight,
-            ray_stack_limit: crate::gpu::layout::RAY_STACK_SIZE,
+            settings,
             target_error: None,
             time_limit: None,
             first_sample: 0,
@@ -91,9 +78,6 @@ impl RenderOptions {
             checkpoint: None,
             checkpoint_seconds: 60.0,
             interrupt: None,
-            filter: scene.render.filter,
-            adaptive_min_spp: scene.render.adaptive_min_spp,
-            adaptive_threshold: scene.render.adaptive_threshold,
             tile_size: 256,
             full_shader: false,
         }
@@ -106,9 +90,10 @@ impl RenderOptions {
         if self.full_shader {
             Features::full_for(scene.features)
         } else {
-            scene
-                .features
-                .union(sampling_features(self.sampler, self.filter))
+            scene.features.union(sampling_features(
+                self.settings.sampler,
+                self.settings.filter,
+            ))
         }
     }
 
@@ -116,7 +101,9 @@ impl RenderOptions {
     /// same tile and first sample, and an spp its sampler can go on to. `identity` is this
     /// render's ([`RenderOptions::identity`]).
     pub fn check_resume(&self, identity: &RenderIdentity, c: &Checkpoint) -> Result<()> {
-        let region = self.region.unwrap_or([0, 0, self.width, self.height]);
+        let region = self
+            .region
+            .unwrap_or([0, 0, self.settings.width, self.settings.height]);
         let mut differences = Vec::new();
         if c.identity.key != identity.key {
             differences.push(
@@ -142,12 +129,12 @@ impl RenderOptions {
                 differences.join("; ")
             )));
         }
-        if c.spp != self.spp && self.sampler.pattern_depends_on_spp() {
+        if c.spp != self.settings.spp && self.settings.sampler.pattern_depends_on_spp() {
             return Err(Error::Usage(format!(
                 "the checkpoint was rendered with {} spp and the {} sampler lays its pattern out for the whole sample count, so it cannot continue to {}; resume with --spp {}, or render with sampler sobol (the default) or random",
                 c.spp,
-                self.sampler.name(),
-                self.spp,
+                self.settings.sampler.name(),
+                self.settings.spp,
                 c.spp
             )));
         }
@@ -163,18 +150,19 @@ impl RenderOptions {
     /// whatever their size, in a few hundred bytes of hashing; a render computes it once
     /// and hands it on ([`Accumulation::identity`]).
     pub fn identity(&self, scene: &Scene) -> RenderIdentity {
+        let s = &self.settings;
         let settings = format!(
-            "size {}x{}|seed {}|sampler {}|filter {}|max depth {}|min weight {}|adaptive {} {}|ray stack {}",
-            self.width,
-            self.height,
-            self.seed,
-            self.sampler.name(),
-            self.filter.name(),
-            self.max_depth,
-            self.min_weight,
-            self.adaptive_min_spp,
-            self.adaptive_threshold,
-            self.ray_stack_limit
+            "size {}x{}|seed {}|sampler {}|filter {}|max depth {}|min weight {}|adaptive {} {}|ray stack {:?}",
+            s.width,
+            s.height,
+            s.seed,
+            s.sampler.name(),
+            s.filter.name(),
+            s.max_depth,
+            s.min_weight,
+            s.adaptive_min_spp,
+            s.adaptive_threshold,
+            s.ray_stack_limit
         );
         let mut scene_hash = StableHasher::new();
         scene_hash.write(&scene.content_hash.to_le_bytes());
@@ -196,9 +184,12 @@ impl RenderOptions {
     /// dispatch, and callers that time rendering do this first.
     pub fn warm_up(&self) -> RenderOptions {
         RenderOptions {
-            width: 1,
-            height: 1,
-            spp: 1,
+            settings: RenderSettings {
+                width: 1,
+                height: 1,
+                spp: 1,
+                ..self.settings.clone()
+            },
             first_sample: 0,
             sample_end: None,
             region: None,
@@ -211,59 +202,45 @@ impl RenderOptions {
         }
     }
 
-    /// The sampling half of the per-render constants.
-    pub fn frame(&self) -> FrameSettings {
-        FrameSettings {
-            width: self.width,
-            height: self.height,
-            seed: self.seed,
-            spp: self.spp,
-            sampler: self.sampler,
-            filter: self.filter,
-            adaptive_min_spp: self.adaptive_min_spp,
-            adaptive_threshold: self.adaptive_threshold,
-            max_depth: self.max_depth,
-            min_weight: self.min_weight,
-            ray_stack_limit: self.ray_stack_limit,
-        }
-    }
-
     /// Checks that need the sampler: the grid wants a square sample count.
     pub fn validate(&self) -> Result<()> {
-        for (name, side) in [("width", self.width), ("height", self.height)] {
+        for (name, side) in [
+            ("width", self.settings.width),
+            ("height", self.settings.height),
+        ] {
             check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
         }
-        if self.spp == 0 || self.tile_size == 0 {
+        if self.settings.spp == 0 || self.tile_size == 0 {
             return Err(Error::Usage("spp and tile size must be at least 1".into()));
         }
-        let end = self.sample_end.unwrap_or(self.spp);
-        if self.first_sample >= end || end > self.spp {
+        let end = self.sample_end.unwrap_or(self.settings.spp);
+        if self.first_sample >= end || end > self.settings.spp {
             return Err(Error::Usage(format!(
                 "the sample range {}..{end} is empty or beyond the render's {} spp",
-                self.first_sample, self.spp
+                self.first_sample, self.settings.spp
             )));
         }
         if let Some([x, y, w, h]) = self.region
             && (w == 0
                 || h == 0
-                || x as u64 + w as u64 > self.width as u64
-                || y as u64 + h as u64 > self.height as u64)
+                || x as u64 + w as u64 > self.settings.width as u64
+                || y as u64 + h as u64 > self.settings.height as u64)
         {
             return Err(Error::Usage(format!(
                 "the tile {x},{y},{w},{h} is empty or outside the {}x{} image",
-                self.width, self.height
+                self.settings.width, self.settings.height
             )));
         }
-        crate::scene::check_bounces("max depth", self.max_depth).map_err(Error::Usage)?;
-        if self.sampler == SamplerKind::Grid {
-            crate::scene::check_grid_spp(self.spp).map_err(Error::Usage)?;
+        crate::scene::check_bounces("max depth", self.settings.max_depth).map_err(Error::Usage)?;
+        if self.settings.sampler == SamplerKind::Grid {
+            crate::scene::check_grid_spp(self.settings.spp).map_err(Error::Usage)?;
         }
-        if self.sampler.pattern_depends_on_spp()
+        if self.settings.sampler.pattern_depends_on_spp()
             && (self.target_error.is_some() || self.time_limit.is_some())
         {
             return Err(Error::Usage(format!(
                 "the {} sampler lays its pattern out for exactly spp samples, so a render it stops early is not what it was made for and its error estimate is only an upper bound; use --sampler sobol (the default), adaptive or random with --target-error and --time-limit",
-                self.sampler.name()
+                self.settings.sampler.name()
             )));
         }
         Ok(())
@@ -397,37 +374,72 @@ pub fn render(
     }
     if options.time_limit.is_some() {
         // Drivers that compile at the first dispatch (lavapipe: seconds for a large kernel
-        // on a cold cache) would otherwise spend the time limit compiling: one pixel's
-        // render through the same pipelines first, the estimate kernel included.
-        let warm = RenderOptions {
-            target_error: options.target_error.map(|_| f32::INFINITY),
-            ..options.warm_up()
-        };
-        render(
-            gpu,
-            scene,
-            gpu_scene,
-            &warm,
-            &warm.identity(scene),
-            &mut |_, _| {},
-        )?;
+        // on a cold cache) would otherwise spend the time limit compiling.
+        warm_up(gpu, scene, gpu_scene, options)?;
     }
-    let (w, h) = (options.width, options.height);
-    let adaptive = options.sampler == SamplerKind::Adaptive;
-    // The estimate kernel runs between passes only where something decides on it.
-    let session = Session::new(
+    let session = session_for(gpu, scene, gpu_scene, options)?;
+    render_in(gpu, &session, options, identity, progress)
+}
+
+/// Runs a one-pixel, one-sample render through the pipelines `options` use, the estimate
+/// kernel included where a target error needs it: some drivers (lavapipe) compile at the
+/// first dispatch, and that belongs to setup, not to render time.
+pub fn warm_up(
+    gpu: &Gpu,
+    scene: &Scene,
+    gpu_scene: &GpuScene,
+    options: &RenderOptions,
+) -> Result<()> {
+    let warm = RenderOptions {
+        target_error: options.target_error.map(|_| f32::INFINITY),
+        ..options.warm_up()
+    };
+    render(
+        gpu,
+        scene,
+        gpu_scene,
+        &warm,
+        &warm.identity(scene),
+        &mut |_, _| {},
+    )?;
+    Ok(())
+}
+
+/// The session `options` render in: the estimate kernel is built only where something
+/// decides on it between passes (a target error; the adaptive sampler builds its own).
+pub fn session_for<'g>(
+    gpu: &'g Gpu,
+    scene: &Scene,
+    gpu_scene: &GpuScene,
+    options: &RenderOptions,
+) -> Result<Session<'g>> {
+    Session::new(
         gpu,
         scene,
         gpu_scene,
         options,
         options.target_error.is_some(),
-    )?;
+    )
+}
+
+/// Renders into `session`, made with `options`' settings ([`session_for`]), its film as
+/// it stands: new, holding a resumed checkpoint, or restarted for the next frame. The
+/// caller has validated `options` and checked a resume.
+pub fn render_in(
+    gpu: &Gpu,
+    session: &Session,
+    options: &RenderOptions,
+    identity: &RenderIdentity,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Accumulation> {
+    let (w, h) = (options.settings.width, options.settings.height);
+    let adaptive = options.settings.sampler == SamplerKind::Adaptive;
     let region = session.region();
     let region_pixels = region[2] as u64 * region[3] as u64;
-    let total = options.spp as u64 * region_pixels;
+    let total = options.settings.spp as u64 * region_pixels;
     // Samples are added to each pixel in index order whatever the split into passes, so
     // the pass length can follow the measured speed without changing the image.
-    let max_batch = session.max_batch(options.spp);
+    let max_batch = session.max_batch(options.settings.spp);
 
     let (mut sample_begin, earlier_seconds) = match &options.resume {
         None => (options.first_sample, 0.0),
@@ -435,7 +447,7 @@ pub fn render(
     };
     let start = Instant::now();
     let mut last_save = Instant::now();
-    let sequence = options.sampler.is_sequence();
+    let sequence = options.settings.sampler.is_sequence();
     // The accumulation as it stands on the GPU.
     let snapshot = |samples_done: u32,
                     stopped_by: StopReason,
@@ -458,7 +470,7 @@ pub fn render(
             stopped_by,
             passes,
             longest_pass_seconds: longest_pass,
-            spp: options.spp,
+            spp: options.settings.spp,
             sample_begin: options.first_sample,
             samples_done,
             region,
@@ -503,11 +515,11 @@ pub fn render(
     let mut batch = 1u32;
     let mut longest_pass = 0.0f64;
     let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
-    let sample_end = options.sample_end.unwrap_or(options.spp);
+    let sample_end = options.sample_end.unwrap_or(options.settings.spp);
     // Uniform passes: every pixel of the region takes the same samples. The adaptive
     // sampler starts so, up to its minimum sample count, then goes on in rounds below.
     let uniform_end = if adaptive {
-        sample_end.min(options.adaptive_min_spp.max(2))
+        sample_end.min(options.settings.adaptive_min_spp.max(2))
     } else {
         sample_end
     };

@@ -12,12 +12,12 @@ use crate::error::{Error, Result};
 use crate::gpu::Features;
 use crate::gpu::GpuScene;
 use crate::gpu::bindings::FRAME_GROUP;
-use crate::gpu::flatten::scene_info;
+use crate::gpu::flatten::{frame_info, scene_info};
 use crate::gpu::layout::{
     COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
     GpuCounters, GpuDispatch,
 };
-use crate::scene::{SamplerKind, Scene};
+use crate::scene::{Camera, RenderSettings, SamplerKind, Scene};
 use crate::shader::Kernel;
 use bytemuck::Zeroable;
 use std::sync::Arc;
@@ -42,8 +42,8 @@ pub struct Session<'g> {
     _scene_buffers: SceneBuffers,
     scene_bind: wgpu::BindGroup,
     film: Film,
-    /// The image's width (the first NaN pixel is counted in its rows).
-    width: u32,
+    /// What the session renders (its seed the current frame's).
+    settings: RenderSettings,
     region: [u32; 4],
     tile: u32,
     film_params: GpuDispatch,
@@ -51,13 +51,14 @@ pub struct Session<'g> {
 
 /// The GPU buffers of a session's film and the bind groups over them.
 struct Film {
-    info: wgpu::Buffer,
+    _scene_info: wgpu::Buffer,
+    frame_info: wgpu::Buffer,
     dispatch: wgpu::Buffer,
     sum: wgpu::Buffer,
     sq: wgpu::Buffer,
     odd: wgpu::Buffer,
     counters: wgpu::Buffer,
-    _poisson: Option<wgpu::Buffer>,
+    poisson: Option<wgpu::Buffer>,
     _active: Option<wgpu::Buffer>,
     active_count: Option<wgpu::Buffer>,
     partials: wgpu::Buffer,
@@ -76,10 +77,10 @@ impl<'g> Session<'g> {
         options: &RenderOptions,
         estimate: bool,
     ) -> Result<Session<'g>> {
-        let (w, h) = (options.width, options.height);
+        let (w, h) = (options.settings.width, options.settings.height);
         let shader_features = options.shader_features(gpu_scene);
         let pipeline = gpu.pipeline(shader_features, Kernel::Render)?;
-        let adaptive = options.sampler == SamplerKind::Adaptive;
+        let adaptive = options.settings.sampler == SamplerKind::Adaptive;
         let estimator = if adaptive || estimate {
             Some(gpu.pipeline(shader_features, Kernel::Estimate)?)
         } else {
@@ -113,7 +114,7 @@ impl<'g> Session<'g> {
             _scene_buffers: scene_buffers,
             scene_bind,
             film,
-            width: w,
+            settings: options.settings.clone(),
             region,
             tile: options.tile_size.min(w.max(h)),
             film_params,
@@ -273,7 +274,7 @@ impl<'g> Session<'g> {
             let [low, high] = c.counts[slot as usize];
             low as u64 | (high as u64) << 32
         };
-        let w = self.width;
+        let w = self.settings.width;
         Ok(RayCounts {
             camera: wide(COUNT_CAMERA),
             shadow: wide(COUNT_SHADOW),
@@ -301,18 +302,21 @@ impl<'g> Session<'g> {
         })
     }
 
-    /// Starts the film over for `scene` (its camera, say, moved): new per-render
-    /// constants, every sum and counter zero. Nothing is read back.
-    pub fn restart(
-        &self,
-        scene: &Scene,
-        gpu_scene: &GpuScene,
-        options: &RenderOptions,
-    ) -> Result<()> {
+    /// Starts the film over for another frame: `camera` (in render space) and `seed`
+    /// replace the frame's constants (and the seed's Poisson-disk table), every sum and
+    /// counter is zero. The scene and the other settings stay the session's.
+    pub fn restart(&mut self, camera: &Camera, seed: u32) -> Result<()> {
         let gpu = self.gpu;
-        let info = scene_info(scene, gpu_scene, &options.frame());
+        let reseeded = seed != self.settings.seed;
+        self.settings.seed = seed;
+        let frame = frame_info(camera, &self.settings);
         gpu.queue
-            .write_buffer(&self.film.info, 0, bytemuck::bytes_of(&info));
+            .write_buffer(&self.film.frame_info, 0, bytemuck::bytes_of(&frame));
+        if let (true, Some(table)) = (reseeded, &self.film.poisson) {
+            let (points, _) = poisson_table(&self.settings);
+            gpu.queue
+                .write_buffer(table, 0, bytemuck::cast_slice(&points));
+        }
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         for buffer in [
             &self.film.sum,
@@ -343,19 +347,30 @@ impl Film {
         pipeline: &wgpu::ComputePipeline,
         estimator: Option<&wgpu::ComputePipeline>,
     ) -> Result<Film> {
+        let settings = &options.settings;
         let [_, _, rw, rh] = options
             .region
-            .unwrap_or([0, 0, options.width, options.height]);
+            .unwrap_or([0, 0, settings.width, settings.height]);
         let pixels = rw as usize * rh as usize;
-        let adaptive = options.sampler == SamplerKind::Adaptive;
-        let info = scene_info(scene, gpu_scene, &options.frame());
-        let info_buf = gpu
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("scene info"),
-                contents: bytemuck::bytes_of(&info),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            });
+        let adaptive = settings.sampler == SamplerKind::Adaptive;
+        let constants = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
+            gpu.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage: wgpu::BufferUsages::STORAGE | usage,
+                })
+        };
+        let info_buf = constants(
+            "scene info",
+            bytemuck::bytes_of(&scene_info(scene, gpu_scene, settings)),
+            wgpu::BufferUsages::empty(),
+        );
+        let frame_buf = constants(
+            "frame info",
+            bytemuck::bytes_of(&frame_info(&scene.camera, settings)),
+            wgpu::BufferUsages::COPY_DST,
+        );
         let dispatch_buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("dispatch"),
             size: std::mem::size_of::<GpuDispatch>() as u64,
@@ -384,15 +399,12 @@ impl Film {
         )?;
         // Poisson-disk table: only a shader with that sampler declares the binding.
         let poisson = if (crate::gpu::bindings::POISSON_POINTS.used)(shader_features) {
-            let (table, _) = crate::sampling::poisson_disk(
-                options.spp.min(POISSON_TABLE_MAX),
-                options.seed as u64,
-            );
+            let (table, _) = poisson_table(settings);
             Some(storage(
                 gpu,
                 "poisson table",
                 &table,
-                wgpu::BufferUsages::empty(),
+                wgpu::BufferUsages::COPY_DST,
             )?)
         } else {
             None
@@ -430,6 +442,7 @@ impl Film {
             use crate::gpu::bindings::*;
             [
                 (&SCENE_INFO, Some(&info_buf)),
+                (&FRAME_INFO, Some(&frame_buf)),
                 (&DISPATCH, Some(&dispatch_buf)),
                 (&ACCUM_SUM, Some(&sum)),
                 (&ACCUM_SQ, Some(&sq)),
@@ -460,13 +473,14 @@ impl Film {
             })
             .transpose()?;
         Ok(Film {
-            info: info_buf,
+            _scene_info: info_buf,
+            frame_info: frame_buf,
             dispatch: dispatch_buf,
             sum,
             sq,
             odd,
             counters,
-            _poisson: poisson,
+            poisson,
             _active: active,
             active_count,
             partials,
@@ -474,6 +488,11 @@ impl Film {
             estimate_bind,
         })
     }
+}
+
+/// The Poisson-disk table of `settings`' sample count and seed.
+fn poisson_table(settings: &RenderSettings) -> (Vec<[f32; 2]>, f32) {
+    crate::sampling::poisson_disk(settings.spp.min(POISSON_TABLE_MAX), settings.seed as u64)
 }
 
 /// The counters to start from: zero, or a checkpoint's counts.

@@ -1,6 +1,6 @@
 //! What `prism render --stats` and `prism merge --stats` write: a render's settings, what
-//! it took and what it found, as JSON for scripts (bench/, tools/) to read. The keys are the
-//! field names.
+//! it took and what it found, as JSON for scripts (bench/, tools/) to read; and what
+//! `prism render --dry-run` prints. The keys are the field names.
 
 use super::checkpoint::Checkpoint;
 use super::counts::RayCounts;
@@ -34,6 +34,65 @@ impl ThisRun {
     /// Millions of rays per second.
     pub fn mrays_per_s(&self) -> f64 {
         self.rays as f64 / self.seconds.max(1e-9) / 1e6
+    }
+}
+
+/// `prism render --dry-run`: what a render would do, from the scene and options alone
+/// (nothing rendered, no device opened).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RenderPlan {
+    pub scene: PathBuf,
+    /// The file it would write: the `--partial` when there is one, else the image.
+    pub output: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel: the cap under a stop rule.
+    pub spp: u32,
+    /// The sample indices it would take, `[first, end)`.
+    pub samples: [u32; 2],
+    /// A `--tile-region` shard's pixels: x, y, width, height.
+    pub region: Option<[u32; 4]>,
+    pub sampler: &'static str,
+    pub filter: &'static str,
+    pub seed: u32,
+    pub max_depth: u32,
+    pub target_error: Option<f32>,
+    pub time_limit: Option<f64>,
+    /// The `--frames` range `[first, end)`, and the frames the scene has.
+    pub frames: Option<[u32; 2]>,
+    pub scene_frames: u32,
+    pub triangles: usize,
+    pub features: Vec<&'static str>,
+}
+
+impl RenderPlan {
+    pub fn new(
+        prepared: &Prepared,
+        options: &RenderOptions,
+        scene: &Path,
+        output: &Path,
+        frames: Option<std::ops::Range<u32>>,
+    ) -> RenderPlan {
+        let s = &options.settings;
+        RenderPlan {
+            scene: scene.to_path_buf(),
+            output: output.to_path_buf(),
+            width: s.width,
+            height: s.height,
+            spp: s.spp,
+            samples: [options.first_sample, options.sample_end.unwrap_or(s.spp)],
+            region: options.region,
+            sampler: s.sampler.name(),
+            filter: s.filter.name(),
+            seed: s.seed,
+            max_depth: s.max_depth,
+            target_error: options.target_error,
+            time_limit: options.time_limit,
+            frames: frames.map(|r| [r.start, r.end]),
+            scene_frames: prepared.scene.animation.as_ref().map_or(1, |a| a.frames),
+            triangles: prepared.scene.triangle_count(),
+            features: prepared.gpu.features.names(),
+        }
     }
 }
 
@@ -116,11 +175,11 @@ impl RenderStats {
             output: output.to_path_buf(),
             width: image.width,
             height: image.height,
-            spp: options.spp,
-            sampler: options.sampler.name(),
-            filter: options.filter.name(),
-            seed: options.seed,
-            max_depth: options.max_depth,
+            spp: options.settings.spp,
+            sampler: options.settings.sampler.name(),
+            filter: options.settings.filter.name(),
+            seed: options.settings.seed,
+            max_depth: options.settings.max_depth,
             mean_spp: image.mean_spp(),
             estimated_rmse: image.estimated_rmse,
             stopped_by: image.stopped_by,
@@ -279,7 +338,7 @@ mod tests {
         .unwrap();
         let prepared = Prepared::new(scene);
         let mut options = RenderOptions::from_scene(&prepared.scene);
-        options.spp = 3;
+        options.settings.spp = 3;
         let earlier = checkpoint(1.0, 8);
         options.resume = Some(std::sync::Arc::new(earlier.clone()));
         let image = accumulation(&earlier);

@@ -4,7 +4,7 @@ use super::buffers::{SceneBuffers, bind_group, read_back, storage};
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
-use crate::gpu::flatten::{FrameSettings, scene_info};
+use crate::gpu::flatten::scene_info;
 use crate::gpu::layout::{GpuHit, GpuRay, GpuSceneInfo, GpuTraceParams};
 use crate::scene::Scene;
 use crate::shader::Kernel;
@@ -76,7 +76,8 @@ impl<'a> Tracer<'a> {
             gpu,
             pipeline,
             bind1,
-            info: scene_info(scene, gpu_scene, &FrameSettings::single_pixel()),
+            // The trace kernel reads only the scene's counts.
+            info: scene_info(scene, gpu_scene, &scene.render),
             workgroup_size,
             features: gpu_scene.features,
             _buffers: buffers,

@@ -336,7 +336,7 @@ impl Ctx<'_> {
 
     fn scene(&self, file: &SceneFile, base_dir: &Path) -> Result<Scene> {
         let camera = self.camera(&file.camera)?;
-        let render = self.render(&file.render)?;
+        let render = self.render(&file.render, &file.camera)?;
 
         let mut materials = vec![Material::default()];
         let mut material_ids = HashMap::new();
@@ -573,12 +573,6 @@ impl Ctx<'_> {
             |x| x > 0.0 && x < 180.0,
             "degrees in (0, 180)",
         )?;
-        let side = |v: &Option<Spanned<u32>>, what: &str| -> Result<u32> {
-            let Some(v) = v else { return Ok(512) };
-            let x = *v.get_ref();
-            check_image_side(what, x, MAX_IMAGE_SIDE).map_err(|m| self.error(v.span(), m))?;
-            Ok(x)
-        };
         let aperture = self.number_or(
             &c.aperture,
             "camera.aperture",
@@ -601,12 +595,17 @@ impl Ctx<'_> {
             aperture,
             focus_distance,
             medium: None,
-            width: side(&c.width, "camera.width")?,
-            height: side(&c.height, "camera.height")?,
         })
     }
 
-    fn render(&self, r: &RenderDesc) -> Result<RenderSettings> {
+    /// The render settings: `[render]`, and the image size from `[camera]`.
+    fn render(&self, r: &RenderDesc, c: &CameraDesc) -> Result<RenderSettings> {
+        let side = |v: &Option<Spanned<u32>>, what: &str| -> Result<u32> {
+            let Some(v) = v else { return Ok(512) };
+            let x = *v.get_ref();
+            check_image_side(what, x, MAX_IMAGE_SIDE).map_err(|m| self.error(v.span(), m))?;
+            Ok(x)
+        };
         let spp = match &r.spp {
             None => 16,
             Some(s) if *s.get_ref() == 0 => {
@@ -647,6 +646,9 @@ impl Ctx<'_> {
             }
         };
         Ok(RenderSettings {
+            width: side(&c.width, "camera.width")?,
+            height: side(&c.height, "camera.height")?,
+            ray_stack_limit: None,
             max_depth,
             light_selection: r.light_selection.unwrap_or(LightSelection::All),
             bvh: r.bvh.unwrap_or(DEFAULT_BVH),

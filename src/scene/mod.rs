@@ -26,8 +26,6 @@ pub struct Camera {
     pub up: DVec3,
     /// Vertical field of view, degrees, in (0, 180).
     pub fov_y_deg: f64,
-    pub width: u32,
-    pub height: u32,
     /// Thin-lens radius; 0 is a pinhole.
     pub aperture: f64,
     /// Distance along the view direction that is in focus.
@@ -46,9 +44,14 @@ impl Camera {
     }
 }
 
-/// Settings that control the sampling of the image rather than its content.
+/// The image a render makes and how it samples it: what the loader reads from `[render]`
+/// (and the camera's image size), what the command line may change, and what a render is
+/// made with: the one settings struct from the file to the GPU's constants.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderSettings {
+    /// Image size in pixels (`camera.width`, `camera.height`).
+    pub width: u32,
+    pub height: u32,
     /// Samples per pixel, at least 1.
     pub spp: u32,
     pub seed: u32,
@@ -69,6 +72,9 @@ pub struct RenderSettings {
     pub light_selection: LightSelection,
     /// The tree the shader walks.
     pub bvh: BvhKind,
+    /// Pending secondary rays the shader keeps at once, fewer than its stack holds (None:
+    /// all it holds). Only to test what a full stack does; not in the scene file.
+    pub ray_stack_limit: Option<u32>,
 }
 
 /// A Phong material with Whitted-style secondary rays: a node's colour is

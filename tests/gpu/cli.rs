@@ -138,6 +138,22 @@ fn frames_render_one_image_each_and_alone_the_same() {
         .arg(dir.join("x.png"))
         .output_within(120);
     assert_eq!(bad.status.code(), Some(2));
+    // A checkpoint holds one image's samples: refused for several frames, before any work.
+    let checkpointed = prism()
+        .arg("render")
+        .arg(&scene)
+        .args(["--frames", "0..2", "--checkpoint"])
+        .arg(dir.join("c.ck"))
+        .arg("-o")
+        .arg(dir.join("c_####.png"))
+        .output_within(120);
+    let stderr = String::from_utf8_lossy(&checkpointed.stderr);
+    assert_eq!(checkpointed.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("one at a time"), "{stderr}");
+    assert!(
+        !dir.join("c_0000.png").exists(),
+        "a frame was rendered before the refusal"
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -5,16 +5,16 @@ use crate::common::*;
 use crate::gpu;
 use prism::Prepared;
 use prism::render::{RenderOptions, StopReason};
-use prism::scene::SamplerKind;
+use prism::scene::{RenderSettings, SamplerKind};
 use std::process::Command;
 
 fn showcase(width: u32, height: u32) -> Option<(Prepared, RenderOptions)> {
     gpu()?;
     let prepared = Prepared::new(load_scene("scenes/soft_shadows_r1.toml"));
     let mut options = RenderOptions::from_scene(&prepared.scene);
-    options.width = width;
-    options.height = height;
-    options.sampler = SamplerKind::Random;
+    options.settings.width = width;
+    options.settings.height = height;
+    options.settings.sampler = SamplerKind::Random;
     Some((prepared, options))
 }
 
@@ -28,8 +28,11 @@ fn rmse_falls_as_one_over_root_n_and_the_estimate_tracks_it() {
         .render(
             gpu,
             &RenderOptions {
-                spp: 8192,
-                seed: 12345,
+                settings: RenderSettings {
+                    spp: 8192,
+                    seed: 12345,
+                    ..options.settings.clone()
+                },
                 ..options.clone()
             },
             &mut |_, _| {},
@@ -42,7 +45,10 @@ fn rmse_falls_as_one_over_root_n_and_the_estimate_tracks_it() {
             .render(
                 gpu,
                 &RenderOptions {
-                    spp,
+                    settings: RenderSettings {
+                        spp,
+                        ..options.settings.clone()
+                    },
                     ..options.clone()
                 },
                 &mut |_, _| {},
@@ -79,7 +85,10 @@ fn time_limit_stops_within_one_pass_of_the_limit() {
         .render(
             gpu,
             &RenderOptions {
-                spp: 1 << 16,
+                settings: RenderSettings {
+                    spp: 1 << 16,
+                    ..options.settings.clone()
+                },
                 time_limit: Some(limit),
                 ..options.clone()
             },

@@ -29,9 +29,9 @@ fn render_quantised(scene: prism::scene::Scene) -> Option<Vec<[f32; 3]>> {
     let gpu = gpu()?;
     let prepared = Prepared::new(scene);
     let mut options = RenderOptions::from_scene(&prepared.scene);
-    options.width = SIZE;
-    options.height = SIZE;
-    options.spp = SPP;
+    options.settings.width = SIZE;
+    options.settings.height = SIZE;
+    options.settings.spp = SPP;
     let acc = prepared
         .render(gpu, &options, &mut |_, _| {})
         .expect("render");

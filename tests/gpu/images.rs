@@ -6,6 +6,7 @@ use crate::common::scratch_dir;
 use crate::{gpu, pixel_centre_ray, render_exact};
 use glam::{DVec3, Vec2, Vec3};
 use prism::Prepared;
+use prism::scene::RenderSettings;
 use prism::scene::image::srgb_to_linear;
 use std::path::PathBuf;
 
@@ -214,13 +215,13 @@ fn filter_errors(mirror: bool) -> Option<[f64; 3]> {
     .unwrap();
     let reference = {
         let prepared = Prepared::new(far_checker(&dir, "nearest", mirror));
-        let options = prism::render::RenderOptions {
+        let options = prism::render::RenderOptions::new(RenderSettings {
             width: SIZE,
             height: SIZE,
             spp: 256,
             sampler: prism::scene::SamplerKind::Jittered,
-            ..prism::render::RenderOptions::from_scene(&prepared.scene)
-        };
+            ..prepared.scene.render.clone()
+        });
         prepared
             .render(gpu, &options, &mut |_, _| {})
             .unwrap()

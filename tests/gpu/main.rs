@@ -26,9 +26,8 @@ mod stress;
 mod textures;
 mod trace;
 
-use prism::gpu::flatten::FrameSettings;
 use prism::render::{Gpu, GpuOptions};
-use prism::scene::{FilterKind, SamplerKind};
+use prism::scene::{FilterKind, RenderSettings, SamplerKind};
 use std::sync::OnceLock;
 
 /// The shared device. Without an adapter a local run skips with a reason; under CI
@@ -48,16 +47,16 @@ pub fn gpu() -> Option<&'static Gpu> {
     .as_ref()
 }
 
-/// Per-render constants for probe kernels of the sampling code: `sampler` with `filter`
-/// at `spp` on a `size`×`size` image, no secondary rays.
-pub fn probe_frame(
+/// Render settings for probe kernels of the sampling code: `sampler` with `filter` at
+/// `spp` on a `size`×`size` image, no secondary rays.
+pub fn probe_settings(
     size: u32,
     seed: u32,
     spp: u32,
     sampler: SamplerKind,
     filter: FilterKind,
-) -> FrameSettings {
-    FrameSettings {
+) -> RenderSettings {
+    RenderSettings {
         width: size,
         height: size,
         seed,
@@ -66,9 +65,28 @@ pub fn probe_frame(
         filter,
         adaptive_min_spp: 8,
         adaptive_threshold: 0.01,
+        ..single_pixel()
+    }
+}
+
+/// One pixel, one centred sample, no secondary rays: for probe kernels that need only the
+/// scene's constants.
+pub fn single_pixel() -> RenderSettings {
+    RenderSettings {
+        width: 1,
+        height: 1,
+        seed: 0,
+        spp: 1,
+        sampler: SamplerKind::Center,
+        filter: FilterKind::Box,
+        adaptive_min_spp: 2,
+        adaptive_threshold: 1.0,
         max_depth: 0,
         min_weight: 0.0,
-        ray_stack_limit: 1,
+        ray_stack_limit: Some(1),
+        background: glam::Vec3::ZERO,
+        light_selection: prism::scene::LightSelection::All,
+        bvh: prism::scene::BvhKind::Binary,
     }
 }
 
@@ -94,13 +112,13 @@ pub fn pixel_centre_ray(
 pub fn render_exact(scene: &prism::scene::Scene, size: u32) -> Option<prism::render::Accumulation> {
     let gpu = gpu()?;
     let prepared = prism::Prepared::new(scene.clone());
-    let options = prism::render::RenderOptions {
+    let options = prism::render::RenderOptions::new(RenderSettings {
         width: size,
         height: size,
         spp: 1,
         sampler: prism::scene::SamplerKind::Center,
-        ..prism::render::RenderOptions::from_scene(&prepared.scene)
-    };
+        ..prepared.scene.render.clone()
+    });
     Some(
         prepared
             .render(gpu, &options, &mut |_, _| {})

@@ -7,6 +7,7 @@ use prism::Prepared;
 use prism::gpu::{Feature, GpuScene};
 use prism::render::checkpoint::Checkpoint;
 use prism::render::{RenderOptions, StopReason};
+use prism::scene::RenderSettings;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -19,9 +20,9 @@ fn resumed_render_equals_uninterrupted_bit_for_bit() {
     let Some(gpu) = gpu() else { return };
     let prepared = Prepared::new(load_scene("scenes/soft_shadows_r1.toml"));
     let mut options = RenderOptions::from_scene(&prepared.scene);
-    options.width = 40;
-    options.height = 30;
-    options.spp = 48;
+    options.settings.width = 40;
+    options.settings.height = 30;
+    options.settings.spp = 48;
     let whole = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
 
     // Interrupt after the first pass, keeping a checkpoint, then resume it.
@@ -75,7 +76,10 @@ fn resumed_render_equals_uninterrupted_bit_for_bit() {
 
     // A checkpoint of other settings is refused.
     let other = RenderOptions {
-        seed: 99,
+        settings: RenderSettings {
+            seed: 99,
+            ..options.settings.clone()
+        },
         resume: Some(Arc::new(Checkpoint::load(&path).unwrap())),
         ..options.clone()
     };
@@ -171,11 +175,13 @@ fn a_failed_checkpoint_save_keeps_the_render() {
     let prepared = Prepared::new(load_scene("scenes/minimal.toml"));
     let dir = scratch("gone");
     let options = RenderOptions {
-        width: 24,
-        height: 16,
-        spp: 8,
         checkpoint: Some(dir.join("ck.bin")),
-        ..RenderOptions::from_scene(&prepared.scene)
+        ..RenderOptions::new(RenderSettings {
+            width: 24,
+            height: 16,
+            spp: 8,
+            ..prepared.scene.render.clone()
+        })
     };
     let acc = prepared
         .render(gpu, &options, &mut |_, _| {
@@ -201,12 +207,12 @@ fn buffers_beyond_the_device_limit_are_refused_with_the_figures() {
     };
     scene.features.insert(Feature::Triangles);
     let base = load_scene("scenes/minimal.toml");
-    let options = RenderOptions {
+    let options = RenderOptions::new(RenderSettings {
         width: 4,
         height: 4,
         spp: 1,
-        ..RenderOptions::from_scene(&base)
-    };
+        ..base.render.clone()
+    });
     let identity = options.identity(&base);
     let err =
         prism::render::render(gpu, &base, &scene, &options, &identity, &mut |_, _| {}).unwrap_err();

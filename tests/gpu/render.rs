@@ -4,6 +4,7 @@ use crate::common::*;
 use crate::gpu;
 use prism::Prepared;
 use prism::render::RenderOptions;
+use prism::scene::{RenderSettings, SamplerKind};
 
 fn render(
     scene: &str,
@@ -18,12 +19,14 @@ fn render(
     let scene = prism::scene::parse_str(scene, &dir.join("test.toml"), &dir).unwrap();
     let prepared = Prepared::new(scene);
     let options = RenderOptions {
-        width,
-        height,
-        spp,
-        seed,
         tile_size: tile,
-        ..RenderOptions::from_scene(&prepared.scene)
+        ..RenderOptions::new(RenderSettings {
+            width,
+            height,
+            spp,
+            seed,
+            ..prepared.scene.render.clone()
+        })
     };
     Some(
         prepared
@@ -160,7 +163,11 @@ fn specialised_shader_renders_every_scene_bit_identically() {
         let start = std::time::Instant::now();
         let prepared = Prepared::new(load_any_scene(path, &scratch));
         let mut options = RenderOptions::from_scene(&prepared.scene);
-        (options.width, options.height, options.spp) = (24, 24, 2);
+        (
+            options.settings.width,
+            options.settings.height,
+            options.settings.spp,
+        ) = (24, 24, 2);
         options.time_limit = None;
         let special = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
         options.full_shader = true;
@@ -197,31 +204,38 @@ fn a_restarted_session_equals_a_fresh_render() {
     let Some(gpu) = gpu() else {
         return;
     };
-    let mut prepared = Prepared::new(load_scene("scenes/showcase.toml"));
-    let options = RenderOptions {
-        width: 40,
-        height: 30,
-        spp: 4,
-        ..RenderOptions::from_scene(&prepared.scene)
-    };
-    let session =
-        prism::render::Session::new(gpu, &prepared.scene, &prepared.gpu, &options, false).unwrap();
-    session
-        .add_samples([0, 0, 40, 30], 0, 3, &mut |_| {})
-        .unwrap();
-    // Move the camera and start over on the same session.
-    prepared.scene.camera.position += glam::DVec3::new(0.7, 0.3, -0.5);
-    session
-        .restart(&prepared.scene, &prepared.gpu, &options)
-        .unwrap();
-    session
-        .add_samples([0, 0, 40, 30], 0, 4, &mut |_| {})
-        .unwrap();
-    let restarted = session.read().unwrap();
-    let fresh = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
-    assert_eq!(restarted.rays, fresh.rays, "ray counts");
-    assert!(
-        restarted.sum == fresh.sum && restarted.sum_sq == fresh.sum_sq,
-        "the restarted session's film differs from a fresh render"
-    );
+    // Poisson: the new seed brings a new table, which the restart must upload too.
+    for sampler in [SamplerKind::Sobol, SamplerKind::Poisson] {
+        let mut prepared = Prepared::new(load_scene("scenes/showcase.toml"));
+        let mut options = RenderOptions::new(RenderSettings {
+            width: 40,
+            height: 30,
+            spp: 4,
+            sampler,
+            ..prepared.scene.render.clone()
+        });
+        let mut session =
+            prism::render::Session::new(gpu, &prepared.scene, &prepared.gpu, &options, false)
+                .unwrap();
+        session
+            .add_samples([0, 0, 40, 30], 0, 3, &mut |_| {})
+            .unwrap();
+        // Move the camera, change the seed (as the next frame of an animation does) and
+        // start over on the same session.
+        prepared.scene.camera.position += glam::DVec3::new(0.7, 0.3, -0.5);
+        options.settings.seed += 17;
+        session
+            .restart(&prepared.scene.camera, options.settings.seed)
+            .unwrap();
+        session
+            .add_samples([0, 0, 40, 30], 0, 4, &mut |_| {})
+            .unwrap();
+        let restarted = session.read().unwrap();
+        let fresh = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+        assert_eq!(restarted.rays, fresh.rays, "{sampler:?}: ray counts");
+        assert!(
+            restarted.sum == fresh.sum && restarted.sum_sq == fresh.sum_sq,
+            "{sampler:?}: the restarted session's film differs from a fresh render"
+        );
+    }
 }

@@ -5,9 +5,10 @@
 use crate::common::*;
 use crate::gpu;
 use prism::Prepared;
-use prism::gpu::flatten::{sampling_features, scene_info};
+use prism::gpu::flatten::sampling_features;
+use prism::render::probe::ProbeConstants;
 use prism::render::{Accumulation, RenderOptions};
-use prism::scene::{FilterKind, SamplerKind};
+use prism::scene::{FilterKind, RenderSettings, SamplerKind};
 use std::sync::OnceLock;
 
 fn parse(text: &str) -> prism::scene::Scene {
@@ -25,9 +26,12 @@ fn pattern(
 ) -> Option<(Vec<[f32; 4]>, f32)> {
     let gpu = gpu()?;
     let prepared = Prepared::new(parse("[camera]\nwidth = 8\nheight = 8\n"));
-    let frame = crate::probe_frame(8, 3, spp, sampler, filter);
-    let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
+    let settings = crate::probe_settings(8, 3, spp, sampler, filter);
     let (table, eps) = prism::sampling::poisson_disk(spp, 3);
+    let constants = ProbeConstants {
+        poisson: table,
+        ..ProbeConstants::new(&prepared.scene, &prepared.gpu, &settings)
+    };
     let body = format!(
         "fn probe(i: u32) -> vec4f {{
             let pixel = vec2u({}u, {}u);
@@ -41,8 +45,7 @@ fn pattern(
     let out = prism::render::probe::probe(
         gpu,
         sampling_features(sampler, filter),
-        &info,
-        &table,
+        &constants,
         &body,
         n,
     )
@@ -188,7 +191,7 @@ fn render_edges(
 ) -> Option<Accumulation> {
     let gpu = gpu()?;
     let prepared = Prepared::new(parse(EDGES));
-    let options = RenderOptions {
+    let options = RenderOptions::new(RenderSettings {
         width: EDGE_SIZE,
         height: EDGE_SIZE,
         spp,
@@ -196,8 +199,8 @@ fn render_edges(
         sampler,
         adaptive_threshold,
         adaptive_min_spp: 8,
-        ..RenderOptions::from_scene(&prepared.scene)
-    };
+        ..prepared.scene.render.clone()
+    });
     Some(
         prepared
             .render(gpu, &options, &mut |_, _| {})
@@ -364,7 +367,7 @@ fn soft_shadow_matches_analytic_visible_fraction() {
     let Some(gpu) = gpu() else { return };
     let prepared = Prepared::new(parse(PENUMBRA));
     let mut options = RenderOptions::from_scene(&prepared.scene);
-    options.spp = 64;
+    options.settings.spp = 64;
     let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
     let mean = acc.mean();
     let tan_half = (2.8f64 / 2.0).to_radians().tan();
@@ -436,8 +439,8 @@ fn solid_angle_soft_shadow_matches_the_visible_cone() {
     );
     for sampler in [SamplerKind::Center, SamplerKind::Sobol] {
         let mut options = RenderOptions::from_scene(&prepared.scene);
-        options.spp = 64;
-        options.sampler = sampler;
+        options.settings.spp = 64;
+        options.settings.sampler = sampler;
         let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
         // Every sample taken, in dispatches of up to 48 samples × 100 shadow rays a pixel.
         assert_eq!(
@@ -607,13 +610,13 @@ fn light_selection_by_contribution_is_unbiased_and_tests_one_light() {
     let mut scene = load_scene("scenes/many_lights.toml");
     let render = |scene: &prism::scene::Scene, spp: u32, seed: u32| {
         let prepared = Prepared::new(scene.clone());
-        let options = RenderOptions {
+        let options = RenderOptions::new(RenderSettings {
             width: 48,
             height: 36,
             spp,
             seed,
-            ..RenderOptions::from_scene(&prepared.scene)
-        };
+            ..prepared.scene.render.clone()
+        });
         prepared.render(gpu, &options, &mut |_, _| {}).unwrap()
     };
     let all = render(&scene, 256, 1);

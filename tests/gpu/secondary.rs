@@ -7,9 +7,9 @@ use crate::common::*;
 use crate::{gpu, pixel_centre_ray};
 use glam::DVec3;
 use prism::Prepared;
-use prism::gpu::flatten::{FrameSettings, scene_info};
 use prism::gpu::{Feature, Features};
 use prism::reference::Oracle;
+use prism::render::probe::ProbeConstants;
 use prism::render::{Accumulation, RenderOptions};
 
 fn parse(text: &str) -> prism::scene::Scene {
@@ -21,12 +21,11 @@ fn parse(text: &str) -> prism::scene::Scene {
 fn probe(body: &str, n: u32) -> Option<Vec<[f32; 4]>> {
     let gpu = gpu()?;
     let prepared = Prepared::new(parse("[camera]\nwidth = 1\nheight = 1\n"));
-    let frame = FrameSettings::single_pixel();
-    let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
+    let constants = ProbeConstants::new(&prepared.scene, &prepared.gpu, &crate::single_pixel());
     let features = Features::default()
         .with(Feature::Transparency)
         .with(Feature::Refraction);
-    Some(prism::render::probe::probe(gpu, features, &info, &[], body, n).expect("probe"))
+    Some(prism::render::probe::probe(gpu, features, &constants, body, n).expect("probe"))
 }
 
 #[test]
@@ -201,8 +200,8 @@ fn render(text: &str, f: impl FnOnce(&mut RenderOptions)) -> Option<Accumulation
     let gpu = gpu()?;
     let prepared = Prepared::new(parse(text));
     let mut options = RenderOptions::from_scene(&prepared.scene);
-    options.width = 40;
-    options.height = 30;
+    options.settings.width = 40;
+    options.settings.height = 30;
     f(&mut options);
     Some(
         prepared
@@ -222,17 +221,17 @@ fn depth_zero_equals_the_direct_lighting_render() {
     let opaque = text
         .replace("alpha = 0.0\n", "")
         .replace("fresnel = \"exact\"\n", "");
-    let Some(depth0) = render(&text, |o| o.max_depth = 0) else {
+    let Some(depth0) = render(&text, |o| o.settings.max_depth = 0) else {
         return;
     };
-    let direct = render(&opaque, |o| o.max_depth = 0).unwrap();
+    let direct = render(&opaque, |o| o.settings.max_depth = 0).unwrap();
     assert_eq!(depth0.sum, direct.sum);
     assert_eq!(depth0.rays.secondary, 0);
 }
 
 #[test]
 fn fresnel_weights_never_exceed_one() {
-    let Some(acc) = render(&glass_scene(), |o| o.max_depth = 8) else {
+    let Some(acc) = render(&glass_scene(), |o| o.settings.max_depth = 8) else {
         return;
     };
     eprintln!(
@@ -272,10 +271,10 @@ fn ior_one_without_absorption_renders_as_if_absent() {
     position = [2, 5, 4]
 "#;
     let without = base + "\n    [[lights]]\n    type = \"point\"\n    position = [2, 5, 4]\n";
-    let Some(a) = render(&with_ghost, |o| o.max_depth = 4) else {
+    let Some(a) = render(&with_ghost, |o| o.settings.max_depth = 4) else {
         return;
     };
-    let b = render(&without, |o| o.max_depth = 4).unwrap();
+    let b = render(&without, |o| o.settings.max_depth = 4).unwrap();
     let d = assert_images_match(
         "ior-one-sphere",
         &Producer::of(gpu().unwrap()),
@@ -293,12 +292,12 @@ fn ior_one_without_absorption_renders_as_if_absent() {
 #[test]
 fn a_full_stack_drops_the_lightest_branch_and_stays_clean() {
     let text = std::fs::read_to_string(repo_path("scenes/glass_of_water.toml")).unwrap();
-    let Some(full) = render(&text, |o| o.max_depth = 8) else {
+    let Some(full) = render(&text, |o| o.settings.max_depth = 8) else {
         return;
     };
     let small = render(&text, |o| {
-        o.max_depth = 8;
-        o.ray_stack_limit = 2;
+        o.settings.max_depth = 8;
+        o.settings.ray_stack_limit = Some(2);
     })
     .unwrap();
     eprintln!(

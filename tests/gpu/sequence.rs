@@ -5,7 +5,8 @@
 
 use crate::gpu;
 use prism::Prepared;
-use prism::gpu::flatten::{sampling_features, scene_info};
+use prism::gpu::flatten::sampling_features;
+use prism::render::probe::ProbeConstants;
 use prism::scene::{FilterKind, SamplerKind};
 
 /// `sample_point` of dimension pair `pair` for indices 0..n of each pixel in `pixels`
@@ -20,8 +21,8 @@ fn points(sampler: SamplerKind, spp: u32, pair: u32, pixels: u32, n: u32) -> Opt
         )
         .unwrap(),
     );
-    let frame = crate::probe_frame(64, 11, spp, sampler, FilterKind::Box);
-    let info = scene_info(&prepared.scene, &prepared.gpu, &frame);
+    let settings = crate::probe_settings(64, 11, spp, sampler, FilterKind::Box);
+    let constants = ProbeConstants::new(&prepared.scene, &prepared.gpu, &settings);
     let body = format!(
         "fn probe(i: u32) -> vec4f {{
             let pixel = vec2u(i / {n}u % 64u, i / {n}u / 64u);
@@ -35,8 +36,7 @@ fn points(sampler: SamplerKind, spp: u32, pair: u32, pixels: u32, n: u32) -> Opt
     let out = prism::render::probe::probe(
         gpu,
         sampling_features(sampler, FilterKind::Box),
-        &info,
-        &[],
+        &constants,
         &body,
         pixels * n,
     )

@@ -8,8 +8,8 @@ use crate::common::*;
 use crate::{gpu, render_exact};
 use glam::DVec3;
 use prism::Prepared;
-use prism::gpu::flatten::{FrameSettings, scene_info};
 use prism::gpu::{Feature, Features};
+use prism::render::probe::ProbeConstants;
 
 const SIZE: u32 = 32;
 
@@ -263,11 +263,7 @@ fn fresnel_schlick(n1: f64, n2: f64, cos_i: f64) -> f64 {
 fn fresnel_function_matches_the_fresnel_equations() {
     let Some(gpu) = gpu() else { return };
     let prepared = Prepared::new(parse("[camera]\nwidth = 1\nheight = 1\n"));
-    let info = scene_info(
-        &prepared.scene,
-        &prepared.gpu,
-        &FrameSettings::single_pixel(),
-    );
+    let constants = ProbeConstants::new(&prepared.scene, &prepared.gpu, &crate::single_pixel());
     let features = Features::default()
         .with(Feature::Transparency)
         .with(Feature::Refraction)
@@ -288,7 +284,7 @@ fn fresnel_function_matches_the_fresnel_equations() {
                          fresnel_reflectance(FRESNEL_SCHLICK, n1, n2, cos_i, t.w), t.w, 0.0);
         }}"
     );
-    let out = prism::render::probe::probe(gpu, features, &info, &[], &body, 2 * n).expect("probe");
+    let out = prism::render::probe::probe(gpu, features, &constants, &body, 2 * n).expect("probe");
     let mut worst = [0.0f64; 2];
     for (i, o) in out.iter().enumerate() {
         let theta = (i as f64 % n as f64).to_radians();
@@ -341,7 +337,7 @@ fn fresnel_function_matches_the_fresnel_equations() {
             return vec4f(fresnel_reflectance(FRESNEL_EXACT, 1.0, 1.5, cos({brewster}), t.w));
         }}"
     );
-    let r = prism::render::probe::probe(gpu, features, &info, &[], &body, 1).expect("probe")[0][0];
+    let r = prism::render::probe::probe(gpu, features, &constants, &body, 1).expect("probe")[0][0];
     let (ci, ct) = ((brewster as f64).cos(), (brewster as f64).sin()); // θt = 90° − θB
     let r_perp = (ci - 1.5 * ct) / (ci + 1.5 * ct);
     eprintln!(

@@ -7,16 +7,17 @@ use prism::Prepared;
 use prism::render::RenderOptions;
 use prism::render::checkpoint::Checkpoint;
 use prism::render::merge::merge;
+use prism::scene::RenderSettings;
 
 fn setup() -> Option<(Prepared, RenderOptions)> {
     gpu()?;
     let prepared = Prepared::new(load_scene("scenes/soft_shadows_r1.toml"));
-    let options = RenderOptions {
+    let options = RenderOptions::new(RenderSettings {
         width: 36,
         height: 28,
         spp: 12,
-        ..RenderOptions::from_scene(&prepared.scene)
-    };
+        ..prepared.scene.render.clone()
+    });
     Some((prepared, options))
 }
 
@@ -109,7 +110,7 @@ fn mismatched_overlapping_and_incomplete_partials() {
     };
     let a = part(&prepared, &options, |o| o.sample_end = Some(6));
     let other_seed = part(&prepared, &options, |o| {
-        o.seed = 77;
+        o.settings.seed = 77;
         o.first_sample = 6;
     });
     let err = merge(&[a.clone(), other_seed], &[])
@@ -148,9 +149,12 @@ fn a_tile_of_a_huge_image_allocates_the_tile() {
         return;
     };
     let huge = RenderOptions {
-        width: 16384,
-        height: 16384,
-        spp: 2,
+        settings: RenderSettings {
+            width: 16384,
+            height: 16384,
+            spp: 2,
+            ..options.settings.clone()
+        },
         ..options
     };
     let render = |region: [u32; 4]| {
@@ -190,9 +194,12 @@ fn a_tile_of_a_huge_image_allocates_the_tile() {
         .render(
             gpu().unwrap(),
             &RenderOptions {
+                settings: RenderSettings {
+                    sampler: prism::scene::SamplerKind::Adaptive,
+                    spp: 64,
+                    ..huge.settings.clone()
+                },
                 region: Some([8200, 8100, 24, 16]),
-                sampler: prism::scene::SamplerKind::Adaptive,
-                spp: 64,
                 ..huge.clone()
             },
             &mut |_, _| {},
@@ -201,7 +208,7 @@ fn a_tile_of_a_huge_image_allocates_the_tile() {
     assert_eq!(adaptive.sum.len(), 24 * 16);
     let least = adaptive.sum.iter().map(|s| s[3]).fold(f32::MAX, f32::min);
     assert!(
-        least >= huge.adaptive_min_spp as f32,
+        least >= huge.settings.adaptive_min_spp as f32,
         "a pixel has {least} samples"
     );
 }

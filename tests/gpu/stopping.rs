@@ -6,7 +6,7 @@ use crate::common::*;
 use crate::gpu;
 use prism::Prepared;
 use prism::render::{Accumulation, RenderOptions, StopReason};
-use prism::scene::SamplerKind;
+use prism::scene::{RenderSettings, SamplerKind};
 use std::collections::HashMap;
 use std::sync::{Mutex, OnceLock};
 
@@ -22,15 +22,16 @@ fn prepared(scene: &str) -> &'static Prepared {
         .or_insert_with(|| Box::leak(Box::new(Prepared::new(load_scene(scene)))))
 }
 
-fn options(scene: &str, sampler: SamplerKind, seed: u32) -> RenderOptions {
-    RenderOptions {
+/// A `SIZE`² render of `scene` with `sampler` and `seed`, at most `spp` samples.
+fn options(scene: &str, sampler: SamplerKind, seed: u32, spp: u32) -> RenderOptions {
+    RenderOptions::new(RenderSettings {
         width: SIZE,
         height: SIZE,
-        spp: 1 << 14,
+        spp,
         seed,
         sampler,
-        ..RenderOptions::from_scene(&prepared(scene).scene)
-    }
+        ..prepared(scene).scene.render.clone()
+    })
 }
 
 fn reference(scene: &str) -> Option<Vec<[f32; 3]>> {
@@ -38,10 +39,7 @@ fn reference(scene: &str) -> Option<Vec<[f32; 3]>> {
     let gpu = gpu()?;
     let mut map = REFS.get_or_init(Default::default).lock().unwrap();
     let image = map.entry(scene.to_string()).or_insert_with(|| {
-        let o = RenderOptions {
-            spp: REFERENCE_SPP,
-            ..options(scene, SamplerKind::Sobol, 7777)
-        };
+        let o = options(scene, SamplerKind::Sobol, 7777, REFERENCE_SPP);
         prepared(scene)
             .render(gpu, &o, &mut |_, _| {})
             .unwrap()
@@ -95,7 +93,7 @@ fn target_error_holds_against_the_reference_on_six_scenes() {
         for target in [0.01f32, 0.003] {
             let o = RenderOptions {
                 target_error: Some(target),
-                ..options(scene, SamplerKind::Sobol, 5)
+                ..options(scene, SamplerKind::Sobol, 5, 1 << 14)
             };
             let Some((acc, truth)) = stopped(scene, &o) else {
                 return;
@@ -113,11 +111,11 @@ fn random_and_adaptive_estimates_are_honest_at_their_stops() {
         (SamplerKind::Random, 0.01f32),
         (SamplerKind::Adaptive, 0.004),
     ] {
-        let o = RenderOptions {
+        let mut o = RenderOptions {
             target_error: Some(target),
-            adaptive_threshold: target,
-            ..options(scene, sampler, 9)
+            ..options(scene, sampler, 9, 1 << 14)
         };
+        o.settings.adaptive_threshold = target;
         let Some((acc, truth)) = stopped(scene, &o) else {
             return;
         };
@@ -137,7 +135,7 @@ fn a_time_limited_render_knows_its_error() {
     let scene = "scenes/textures.toml";
     let o = RenderOptions {
         time_limit: Some(0.2),
-        ..options(scene, SamplerKind::Sobol, 3)
+        ..options(scene, SamplerKind::Sobol, 3, 1 << 14)
     };
     let Some((acc, truth)) = stopped(scene, &o) else {
         return;
@@ -154,22 +152,17 @@ fn resuming_to_more_samples_equals_rendering_them_at_once() {
     std::fs::create_dir_all(&dir).unwrap();
     let checkpoint = dir.join("ck.bin");
     let first = RenderOptions {
-        spp: 6,
         checkpoint: Some(checkpoint.clone()),
-        ..options(scene, SamplerKind::Sobol, 4)
+        ..options(scene, SamplerKind::Sobol, 4, 6)
     };
     prepared(scene).render(gpu, &first, &mut |_, _| {}).unwrap();
     let saved = prism::render::checkpoint::Checkpoint::load(&checkpoint).unwrap();
     let more = RenderOptions {
-        spp: 21,
         resume: Some(std::sync::Arc::new(saved)),
-        ..options(scene, SamplerKind::Sobol, 4)
+        ..options(scene, SamplerKind::Sobol, 4, 21)
     };
     let resumed = prepared(scene).render(gpu, &more, &mut |_, _| {}).unwrap();
-    let whole = RenderOptions {
-        spp: 21,
-        ..options(scene, SamplerKind::Sobol, 4)
-    };
+    let whole = options(scene, SamplerKind::Sobol, 4, 21);
     let whole = prepared(scene).render(gpu, &whole, &mut |_, _| {}).unwrap();
     assert_eq!(resumed.sum, whole.sum);
     assert_eq!(resumed.sum_sq, whole.sum_sq);
@@ -178,16 +171,14 @@ fn resuming_to_more_samples_equals_rendering_them_at_once() {
 
     // A pattern laid out for 6 samples cannot become the one for 21.
     let first = RenderOptions {
-        spp: 6,
         checkpoint: Some(checkpoint.clone()),
-        ..options(scene, SamplerKind::Jittered, 4)
+        ..options(scene, SamplerKind::Jittered, 4, 6)
     };
     prepared(scene).render(gpu, &first, &mut |_, _| {}).unwrap();
     let saved = prism::render::checkpoint::Checkpoint::load(&checkpoint).unwrap();
     let more = RenderOptions {
-        spp: 21,
         resume: Some(std::sync::Arc::new(saved)),
-        ..options(scene, SamplerKind::Jittered, 4)
+        ..options(scene, SamplerKind::Jittered, 4, 21)
     };
     let err = prepared(scene)
         .render(gpu, &more, &mut |_, _| {})
@@ -207,9 +198,8 @@ fn stop_rules_refuse_patterns_made_for_a_fixed_count() {
         SamplerKind::Poisson,
     ] {
         let o = RenderOptions {
-            spp: 16,
             target_error: Some(0.01),
-            ..options(scene, sampler, 1)
+            ..options(scene, sampler, 1, 16)
         };
         let err = prepared(scene)
             .render(gpu, &o, &mut |_, _| {})

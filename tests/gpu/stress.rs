@@ -12,6 +12,7 @@ use glam::DVec3;
 use prism::Prepared;
 use prism::gpu::layout::{GpuRay, NONE};
 use prism::render::RenderOptions;
+use prism::scene::RenderSettings;
 use std::path::Path;
 
 /// A scene placement: every position multiplied by `scale` and moved by `offset`, every
@@ -394,12 +395,12 @@ fn nan_samples_are_dropped_counted_and_located() {
         position = [0, 0, 5]
     "#;
     let scene = parse_in(&repo_path("scenes"), text);
-    let options = RenderOptions {
+    let options = RenderOptions::new(RenderSettings {
         width: 48,
         height: 48,
         spp: 4,
-        ..RenderOptions::from_scene(&scene)
-    };
+        ..scene.render.clone()
+    });
     let clean = Prepared::new(scene.clone())
         .render(gpu, &options, &mut |_, _| {})
         .unwrap();
@@ -685,11 +686,11 @@ fn stress_scenes_render_without_nan() {
         let scene = prism::scene::load(&path).unwrap();
         let background = scene.render.background.to_array();
         let prepared = Prepared::new(scene);
-        let options = RenderOptions {
+        let options = RenderOptions::new(RenderSettings {
             width: 48,
             height: 48,
-            ..RenderOptions::from_scene(&prepared.scene)
-        };
+            ..prepared.scene.render.clone()
+        });
         let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
         let image = acc.mean();
         let shown = image.iter().filter(|c| **c != background).count();
@@ -931,12 +932,12 @@ fn ball_on_ground(ground: &str) -> prism::scene::Scene {
 fn render_ground(scene: &prism::scene::Scene) -> Vec<[f32; 3]> {
     let gpu = gpu().unwrap();
     let prepared = Prepared::new(scene.clone());
-    let options = RenderOptions {
+    let options = RenderOptions::new(RenderSettings {
         width: 48,
         height: 32,
         spp: 4,
-        ..RenderOptions::from_scene(&prepared.scene)
-    };
+        ..prepared.scene.render.clone()
+    });
     let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
     assert_eq!(acc.rays.nan_samples, 0);
     acc.mean()
