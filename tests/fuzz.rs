@@ -1,4 +1,4 @@
-//! A bounded mutation fuzzer for the scene parser and the OBJ/MTL path (stable Rust; the
+//! A bounded mutation fuzzer for the scene parser and the OBJ/MTL and PLY paths (stable Rust; the
 //! `cargo fuzz` route needs a nightly toolchain this project does not assume). Every
 //! mutated input must load or fail with an error; a panic is a bug. The default run is
 //! short; `PRISM_FUZZ_ITERATIONS=200000 cargo test --release --test fuzz` (tools/fuzz.sh)
@@ -267,6 +267,130 @@ fn mutated_obj_and_mtl_files_never_panic() {
     }
     eprintln!(
         "OBJ fuzz: {} inputs, {ok} loaded, {errors} rejected, 0 panics",
+        iterations() / 2
+    );
+    assert!(ok > 0 && errors > 0);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// PLY files, ASCII mutated like the other text formats and binary damaged byte by byte
+/// (flipped, dropped, duplicated, cut short), go through the whole mesh path: each loads
+/// or fails with an error that says where (line:column or byte); nothing panics.
+#[test]
+fn mutated_ply_files_never_panic() {
+    let dir = std::env::temp_dir().join(format!("prism-fuzz-ply-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bunny = std::fs::read_to_string(repo_path("scenes/assets/bunny.obj")).unwrap();
+    let vertices: Vec<&str> = bunny
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .take(40)
+        .collect();
+    let header = |format: &str, faces: usize| {
+        format!(
+            "ply\nformat {format} 1.0\ncomment fuzz seed\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty float s\nproperty float t\nelement face {faces}\nproperty uchar flags\nproperty list uchar int vertex_indices\nend_header\n",
+            vertices.len()
+        )
+    };
+    let faces: Vec<Vec<i32>> = (0..12)
+        .map(|k| (0..3 + k % 3).map(|j| (k * 3 + j) % 40).collect())
+        .collect();
+    let mut ascii = header("ascii", faces.len());
+    for v in &vertices {
+        ascii.push_str(&format!("{v} 0.25 0.75\n"));
+    }
+    for f in &faces {
+        let list: Vec<String> = f.iter().map(ToString::to_string).collect();
+        ascii.push_str(&format!("7 {} {}\n", f.len(), list.join(" ")));
+    }
+    let mut binary = header("binary_little_endian", faces.len()).into_bytes();
+    for v in &vertices {
+        for c in v
+            .split_whitespace()
+            .map(|c| c.parse::<f32>().unwrap())
+            .chain([0.25, 0.75])
+        {
+            binary.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for f in &faces {
+        binary.extend_from_slice(&[7, f.len() as u8]);
+        for i in f {
+            binary.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    let scene = "[[objects]]\ntype = \"mesh\"\nfile = \"f.ply\"\n";
+    // Both seeds load as they are.
+    for seed in [ascii.as_bytes(), &binary[..]] {
+        std::fs::write(dir.join("f.ply"), seed).unwrap();
+        let s = prism::scene::parse_str(scene, &dir.join("s.toml"), &dir).unwrap();
+        assert_eq!(s.meshes[0].triangles.len(), 12 + 4 * 2 + 4, "fanned faces");
+    }
+    let mut rng = TestRng::new(0x91e);
+    let (mut ok, mut errors) = (0, 0);
+    for i in 0..iterations() / 2 {
+        let input: Vec<u8> = if i % 2 == 0 {
+            mutate(&mut rng, &ascii).into_bytes()
+        } else {
+            let mut b = binary.clone();
+            for _ in 0..1 + rng.next_u64() % 3 {
+                if b.is_empty() {
+                    break;
+                }
+                let at = (rng.next_u64() % b.len() as u64) as usize;
+                match rng.next_u64() % 4 {
+                    0 => b[at] ^= 1 << (rng.next_u64() % 8),
+                    1 => {
+                        b.remove(at);
+                    }
+                    2 => {
+                        let end = (at + 1 + (rng.next_u64() % 16) as usize).min(b.len());
+                        let span = b[at..end].to_vec();
+                        b.splice(at..at, span);
+                    }
+                    _ => b.truncate(at),
+                }
+            }
+            b
+        };
+        std::fs::write(dir.join("f.ply"), &input).unwrap();
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            prism::scene::parse_str(scene, &dir.join("s.toml"), &dir)
+        }));
+        match result {
+            Ok(Ok(s)) => {
+                ok += 1;
+                assert!(
+                    s.meshes
+                        .iter()
+                        .flat_map(|m| &m.positions)
+                        .all(|p| p.is_finite())
+                );
+            }
+            Ok(Err(e)) => {
+                errors += 1;
+                // The reader's errors say where; the mesh checks after it name the vertex
+                // or say all faces were dropped.
+                let text = e.to_string();
+                let located = text.split("f.ply: ").nth(1).is_some_and(|m| {
+                    let place = m.split(": ").next().unwrap_or("");
+                    let numbers = place.strip_prefix("byte ").unwrap_or(place);
+                    numbers.split(':').all(|n| n.parse::<u64>().is_ok())
+                        || m.starts_with("vertex ")
+                        || m.starts_with("a texture coordinate")
+                        || m.starts_with("all ")
+                        || m.starts_with("the PLY file has no faces")
+                });
+                assert!(located, "{text}");
+            }
+            Err(_) => panic!(
+                "the PLY path panicked on input {i}:\n{}",
+                String::from_utf8_lossy(&input)
+            ),
+        }
+    }
+    eprintln!(
+        "PLY fuzz: {} inputs, {ok} loaded, {errors} rejected, 0 panics",
         iterations() / 2
     );
     assert!(ok > 0 && errors > 0);

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A longer bounded fuzz run of the scene parser and the OBJ/MTL loader (see tests/fuzz.rs).
+# A longer bounded fuzz run of the scene parser and the OBJ/MTL and PLY loaders (see tests/fuzz.rs).
 # Usage: tools/fuzz.sh [ITERATIONS]   (default 200000; the test suite runs 3000)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -7,7 +7,7 @@ use super::format::{
     TextureKind, Vec2Desc, Vec3Desc,
 };
 use super::image::{ColorSpace, Image};
-use super::mesh::load_obj;
+use super::mesh::load_mesh;
 use super::{
     Animation, Bump, Camera, ImageSampling, Light, Material, MeshInstance, NormalMap,
     RenderSettings, Scene, Shape, ShapeKind, Spot, Texture,
@@ -423,7 +423,7 @@ impl Ctx<'_> {
                         });
                         continue;
                     }
-                    let loaded = load_obj(
+                    let loaded = load_mesh(
                         &mesh_path,
                         &if instanced {
                             DAffine3::IDENTITY

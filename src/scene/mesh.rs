@@ -1,4 +1,5 @@
-//! OBJ/MTL meshes through tobj, transformed to world space, with degenerate triangles dropped.
+//! Meshes from OBJ/MTL files (through tobj) and PLY files (`ply.rs`), placed in render
+//! space, with degenerate triangles dropped.
 
 use super::{Material, Mesh};
 use crate::error::{Error, Result};
@@ -17,10 +18,11 @@ pub struct LoadedMesh {
     pub warnings: Vec<String>,
 }
 
-/// Loads `path`, places it with `render_from_object`, and appends its MTL materials to
-/// `materials` unless `override_material` is given. The bytes of the OBJ and of each MTL
-/// file it names go into `content` as they are read.
-pub fn load_obj(
+/// Loads the OBJ or PLY file `path` and places it with `render_from_object`. An OBJ's MTL
+/// materials are appended to `materials` unless `override_material` is given (a PLY file
+/// has none: its faces get `override_material` or the default). The bytes of every file
+/// read go into `content` as they are read.
+pub fn load_mesh(
     path: &Path,
     render_from_object: &DAffine3,
     smooth: bool,
@@ -30,24 +32,63 @@ pub fn load_obj(
 ) -> Result<LoadedMesh> {
     // Open it ourselves first: tobj's OpenFileFailed says nothing about why.
     std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    let asset_error = |message: String| Error::Asset {
-        path: path.to_path_buf(),
-        message,
-    };
     let extension = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    if extension != "obj" {
-        return Err(asset_error(format!(
-            "{} meshes are not read: prism reads Wavefront OBJ (.obj) files",
-            if extension.is_empty() {
-                "extension-less".to_string()
-            } else {
-                format!(".{extension}")
-            }
-        )));
+    let builder = MeshBuilder::new(path, render_from_object, smooth);
+    match extension.as_str() {
+        "obj" => load_obj(path, builder, override_material, materials, content),
+        "ply" => load_ply(path, builder, override_material.unwrap_or(0), content),
+        _ => Err(Error::Asset {
+            path: path.to_path_buf(),
+            message: format!(
+                "{} meshes are not read: prism reads Wavefront OBJ (.obj) and PLY (.ply) files",
+                if extension.is_empty() {
+                    "extension-less".to_string()
+                } else {
+                    format!(".{extension}")
+                }
+            ),
+        }),
     }
+}
+
+/// A PLY file: one model, one material.
+fn load_ply(
+    path: &Path,
+    mut builder: MeshBuilder,
+    material: u32,
+    content: &mut StableHasher,
+) -> Result<LoadedMesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    content.write_field(&bytes);
+    let ply = super::ply::parse(&bytes).map_err(|e| Error::Asset {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    builder.add(&Model {
+        positions: ply.positions.as_flattened(),
+        normals: ply.normals.as_deref().unwrap_or_default().as_flattened(),
+        texcoords: ply.uvs.as_deref().unwrap_or_default().as_flattened(),
+        triangles: ply.triangles.as_flattened(),
+        material,
+    })?;
+    builder.finish("the PLY file has no faces (`element face`)", Vec::new())
+}
+
+/// An OBJ file and its MTL files.
+fn load_obj(
+    path: &Path,
+    mut builder: MeshBuilder,
+    override_material: Option<u32>,
+    materials: &mut Vec<Material>,
+    content: &mut StableHasher,
+) -> Result<LoadedMesh> {
+    let asset_error = |message: String| Error::Asset {
+        path: path.to_path_buf(),
+        message,
+    };
     let mut warnings = Vec::new();
     let options = tobj::LoadOptions {
         single_index: true,
@@ -100,20 +141,77 @@ pub fn load_obj(
         }
     }
 
-    let normal_from_object = render_from_object.matrix3.inverse().transpose();
-    let mut mesh = Mesh::default();
-    let mut normals = Vec::new();
-    let mut all_have_normals = smooth;
-    let mut uvs = Vec::new();
-    let mut all_have_uvs = true;
-    let mut dropped = 0;
     for model in &models {
         let m = &model.mesh;
+        builder.add(&Model {
+            positions: &m.positions,
+            normals: &m.normals,
+            texcoords: &m.texcoords,
+            triangles: &m.indices,
+            material: override_material
+                .or_else(|| m.material_id.and_then(|id| mtl_ids.get(id).copied()))
+                .unwrap_or(0),
+        })?;
+    }
+    builder.finish("the OBJ file has no faces (`f` lines)", warnings)
+}
+
+/// One model as a reader gives it, in object space: flat x y z positions, normals (none,
+/// or one per vertex), u v texture coordinates (none, or one per vertex; v up, as OBJ's
+/// `vt`) and vertex-index triples.
+struct Model<'a> {
+    positions: &'a [f64],
+    normals: &'a [f64],
+    texcoords: &'a [f64],
+    triangles: &'a [u32],
+    material: u32,
+}
+
+/// A mesh put together from a file's models, placed in render space, checked as it goes:
+/// non-finite vertices and texture coordinates and indices out of range are errors,
+/// zero-area triangles are dropped and counted.
+struct MeshBuilder<'p> {
+    path: &'p Path,
+    render_from_object: DAffine3,
+    normal_from_object: glam::DMat3,
+    mesh: Mesh,
+    normals: Vec<Vec3>,
+    all_have_normals: bool,
+    uvs: Vec<glam::Vec2>,
+    all_have_uvs: bool,
+    dropped: usize,
+}
+
+impl<'p> MeshBuilder<'p> {
+    /// Vertex normals are kept only with `smooth`.
+    fn new(path: &'p Path, render_from_object: &DAffine3, smooth: bool) -> MeshBuilder<'p> {
+        MeshBuilder {
+            path,
+            render_from_object: *render_from_object,
+            normal_from_object: render_from_object.matrix3.inverse().transpose(),
+            mesh: Mesh::default(),
+            normals: Vec::new(),
+            all_have_normals: smooth,
+            uvs: Vec::new(),
+            all_have_uvs: true,
+            dropped: 0,
+        }
+    }
+
+    fn error(&self, message: String) -> Error {
+        Error::Asset {
+            path: self.path.to_path_buf(),
+            message,
+        }
+    }
+
+    fn add(&mut self, m: &Model) -> Result<()> {
+        let mesh = &mut self.mesh;
         let base = mesh.positions.len() as u32;
         let vertex_count = m.positions.len() / 3;
         for (i, p) in m.positions.chunks_exact(3).enumerate() {
             if !p.iter().all(|c| c.is_finite()) {
-                return Err(asset_error(format!(
+                return Err(self.error(format!(
                     "vertex {} is not finite ({} {} {}): fix or remove it",
                     base as usize + i + 1,
                     p[0],
@@ -123,78 +221,94 @@ pub fn load_obj(
             }
             let p = DVec3::new(p[0], p[1], p[2]);
             mesh.positions
-                .push(render_from_object.transform_point3(p).as_vec3());
+                .push(self.render_from_object.transform_point3(p).as_vec3());
         }
         if m.normals.len() == m.positions.len() {
             for n in m.normals.chunks_exact(3) {
                 let n = DVec3::new(n[0], n[1], n[2]);
-                let w = (normal_from_object * n).normalize_or_zero().as_vec3();
-                normals.push(w);
+                let w = (self.normal_from_object * n).normalize_or_zero().as_vec3();
+                self.normals.push(w);
             }
         } else {
-            all_have_normals = false;
-            normals.resize(mesh.positions.len(), Vec3::ZERO);
+            self.all_have_normals = false;
+            self.normals.resize(mesh.positions.len(), Vec3::ZERO);
         }
         if m.texcoords.len() / 2 == vertex_count {
             for t in m.texcoords.chunks_exact(2) {
                 // Non-finite coordinates would reach the shader as NaN uv: refuse them here.
                 if !(t[0].is_finite() && t[1].is_finite()) {
-                    return Err(asset_error(format!(
-                        "a texture coordinate is not finite ({} {}): fix or remove it",
-                        t[0], t[1]
-                    )));
+                    return Err(Error::Asset {
+                        path: self.path.to_path_buf(),
+                        message: format!(
+                            "a texture coordinate is not finite ({} {}): fix or remove it",
+                            t[0], t[1]
+                        ),
+                    });
                 }
-                uvs.push(glam::Vec2::new(t[0] as f32, 1.0 - t[1] as f32));
+                self.uvs
+                    .push(glam::Vec2::new(t[0] as f32, 1.0 - t[1] as f32));
             }
         } else {
-            all_have_uvs = false;
-            uvs.resize(mesh.positions.len(), glam::Vec2::ZERO);
+            self.all_have_uvs = false;
+            self.uvs.resize(mesh.positions.len(), glam::Vec2::ZERO);
         }
-        let material = override_material
-            .or_else(|| m.material_id.and_then(|id| mtl_ids.get(id).copied()))
-            .unwrap_or(0);
-        for f in m.indices.chunks_exact(3) {
+        for f in m.triangles.chunks_exact(3) {
             if f.iter().any(|&i| i as usize >= vertex_count) {
-                return Err(asset_error(format!(
-                    "face index {} out of range (the model has {vertex_count} vertices)",
-                    f.iter().max().unwrap_or(&0) + 1
-                )));
+                return Err(Error::Asset {
+                    path: self.path.to_path_buf(),
+                    message: format!(
+                        "face index {} out of range (the model has {vertex_count} vertices)",
+                        f.iter().max().unwrap_or(&0) + 1
+                    ),
+                });
             }
             let tri = [base + f[0], base + f[1], base + f[2]];
             let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
             let area2 = (b - a).cross(c - a).length_squared();
             if !(area2 > 0.0 && area2.is_finite()) {
-                dropped += 1;
+                self.dropped += 1;
                 continue;
             }
             mesh.triangles.push(tri);
-            mesh.materials.push(material);
+            mesh.materials.push(m.material);
         }
+        Ok(())
     }
-    if mesh.triangles.is_empty() {
-        return Err(asset_error(if dropped > 0 {
-            format!("all {dropped} faces are degenerate (zero area or non-finite vertices)")
-        } else {
-            "the OBJ file has no faces (`f` lines)".to_string()
-        }));
+
+    /// The mesh, or an error (`no_faces` where the file had none) when no triangle is left.
+    fn finish(self, no_faces: &str, warnings: Vec<String>) -> Result<LoadedMesh> {
+        let mut mesh = self.mesh;
+        if mesh.triangles.is_empty() {
+            return Err(Error::Asset {
+                path: self.path.to_path_buf(),
+                message: if self.dropped > 0 {
+                    format!(
+                        "all {} faces are degenerate (zero area or non-finite vertices)",
+                        self.dropped
+                    )
+                } else {
+                    no_faces.to_string()
+                },
+            });
+        }
+        let normals_usable = self.all_have_normals
+            && mesh
+                .triangles
+                .iter()
+                .flatten()
+                .all(|&i| self.normals[i as usize].length_squared() > 0.5);
+        if normals_usable {
+            mesh.normals = Some(self.normals);
+        }
+        if self.all_have_uvs {
+            mesh.uvs = Some(self.uvs);
+        }
+        Ok(LoadedMesh {
+            mesh,
+            dropped: self.dropped,
+            warnings,
+        })
     }
-    let normals_usable = all_have_normals
-        && mesh
-            .triangles
-            .iter()
-            .flatten()
-            .all(|&i| normals[i as usize].length_squared() > 0.5);
-    if normals_usable {
-        mesh.normals = Some(normals);
-    }
-    if all_have_uvs {
-        mesh.uvs = Some(uvs);
-    }
-    Ok(LoadedMesh {
-        mesh,
-        dropped,
-        warnings,
-    })
 }
 
 /// A file's bytes with the errors tobj's own readers give: OpenFileFailed where it cannot

@@ -5,6 +5,7 @@ pub mod format;
 pub mod image;
 mod load;
 mod mesh;
+pub mod ply;
 
 pub use format::{
     BvhKind, FadeKind, FilterKind, FresnelKind, LightSelection, SamplerKind, TextureFilter,
