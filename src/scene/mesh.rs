@@ -40,10 +40,11 @@ pub fn load_mesh(
     match extension.as_str() {
         "obj" => load_obj(path, builder, override_material, materials, content),
         "ply" => load_ply(path, builder, override_material.unwrap_or(0), content),
+        "gltf" | "glb" => load_gltf(path, builder, override_material, materials, content),
         _ => Err(Error::Asset {
             path: path.to_path_buf(),
             message: format!(
-                "{} meshes are not read: prism reads Wavefront OBJ (.obj) and PLY (.ply) files",
+                "{} meshes are not read: prism reads Wavefront OBJ (.obj), PLY (.ply) and glTF 2.0 (.gltf, .glb) files",
                 if extension.is_empty() {
                     "extension-less".to_string()
                 } else {
@@ -68,6 +69,7 @@ fn load_ply(
         message: e.to_string(),
     })?;
     builder.add(&Model {
+        placement: DAffine3::IDENTITY,
         positions: ply.positions.as_flattened(),
         normals: ply.normals.as_deref().unwrap_or_default().as_flattened(),
         texcoords: ply.uvs.as_deref().unwrap_or_default().as_flattened(),
@@ -75,6 +77,55 @@ fn load_ply(
         material,
     })?;
     builder.finish("the PLY file has no faces (`element face`)", Vec::new())
+}
+
+/// A glTF file: its default scene's primitives, placed by their nodes, with the file's
+/// materials unless `override_material` is given.
+fn load_gltf(
+    path: &Path,
+    mut builder: MeshBuilder,
+    override_material: Option<u32>,
+    materials: &mut Vec<Material>,
+    content: &mut StableHasher,
+) -> Result<LoadedMesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    content.write_field(&bytes);
+    let dir = path.parent().unwrap_or(Path::new(""));
+    // The crate's accessor reads index into buffers; malformed data must become an error
+    // about the file, never a crash.
+    let read = std::panic::catch_unwind(|| super::gltf::read(&bytes, dir))
+        .unwrap_or_else(|_| Err("the glTF reader failed on malformed data in this file".into()));
+    let gltf = read.map_err(|message| Error::Asset {
+        path: path.to_path_buf(),
+        message: format!("not a valid glTF 2.0 file: {message}"),
+    })?;
+    for buffer in &gltf.buffer_bytes {
+        content.write_field(buffer);
+    }
+    let first_material = materials.len() as u32;
+    if override_material.is_none() {
+        materials.extend(gltf.materials.iter().cloned());
+    }
+    for p in &gltf.primitives {
+        builder.add(&Model {
+            placement: p.placement,
+            positions: &p.positions,
+            normals: &p.normals,
+            texcoords: &p.texcoords,
+            triangles: &p.triangles,
+            material: override_material
+                .or_else(|| p.material.map(|i| first_material + i as u32))
+                .unwrap_or(0),
+        })?;
+    }
+    let warnings = match gltf.skipped_primitives {
+        0 => Vec::new(),
+        n => vec![format!(
+            "{}: {n} primitives of points or lines left out (prism renders triangles)",
+            path.display()
+        )],
+    };
+    builder.finish("the glTF file has no triangles", warnings)
 }
 
 /// An OBJ file and its MTL files.
@@ -144,6 +195,7 @@ fn load_obj(
     for model in &models {
         let m = &model.mesh;
         builder.add(&Model {
+            placement: DAffine3::IDENTITY,
             positions: &m.positions,
             normals: &m.normals,
             texcoords: &m.texcoords,
@@ -156,10 +208,11 @@ fn load_obj(
     builder.finish("the OBJ file has no faces (`f` lines)", warnings)
 }
 
-/// One model as a reader gives it, in object space: flat x y z positions, normals (none,
-/// or one per vertex), u v texture coordinates (none, or one per vertex; v up, as OBJ's
-/// `vt`) and vertex-index triples.
+/// One model as a reader gives it: flat x y z positions, normals (none, or one per vertex),
+/// u v texture coordinates (none, or one per vertex; v up, as OBJ's `vt`) and vertex-index
+/// triples, in a space that `placement` maps to the file's object space.
 struct Model<'a> {
+    placement: DAffine3,
     positions: &'a [f64],
     normals: &'a [f64],
     texcoords: &'a [f64],
@@ -206,6 +259,13 @@ impl<'p> MeshBuilder<'p> {
     }
 
     fn add(&mut self, m: &Model) -> Result<()> {
+        // Identity placements (OBJ, PLY) keep the loader's transform bit for bit.
+        let (render_from_model, normal_from_model) = if m.placement == DAffine3::IDENTITY {
+            (self.render_from_object, self.normal_from_object)
+        } else {
+            let t = self.render_from_object * m.placement;
+            (t, t.matrix3.inverse().transpose())
+        };
         let mesh = &mut self.mesh;
         let base = mesh.positions.len() as u32;
         let vertex_count = m.positions.len() / 3;
@@ -221,12 +281,12 @@ impl<'p> MeshBuilder<'p> {
             }
             let p = DVec3::new(p[0], p[1], p[2]);
             mesh.positions
-                .push(self.render_from_object.transform_point3(p).as_vec3());
+                .push(render_from_model.transform_point3(p).as_vec3());
         }
         if m.normals.len() == m.positions.len() {
             for n in m.normals.chunks_exact(3) {
                 let n = DVec3::new(n[0], n[1], n[2]);
-                let w = (self.normal_from_object * n).normalize_or_zero().as_vec3();
+                let w = (normal_from_model * n).normalize_or_zero().as_vec3();
                 self.normals.push(w);
             }
         } else {

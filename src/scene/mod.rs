@@ -2,6 +2,7 @@
 //! checked. Nothing here knows about the GPU; `gpu::flatten` turns it into buffers.
 
 pub mod format;
+mod gltf;
 pub mod image;
 mod load;
 mod mesh;

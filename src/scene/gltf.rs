@@ -1,0 +1,153 @@
+//! glTF 2.0 meshes (`.gltf` with its buffers, or `.glb`) through the `gltf` crate, which
+//! parses and validates the document and reads its accessors. What is read: the default
+//! scene's node tree (or the first scene's) with each node's transform composed down the
+//! tree, every triangle primitive (lists, strips and fans) with its normals and first
+//! texture coordinates, and each primitive's metallic-roughness material mapped onto
+//! prism's Phong material (docs/scene-format.md gives the mapping).
+
+use super::Material;
+use glam::{DAffine3, DMat4, Vec3};
+use gltf::mesh::Mode;
+
+/// One primitive of the file, in the file's units: vertices as they are stored, placed by
+/// the composed transform of its node.
+pub struct GltfPrimitive {
+    /// Node space to the file's scene space (the transforms from the root down).
+    pub placement: DAffine3,
+    /// Flat x y z.
+    pub positions: Vec<f64>,
+    /// Flat x y z per vertex, or empty.
+    pub normals: Vec<f64>,
+    /// Flat u v per vertex with v up (as OBJ's `vt`; glTF's v grows downwards), or empty.
+    pub texcoords: Vec<f64>,
+    /// Vertex-index triples.
+    pub triangles: Vec<u32>,
+    /// Index into [`GltfMeshes::materials`]; None: the glTF default material.
+    pub material: Option<usize>,
+}
+
+pub struct GltfMeshes {
+    pub primitives: Vec<GltfPrimitive>,
+    /// The file's materials in file order, mapped onto prism's.
+    pub materials: Vec<Material>,
+    /// Primitives of points or lines, left out.
+    pub skipped_primitives: usize,
+    /// The bytes of the buffers (for the scene's content hash).
+    pub buffer_bytes: Vec<Vec<u8>>,
+}
+
+/// Node trees deeper than this are refused: glTF forbids cycles, and a file that has one
+/// anyway must not recurse forever.
+const MAX_NODE_DEPTH: usize = 256;
+
+/// Reads the file whose bytes are `bytes` (buffers it names by relative URI are read from
+/// `dir`). Errors are the crate's (they name the JSON path that is wrong) or ours.
+pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(|e| e.to_string())?;
+    let buffers = gltf::import_buffers(&document, Some(dir), blob).map_err(|e| e.to_string())?;
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+        .ok_or("the file has no scene")?;
+    let mut out = GltfMeshes {
+        primitives: Vec::new(),
+        materials: document.materials().map(|m| material(&m)).collect(),
+        skipped_primitives: 0,
+        buffer_bytes: buffers.iter().map(|b| b.0.clone()).collect(),
+    };
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
+        scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth >= MAX_NODE_DEPTH {
+            return Err(format!(
+                "nodes[{}]: the node tree is deeper than {MAX_NODE_DEPTH} (a cycle?)",
+                node.index()
+            ));
+        }
+        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+        let placement_matrix = parent * local;
+        if let Some(mesh) = node.mesh() {
+            let placement = DAffine3::from_mat4(placement_matrix);
+            for primitive in mesh.primitives() {
+                let what = format!("meshes[{}].primitives[{}]", mesh.index(), primitive.index());
+                let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+                let Some(positions) = reader.read_positions() else {
+                    return Err(format!("{what}: has no POSITION attribute"));
+                };
+                let positions: Vec<f64> = positions.flatten().map(f64::from).collect();
+                let vertex_count = positions.len() / 3;
+                let normals: Vec<f64> = reader
+                    .read_normals()
+                    .map(|n| n.flatten().map(f64::from).collect())
+                    .unwrap_or_default();
+                let texcoords: Vec<f64> = reader
+                    .read_tex_coords(0)
+                    .map(|t| {
+                        t.into_f32()
+                            .flat_map(|[u, v]| [f64::from(u), 1.0 - f64::from(v)])
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                let indices: Vec<u32> = match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..vertex_count as u32).collect(),
+                };
+                let triangles = match primitive.mode() {
+                    Mode::Triangles => indices[..indices.len() / 3 * 3].to_vec(),
+                    // glTF 2.0 §3.7.2.1: strip triangle i is (v_i, v_i+1+i%2, v_i+2−i%2),
+                    // fan triangle i is (v_i+1, v_i+2, v_0).
+                    Mode::TriangleStrip => (0..indices.len().saturating_sub(2))
+                        .flat_map(|i| {
+                            let odd = i % 2;
+                            [indices[i], indices[i + 1 + odd], indices[i + 2 - odd]]
+                        })
+                        .collect(),
+                    Mode::TriangleFan => (1..indices.len().saturating_sub(1))
+                        .flat_map(|i| [indices[i], indices[i + 1], indices[0]])
+                        .collect(),
+                    Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => {
+                        out.skipped_primitives += 1;
+                        continue;
+                    }
+                };
+                out.primitives.push(GltfPrimitive {
+                    placement,
+                    positions,
+                    normals,
+                    texcoords,
+                    triangles,
+                    material: primitive.material().index(),
+                });
+            }
+        }
+        stack.extend(node.children().map(|c| (c, placement_matrix, depth + 1)));
+    }
+    Ok(out)
+}
+
+/// A metallic-roughness material as a Phong one: diffuse = base × (1 − metallic),
+/// specular = mix(0.04, base, metallic), shininess 2/α² − 2 for α = roughness² (the
+/// Phong exponent of the Beckmann lobe of that width: Walter et al., "Microfacet Models
+/// for Refraction through Rough Surfaces", EGSR 2007), a metal's mirror reflection its
+/// base colour, and the base alpha where the material blends.
+fn material(m: &gltf::Material) -> Material {
+    let pbr = m.pbr_metallic_roughness();
+    let [r, g, b, a] = pbr.base_color_factor();
+    let base = Vec3::new(r, g, b).clamp(Vec3::ZERO, Vec3::ONE);
+    let metallic = pbr.metallic_factor().clamp(0.0, 1.0);
+    let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
+    let alpha_width = (roughness * roughness).max(1e-3);
+    let diffuse = base * (1.0 - metallic);
+    Material {
+        diffuse,
+        ambient: diffuse,
+        specular: Vec3::splat(0.04).lerp(base, metallic),
+        shininess: (2.0 / (alpha_width * alpha_width) - 2.0).clamp(0.0, 1e4),
+        reflectivity: base * metallic,
+        alpha: match m.alpha_mode() {
+            gltf::material::AlphaMode::Blend => a.clamp(0.0, 1.0),
+            _ => 1.0,
+        },
+        ..Material::default()
+    }
+}
