@@ -19,9 +19,9 @@ fn instanced_surface(object: Surface, inst: Instance) -> Surface {
     // The object-space error, scaled by the map's largest row sum, plus the map's own.
     let gain = max(max(dot(abs(m.r0.xyz), vec3f(1.0)), dot(abs(m.r1.xyz), vec3f(1.0))), dot(abs(m.r2.xyz), vec3f(1.0)));
     s.error = affine_point_error(m, object.p) + gain * object.error;
-    // The winding's normal, as if the vertices had been moved: a mirroring map turns it.
-    let det = dot(m.r0.xyz, cross(m.r1.xyz, m.r2.xyz));
-    s.ng = sign(det) * affine_normal(inst.object_from_render, object.ng);
+    // Normals map by the inverse transpose, which keeps them on the side they face even
+    // under a mirroring map (placed meshes swap two vertices there for the same result).
+    s.ng = affine_normal(inst.object_from_render, object.ng);
     s.ns = affine_normal(inst.object_from_render, object.ns);
     s.solid_in_render_space = false;
 //#if anisotropic

@@ -266,6 +266,10 @@ impl<'p> MeshBuilder<'p> {
             let t = self.render_from_object * m.placement;
             (t, t.matrix3.inverse().transpose())
         };
+        // A mirroring placement turns the winding, and with it the geometric normal the
+        // triangle's edges give, inside out; the vertex normals (inverse transpose) stay
+        // outward. Swapping two vertices keeps the two on the same side.
+        let mirrored = render_from_model.matrix3.determinant() < 0.0;
         let mesh = &mut self.mesh;
         let base = mesh.positions.len() as u32;
         let vertex_count = m.positions.len() / 3;
@@ -322,7 +326,10 @@ impl<'p> MeshBuilder<'p> {
                     ),
                 });
             }
-            let tri = [base + f[0], base + f[1], base + f[2]];
+            let tri = match mirrored {
+                false => [base + f[0], base + f[1], base + f[2]],
+                true => [base + f[0], base + f[2], base + f[1]],
+            };
             let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
             let area2 = (b - a).cross(c - a).length_squared();
             if !(area2 > 0.0 && area2.is_finite()) {

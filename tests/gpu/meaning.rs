@@ -800,3 +800,63 @@ fn spot_cone_is_full_inside_zero_outside_and_smoothstep_in_cos_between() {
         counts[1]
     );
 }
+
+/// A mirroring `scale` turns a mesh's winding inside out while its vertex normals stay
+/// outward; the loader swaps two vertices of each placed triangle (and instances carry the
+/// determinant's sign), so a smooth mesh mirrored in x renders as the mirror image of the
+/// unmirrored one. Camera and light sit on the plane x = 0 and the pixel centres are
+/// symmetric about it, so the two images agree pixel for pixel but for rays that graze a
+/// silhouette. Before the fix the mirrored smooth teapot got only ambient light on most of
+/// its pixels.
+#[test]
+fn a_mirrored_smooth_mesh_renders_as_the_mirror_image() {
+    let teapot = crate::common::repo_path("scenes/assets/teapot.obj");
+    let scene = |sx: f64, instanced: bool| {
+        let object = |extra: &str| {
+            format!(
+                "[[objects]]\ntype = \"mesh\"\nfile = \"{}\"\nmaterial = \"m\"\nsmooth = true\n{extra}\n",
+                teapot.display()
+            )
+        };
+        let mut text = String::from(
+            "[camera]\nposition = [0, 2, 6]\nlook_at = [0, 0.7, 0]\n[render]\nbackground = [0.1, 0.2, 0.3]\n\
+             [materials.m]\ndiffuse = [0.8, 0.7, 0.6]\nspecular = [0.3, 0.3, 0.3]\nshininess = 20\n\
+             [[lights]]\ntype = \"point\"\nposition = [0, 5, 5]\nintensity = 1\n\
+             [[lights]]\ntype = \"ambient\"\nintensity = 0.05\n",
+        );
+        text.push_str(&object(&format!("scale = [{sx}, 1, 1]")));
+        if instanced {
+            // A second placement, out of sight, makes the file an instanced mesh.
+            text.push_str(&object("translate = [0, -100, 0]"));
+        }
+        parse(&text)
+    };
+    let size = 64usize;
+    for instanced in [false, true] {
+        let Some(plain) = render_exact(&scene(1.0, instanced), size as u32) else {
+            return;
+        };
+        let mirrored = render_exact(&scene(-1.0, instanced), size as u32).unwrap();
+        assert_eq!(
+            scene(-1.0, instanced).instanced_meshes.is_empty(),
+            !instanced
+        );
+        let (a, b) = (plain.mean(), mirrored.mean());
+        let mut differing = 0;
+        for y in 0..size {
+            for x in 0..size {
+                let p = a[y * size + x];
+                let q = b[y * size + size - 1 - x];
+                if (0..3).any(|c| (p[c] - q[c]).abs() > 1e-3 * p[c].max(q[c]).max(0.1)) {
+                    differing += 1;
+                }
+            }
+        }
+        // Grazing rays at the silhouette may go either way: allow 1 % of the pixels.
+        assert!(
+            differing <= size * size / 100,
+            "instanced {instanced}: {differing} of {} pixels differ from the mirror image",
+            size * size
+        );
+    }
+}
