@@ -66,8 +66,12 @@ impl Oracle {
             let start = triangles.len();
             let first = mesh_starts[inst.mesh as usize];
             gpu_triangle_ids.extend(first..first + m.triangles.len() as u32);
-            triangles.extend(m.triangles.iter().map(|t| {
-                t.map(|i| {
+            // A mirroring placement keeps each face's outward side (docs/scene-format.md,
+            // `scale`): the winding is turned back, as for a mesh placed once.
+            let mirrored = inst.render_from_object.matrix3.determinant() < 0.0;
+            triangles.extend(m.triangles.iter().map(|&[a, b, c]| {
+                let order = if mirrored { [a, c, b] } else { [a, b, c] };
+                order.map(|i| {
                     inst.render_from_object
                         .transform_point3(m.positions[i as usize].as_dvec3())
                 })

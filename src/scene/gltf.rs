@@ -53,7 +53,7 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
         primitives: Vec::new(),
         materials: document.materials().map(|m| material(&m)).collect(),
         skipped_primitives: 0,
-        buffer_bytes: buffers.iter().map(|b| b.0.clone()).collect(),
+        buffer_bytes: Vec::new(),
     };
     let mut stack: Vec<(gltf::Node, DMat4, usize)> =
         scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
@@ -122,6 +122,7 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
         }
         stack.extend(node.children().map(|c| (c, placement_matrix, depth + 1)));
     }
+    out.buffer_bytes = buffers.into_iter().map(|b| b.0).collect();
     Ok(out)
 }
 
