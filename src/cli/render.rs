@@ -320,7 +320,6 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         }
         let bar = progress::bar("render");
         let image = render_in(
-            &gpu,
             &session,
             &options,
             &identity,

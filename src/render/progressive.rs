@@ -378,7 +378,7 @@ pub fn render(
         warm_up(gpu, scene, gpu_scene, options)?;
     }
     let session = session_for(gpu, scene, gpu_scene, options)?;
-    render_in(gpu, &session, options, identity, progress)
+    render_in(&session, options, identity, progress)
 }
 
 /// Runs a one-pixel, one-sample render through the pipelines `options` use, the estimate
@@ -426,12 +426,12 @@ pub fn session_for<'g>(
 /// it stands: new, holding a resumed checkpoint, or restarted for the next frame. The
 /// caller has validated `options` and checked a resume.
 pub fn render_in(
-    gpu: &Gpu,
     session: &Session,
     options: &RenderOptions,
     identity: &RenderIdentity,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Accumulation> {
+    let gpu = session.gpu();
     let (w, h) = (options.settings.width, options.settings.height);
     let adaptive = options.settings.sampler == SamplerKind::Adaptive;
     let region = session.region();

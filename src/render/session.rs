@@ -121,6 +121,11 @@ impl<'g> Session<'g> {
         })
     }
 
+    /// The device the session renders on.
+    pub fn gpu(&self) -> &'g Gpu {
+        self.gpu
+    }
+
     /// The pixels the film holds: x, y, width, height in the image.
     pub fn region(&self) -> [u32; 4] {
         self.region

@@ -41,9 +41,9 @@ pub fn load_mesh(
         "obj" => load_obj(path, builder, override_material, materials, content),
         "ply" => load_ply(path, builder, override_material.unwrap_or(0), content),
         "gltf" | "glb" => load_gltf(path, builder, override_material, materials, content),
-        _ => Err(Error::Asset {
-            path: path.to_path_buf(),
-            message: format!(
+        _ => Err(asset_error(
+            path,
+            format!(
                 "{} meshes are not read: prism reads Wavefront OBJ (.obj), PLY (.ply) and glTF 2.0 (.gltf, .glb) files",
                 if extension.is_empty() {
                     "extension-less".to_string()
@@ -51,7 +51,7 @@ pub fn load_mesh(
                     format!(".{extension}")
                 }
             ),
-        }),
+        )),
     }
 }
 
@@ -62,12 +62,8 @@ fn load_ply(
     material: u32,
     content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    content.write_field(&bytes);
-    let ply = super::ply::parse(&bytes).map_err(|e| Error::Asset {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let bytes = read_hashed(path, content)?;
+    let ply = super::ply::parse(&bytes).map_err(|e| asset_error(path, e.to_string()))?;
     builder.add(&Model {
         placement: DAffine3::IDENTITY,
         positions: ply.positions.as_flattened(),
@@ -88,17 +84,14 @@ fn load_gltf(
     materials: &mut Vec<Material>,
     content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    content.write_field(&bytes);
+    let bytes = read_hashed(path, content)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     // The crate's accessor reads index into buffers; malformed data must become an error
     // about the file, never a crash.
     let read = std::panic::catch_unwind(|| super::gltf::read(&bytes, dir))
         .unwrap_or_else(|_| Err("the glTF reader failed on malformed data in this file".into()));
-    let gltf = read.map_err(|message| Error::Asset {
-        path: path.to_path_buf(),
-        message: format!("not a valid glTF 2.0 file: {message}"),
-    })?;
+    let gltf =
+        read.map_err(|message| asset_error(path, format!("not a valid glTF 2.0 file: {message}")))?;
     for buffer in &gltf.buffer_bytes {
         content.write_field(buffer);
     }
@@ -136,10 +129,6 @@ fn load_obj(
     materials: &mut Vec<Material>,
     content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
-    let asset_error = |message: String| Error::Asset {
-        path: path.to_path_buf(),
-        message,
-    };
     let mut warnings = Vec::new();
     let options = tobj::LoadOptions {
         single_index: true,
@@ -147,7 +136,7 @@ fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    let not_an_obj = |e: tobj::LoadError| asset_error(format!("not a valid OBJ file: {e}"));
+    let not_an_obj = |e: tobj::LoadError| asset_error(path, format!("not a valid OBJ file: {e}"));
     // Read as tobj::load_obj reads (its errors included), but through our hands, so the
     // bytes parsed are the bytes hashed.
     let bytes = read_like_tobj(path).map_err(not_an_obj)?;
@@ -167,7 +156,10 @@ fn load_obj(
         tobj::load_obj_buf(&mut bytes.as_slice(), &options, load_mtl)
     }))
     .map_err(|_| {
-        asset_error("the OBJ/MTL reader failed on malformed data in this file or its MTL".into())
+        asset_error(
+            path,
+            "the OBJ/MTL reader failed on malformed data in this file or its MTL".into(),
+        )
     })?;
     for mtl in mtl_bytes.into_inner() {
         content.write_field(&mtl);
@@ -188,7 +180,7 @@ fn load_obj(
                 "{}: its MTL file could not be opened; its faces get the default material",
                 path.display()
             )),
-            Err(e) => return Err(asset_error(format!("its MTL file is invalid: {e}"))),
+            Err(e) => return Err(asset_error(path, format!("its MTL file is invalid: {e}"))),
         }
     }
 
@@ -206,6 +198,21 @@ fn load_obj(
         })?;
     }
     builder.finish("the OBJ file has no faces (`f` lines)", warnings)
+}
+
+/// An error about the mesh file `path`.
+fn asset_error(path: &Path, message: String) -> Error {
+    Error::Asset {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+/// The bytes of `path`, written into `content` as they are read.
+fn read_hashed(path: &Path, content: &mut StableHasher) -> Result<Vec<u8>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    content.write_field(&bytes);
+    Ok(bytes)
 }
 
 /// One model as a reader gives it: flat x y z positions, normals (none, or one per vertex),
@@ -251,13 +258,6 @@ impl<'p> MeshBuilder<'p> {
         }
     }
 
-    fn error(&self, message: String) -> Error {
-        Error::Asset {
-            path: self.path.to_path_buf(),
-            message,
-        }
-    }
-
     fn add(&mut self, m: &Model) -> Result<()> {
         // Identity placements (OBJ, PLY) keep the loader's transform bit for bit.
         let (render_from_model, normal_from_model) = if m.placement == DAffine3::IDENTITY {
@@ -275,13 +275,16 @@ impl<'p> MeshBuilder<'p> {
         let vertex_count = m.positions.len() / 3;
         for (i, p) in m.positions.chunks_exact(3).enumerate() {
             if !p.iter().all(|c| c.is_finite()) {
-                return Err(self.error(format!(
-                    "vertex {} is not finite ({} {} {}): fix or remove it",
-                    base as usize + i + 1,
-                    p[0],
-                    p[1],
-                    p[2]
-                )));
+                return Err(asset_error(
+                    self.path,
+                    format!(
+                        "vertex {} is not finite ({} {} {}): fix or remove it",
+                        base as usize + i + 1,
+                        p[0],
+                        p[1],
+                        p[2]
+                    ),
+                ));
             }
             let p = DVec3::new(p[0], p[1], p[2]);
             mesh.positions
@@ -301,13 +304,13 @@ impl<'p> MeshBuilder<'p> {
             for t in m.texcoords.chunks_exact(2) {
                 // Non-finite coordinates would reach the shader as NaN uv: refuse them here.
                 if !(t[0].is_finite() && t[1].is_finite()) {
-                    return Err(Error::Asset {
-                        path: self.path.to_path_buf(),
-                        message: format!(
+                    return Err(asset_error(
+                        self.path,
+                        format!(
                             "a texture coordinate is not finite ({} {}): fix or remove it",
                             t[0], t[1]
                         ),
-                    });
+                    ));
                 }
                 self.uvs
                     .push(glam::Vec2::new(t[0] as f32, 1.0 - t[1] as f32));
@@ -318,13 +321,13 @@ impl<'p> MeshBuilder<'p> {
         }
         for f in m.triangles.chunks_exact(3) {
             if f.iter().any(|&i| i as usize >= vertex_count) {
-                return Err(Error::Asset {
-                    path: self.path.to_path_buf(),
-                    message: format!(
+                return Err(asset_error(
+                    self.path,
+                    format!(
                         "face index {} out of range (the model has {vertex_count} vertices)",
                         f.iter().max().unwrap_or(&0) + 1
                     ),
-                });
+                ));
             }
             let tri = match mirrored {
                 false => [base + f[0], base + f[1], base + f[2]],
@@ -346,9 +349,9 @@ impl<'p> MeshBuilder<'p> {
     fn finish(self, no_faces: &str, warnings: Vec<String>) -> Result<LoadedMesh> {
         let mut mesh = self.mesh;
         if mesh.triangles.is_empty() {
-            return Err(Error::Asset {
-                path: self.path.to_path_buf(),
-                message: if self.dropped > 0 {
+            return Err(asset_error(
+                self.path,
+                if self.dropped > 0 {
                     format!(
                         "all {} faces are degenerate (zero area or non-finite vertices)",
                         self.dropped
@@ -356,7 +359,7 @@ impl<'p> MeshBuilder<'p> {
                 } else {
                     no_faces.to_string()
                 },
-            });
+            ));
         }
         let normals_usable = self.all_have_normals
             && mesh
