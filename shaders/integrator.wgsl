@@ -249,6 +249,11 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
         }
         let cone = pending_cone(r);
         let s = shading_surface(r.ray, hit, cone.width + cone.spread * hit.t);
+//#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
+        if r.depth == 0u {
+            camera_hit_noted(r.ray, hit, s);
+        }
+//#endif
         let m = materials[s.material];
         let local = direct_light(s, r.ray, state, counts);
         if r.depth >= scene_info.max_depth {
@@ -323,7 +328,11 @@ fn radiance(ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, R
     if hit.prim == NONE {
         return scene_info.background;
     }
-    return direct_light(shading_surface(ray, hit, camera_cone().spread * hit.t), ray, state, counts);
+    let s = shading_surface(ray, hit, camera_cone().spread * hit.t);
+//#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
+    camera_hit_noted(ray, hit, s);
+//#endif
+    return direct_light(s, ray, state, counts);
 }
 //#endif
 
@@ -333,6 +342,9 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
     var sum = accum_sum[index];
     var sq = accum_sq[index];
     var odd = accum_odd[index];
+//#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
+    var layers = layer_sums_load(index);
+//#endif
     let end = min(first + count, scene_info.spp);
     for (var sample_index = first; sample_index < end; sample_index++) {
         var state = sample_state(pixel, sample_index);
@@ -344,7 +356,13 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
 //#else
         take_pairs(&state, 1u);
 //#endif
+//#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
+        camera_hit_reset();
+//#endif
         let c = radiance(camera_ray(film, lens), &state, counts);
+//#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
+        layer_sums_add(&layers);
+//#endif
         sq.w += 1.0;
         // A NaN or Inf sample is dropped and counted, never averaged into the image.
         if is_finite3(c) && is_finite3(c * c) {
@@ -360,6 +378,9 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
     accum_sum[index] = sum;
     accum_sq[index] = sq;
     accum_odd[index] = odd;
+//#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
+    layer_sums_store(index, layers);
+//#endif
 }
 
 // The pixel this invocation renders and its first sample, or false past the tile or list.

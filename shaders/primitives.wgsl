@@ -113,3 +113,17 @@ fn surface_at(ray: Ray, hit: Hit) -> Surface {
 //#endif
     return s;
 }
+
+// The number a hit primitive goes by outside the shader (the trace API's `prim`, the
+// primitive output layer): a shape's index in the scene file's order, then the triangles
+// after every shape, in mesh order (an instance's triangles count once, as its mesh's).
+fn primitive_id(hit: Hit) -> u32 {
+    if (hit.prim & SHAPE_REF_BIT) != 0u {
+//#if spheres || boxes || planes || tori
+        return shapes[hit.prim & ~SHAPE_REF_BIT].id;
+//#else
+        return NONE;
+//#endif
+    }
+    return scene_info.bounded_shape_count + scene_info.plane_count + hit.prim;
+}

@@ -46,15 +46,9 @@ fn trace_rays(@builtin(global_invocation_id) gid: vec3u) {
         let s = surface_at(ray, hit);
         out.t = hit.t;
         out.normal = s.ng;
-        if (hit.prim & SHAPE_REF_BIT) != 0u {
-//#if spheres || boxes || planes || tori
-            out.prim = shapes[hit.prim & ~SHAPE_REF_BIT].id;
-//#endif
-            out.uv = s.uv;
-        } else {
-            out.prim = scene_info.bounded_shape_count + scene_info.plane_count + hit.prim;
-            out.uv = hit.uv;
-        }
+        out.prim = primitive_id(hit);
+        // A shape's own (u, v); a triangle's barycentrics (b1, b2).
+        out.uv = select(hit.uv, s.uv, (hit.prim & SHAPE_REF_BIT) != 0u);
     }
     trace_hits[i] = out;
 }

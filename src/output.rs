@@ -166,6 +166,130 @@ pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]]) ->
     }
 }
 
+/// One channel of a layered image, planar (row by row).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channel {
+    pub name: &'static str,
+    pub samples: Samples,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Samples {
+    F32(Vec<f32>),
+    /// Ids and counts that must stay exact (EXR's UINT channels).
+    U32(Vec<u32>),
+}
+
+/// A named group of channels: in an EXR its channels are `name.channel` (OpenEXR's
+/// multi-layer naming, which compositors read as layers), or bare for the unnamed layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    pub name: String,
+    pub channels: Vec<Channel>,
+}
+
+impl Layer {
+    /// The unnamed R, G, B layer of a linear image: what viewers show of a layered EXR.
+    pub fn beauty(pixels: &[[f32; 3]]) -> Layer {
+        let plane = |c: usize| Samples::F32(pixels.iter().map(|p| p[c]).collect());
+        Layer {
+            name: String::new(),
+            channels: vec![
+                Channel {
+                    name: "R",
+                    samples: plane(0),
+                },
+                Channel {
+                    name: "G",
+                    samples: plane(1),
+                },
+                Channel {
+                    name: "B",
+                    samples: plane(2),
+                },
+            ],
+        }
+    }
+}
+
+/// Writes `layers` as one single-part EXR (ZIP-compressed scan lines), atomically.
+pub fn write_exr_layers(path: &Path, width: u32, height: u32, layers: &[Layer]) -> Result<()> {
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, SmallVec, WritableImage,
+    };
+    let pixels = width as usize * height as usize;
+    let mut channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+    for layer in layers {
+        for c in &layer.channels {
+            let (samples, len) = match &c.samples {
+                Samples::F32(v) => (FlatSamples::F32(v.clone()), v.len()),
+                Samples::U32(v) => (FlatSamples::U32(v.clone()), v.len()),
+            };
+            if len != pixels {
+                return Err(Error::Output {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "layer {:?} channel {} has {len} values for {pixels} pixels",
+                        layer.name, c.name
+                    ),
+                });
+            }
+            let name = match layer.name.as_str() {
+                "" => c.name.to_string(),
+                layer => format!("{layer}.{}", c.name),
+            };
+            channels.push(AnyChannel::new(name.as_str(), samples));
+        }
+    }
+    let image = Image::from_encoded_channels(
+        (width as usize, height as usize),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(channels),
+    );
+    write_atomically(path, |tmp| {
+        image.write().to_file(tmp).map_err(|e| Error::Output {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    })
+}
+
+/// An EXR's channels by full name (`albedo.R`), planar, alphabetical as the file keeps them.
+pub type NamedChannels = Vec<(String, Samples)>;
+
+/// Width, height and every channel of an EXR's first layer.
+pub fn read_exr_channels(path: &Path) -> Result<(u32, u32, NamedChannels)> {
+    use exr::prelude::{FlatSamples, ReadChannels, ReadLayers, read};
+    let fail = |e: exr::error::Error| Error::Asset {
+        path: path.to_path_buf(),
+        message: format!("cannot read the EXR file: {e}"),
+    };
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(fail)?;
+    let size = image.layer_data.size;
+    let channels = image
+        .layer_data
+        .channel_data
+        .list
+        .into_iter()
+        .map(|c| {
+            let samples = match c.sample_data {
+                FlatSamples::F32(v) => Samples::F32(v),
+                FlatSamples::U32(v) => Samples::U32(v),
+                FlatSamples::F16(v) => Samples::F32(v.into_iter().map(f32::from).collect()),
+            };
+            (c.name.to_string(), samples)
+        })
+        .collect();
+    Ok((size.0 as u32, size.1 as u32, channels))
+}
+
 /// Reads a PNG/JPEG (as sRGB) or EXR (as linear) image into linear RGB.
 pub fn read_image(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
     let img = image::open(path).map_err(|e| Error::Asset {

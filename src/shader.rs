@@ -99,6 +99,7 @@ const SOURCES: &[(&str, &str)] = &[
         "integrator.wgsl",
         include_str!("../shaders/integrator.wgsl"),
     ),
+    ("aovs.wgsl", include_str!("../shaders/aovs.wgsl")),
     ("trace_api.wgsl", include_str!("../shaders/trace_api.wgsl")),
 ];
 
@@ -173,6 +174,9 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
             }
             if has(Feature::Reflection) || has(Feature::Transparency) {
                 list.push("media.wgsl");
+            }
+            if features.has_aovs() {
+                list.push("aovs.wgsl");
             }
             list.push("integrator.wgsl");
         }

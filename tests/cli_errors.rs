@@ -580,3 +580,114 @@ fn ray_driver_reports_bad_setup_in_one_line() {
     assert!(!text.contains("Traceback"), "{text}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn output_layer_requests_that_cannot_be_written_are_refused_before_any_work() {
+    let dir = scratch("aovs");
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &[
+                "render",
+                "missing.toml",
+                "-o",
+                "a.png",
+                "--aov",
+                "albedo,depth",
+            ],
+            "--aov albedo: layers go into the -o image, and a.png is not an EXR",
+        ),
+        (
+            &[
+                "render",
+                "missing.toml",
+                "-o",
+                "a.exr",
+                "--aov",
+                "albedo,colour",
+            ],
+            "--aov: unknown output layer \"colour\": expected albedo, normal, depth, position, primitive, spp, variance",
+        ),
+        (
+            &[
+                "render",
+                "missing.toml",
+                "-o",
+                "a.exr",
+                "--aov",
+                "normal",
+                "n.png",
+            ],
+            "--aov: normal n.png: an 8-bit PNG cannot hold the normal layer; write it as .exr",
+        ),
+        (
+            &[
+                "render",
+                "missing.toml",
+                "-o",
+                "a.exr",
+                "--aov",
+                "depth",
+                "d.tif",
+            ],
+            "--aov: depth d.tif: the file must end in .exr (the scene goes before --aov)",
+        ),
+        (
+            &[
+                "render",
+                "missing.toml",
+                "-o",
+                "a.exr",
+                "--aov",
+                "depth,albedo",
+                "--aov",
+                "albedo",
+                "b.png",
+            ],
+            "--aov: albedo is asked for twice",
+        ),
+        (
+            &[
+                "render",
+                "missing.toml",
+                "-o",
+                "a.exr",
+                "--aov",
+                "depth",
+                "--checkpoint",
+                "c.bin",
+            ],
+            "--aov depth: --checkpoint keeps the beauty's sums only",
+        ),
+        (
+            &[
+                "render",
+                "missing.toml",
+                "--partial",
+                "p.bin",
+                "--aov",
+                "primitive",
+                "p.exr",
+            ],
+            "--aov primitive: --partial keeps the beauty's sums only",
+        ),
+        (
+            &["render", "missing.toml", "-o", "a.exr", "--aov", "x.exr"],
+            "--aov: x.exr: expected a layer name before the file",
+        ),
+    ];
+    for (args, message) in cases {
+        let out = prism(args, &dir);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(message),
+            "{args:?}: expected {message:?} in {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "nothing is written"
+    );
+}

@@ -67,6 +67,35 @@ fn minimal_scene_shader_leaves_out_unused_code() {
     assert!(wgsl.contains("intersect_unit_sphere"));
 }
 
+#[test]
+fn only_the_output_layers_asked_for_are_compiled_in() {
+    let scene = Features::default()
+        .with(Feature::Spheres)
+        .with(Feature::PointLights);
+    let plain = assemble(scene, Kernel::Render);
+    assert!(
+        !plain.contains("camera_hit"),
+        "no layers, no first-hit code"
+    );
+    let depth = assemble(scene.with(Feature::AovDepth), Kernel::Render);
+    assert!(depth.contains("aov_depth[index] = l.depth"));
+    for absent in [
+        "aov_albedo",
+        "aov_normal",
+        "aov_position",
+        "aov_primitive",
+        "textured(",
+    ] {
+        assert!(
+            !depth.contains(absent),
+            "a depth-only shader contains {absent}"
+        );
+    }
+    // Layers are outputs, not capabilities: the full shader has none.
+    let full = Features::full_for(scene);
+    assert!(!full.has_aovs() && full.contains(Feature::Textures));
+}
+
 /// The bindings each kernel's entry point uses, as naga finds them in the assembled WGSL,
 /// are exactly those the bindings table (src/gpu/bindings.rs) lists for that kernel and
 /// feature set, group by group, with the table's numbers: the host's bind groups are made

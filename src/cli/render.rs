@@ -3,6 +3,8 @@
 
 use super::{load_scene, open_gpu, progress, write_json};
 use anyhow::Context;
+use prism::output::Layer;
+use prism::render::aov::Aov;
 use prism::render::progressive::{render_in, session_for, warm_up};
 use prism::render::{GpuOptions, RenderOptions, RenderPlan, RenderStats, ThisRun};
 use prism::scene::{MAX_IMAGE_SIDE, check_image_side};
@@ -119,8 +121,10 @@ pub struct RenderArgs {
     /// --stats) becomes the frame number, else `_NNNN` goes before the extension.
     #[arg(long, value_name = "A..B", value_parser = whole_range)]
     frames: Option<Range<u32>>,
-    /// Extra image: `--aov spp FILE.png` writes the per-pixel sample count.
-    #[arg(long, num_args = 2, value_names = ["KIND", "FILE"])]
+    /// Output layers: `--aov albedo,normal,depth` adds them to the -o EXR as layers;
+    /// `--aov NAME FILE` writes one to a file of its own. Layers: albedo, normal, depth,
+    /// position, primitive, spp, variance (docs/scene-format.md). Put the scene first.
+    #[arg(long, num_args = 1..=2, value_names = ["LAYERS", "FILE"])]
     aov: Vec<String>,
     /// Check the scene and options, print the settings the render would use (JSON) and
     /// stop: nothing is rendered or written and no GPU is opened.
@@ -129,14 +133,7 @@ pub struct RenderArgs {
 }
 
 pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
-    let spp_image = match args.aov.as_slice() {
-        [] => None,
-        [kind, file] if kind == "spp" => Some(PathBuf::from(file)),
-        [kind, _] => {
-            return Err(Error::Usage(format!("--aov: unknown kind {kind:?}: expected spp")).into());
-        }
-        _ => return Err(Error::Usage("--aov takes a kind and a file".into()).into()),
-    };
+    let aovs = AovOutputs::parse(&args.aov)?;
     // Every file this render will write, checked before any work: a render that could
     // only fail at the end is refused at the start. With --frames the first frame's names
     // stand for all (they share folders).
@@ -151,7 +148,14 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         None => outputs.push(("-o", named(&args.output))),
     }
     outputs.extend(args.stats.as_deref().map(|p| ("--stats", named(p))));
-    outputs.extend(spp_image.as_deref().map(|p| ("--aov spp", named(p))));
+    let aov_options: Vec<String> = aovs
+        .own_files
+        .iter()
+        .map(|(aov, _)| format!("--aov {}", aov.name()))
+        .collect();
+    for ((_, path), option) in aovs.own_files.iter().zip(&aov_options) {
+        outputs.push((option, named(path)));
+    }
     outputs.extend(
         args.checkpoint
             .as_deref()
@@ -171,6 +175,7 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         ))
         .into());
     }
+    aovs.check(args, ext.as_deref() == Some("exr"))?;
     for (name, side) in [("--width", args.width), ("--height", args.height)] {
         if let Some(side) = side {
             check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
@@ -194,6 +199,7 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.settings.seed = args.seed.unwrap_or(options.settings.seed);
     options.tile_size = args.tile;
     options.full_shader = args.full_shader;
+    options.aovs = aovs.all();
     options.settings.sampler = args.sampler.unwrap_or(options.settings.sampler);
     options.settings.filter = args.filter.unwrap_or(options.settings.filter);
     if let Some(depth) = args.max_depth {
@@ -310,7 +316,6 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         let output = per_frame(Some(&args.output)).expect("an output path");
         let partial = per_frame(args.partial.as_deref());
         let stats = per_frame(args.stats.as_deref());
-        let spp_frame = per_frame(spp_image.as_deref());
         if frames.is_some() {
             prepared.scene.camera = prepared.scene.camera_at(frame);
             // Each frame its own noise, reproducibly.
@@ -327,38 +332,27 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         )?;
         bar.finish_and_clear();
 
+        let origin = prepared.scene.render_origin;
+        let layer = |aov: Aov| {
+            prism::render::aov::layer(&image, aov, origin).expect("the render summed the layer")
+        };
+        let (w, h) = image.film_size();
         match partial.as_deref() {
             Some(path) => image.checkpoint().save(path)?,
             // A tile writes its own pixels (the region's size), an image the whole.
-            None => {
-                let (w, h) = image.film_size();
+            None if aovs.in_output.is_empty() => {
                 prism::output::write_image(output.as_path(), w, h, &image.mean())?;
             }
+            None => {
+                let mut layers = vec![Layer::beauty(&image.mean())];
+                layers.extend(aovs.in_output.iter().map(|&a| layer(a)));
+                prism::output::write_exr_layers(output.as_path(), w, h, &layers)?;
+            }
         }
-        let taken_most = image.sum.iter().map(|s| s[3]).fold(0.0, f32::max);
-        if let Some(path) = &spp_frame {
-            let is_exr = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-            // EXR: the counts themselves. PNG: scaled so the most-sampled pixel is white,
-            // stored linearly so the 8-bit value is proportional to the count.
-            let scale = 1.0 / taken_most.max(1.0);
-            let counts: Vec<[f32; 3]> = image
-                .sum
-                .iter()
-                .map(|s| match is_exr {
-                    true => [s[3]; 3],
-                    false => [prism::output::srgb_to_linear(s[3] * scale); 3],
-                })
-                .collect();
-            let (w, h) = image.film_size();
-            prism::output::write_image(path, w, h, &counts)?;
-            if !is_exr {
-                report!(
-                    "wrote {}: samples per pixel, white = {taken_most} (8-bit value × {:.3} = samples)",
-                    path.display(),
-                    taken_most / 255.0
-                );
+        for (aov, path) in &aovs.own_files {
+            let path = per_frame(Some(path)).expect("a path");
+            if let Some(note) = write_own_file(&path, w, h, layer(*aov))? {
+                report!("wrote {}: {note}", path.display());
             }
         }
         let run = ThisRun::new(&image, options.resume.as_deref());
@@ -466,6 +460,173 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Where `--aov` sends each output layer.
+struct AovOutputs {
+    /// Layers of the -o EXR, after the beauty.
+    in_output: Vec<Aov>,
+    /// Layers written to files of their own.
+    own_files: Vec<(Aov, PathBuf)>,
+}
+
+impl AovOutputs {
+    /// `--aov LIST` and `--aov NAME FILE`, each layer once. Clap hands over the values of
+    /// every `--aov` in one list; a value with a file extension is the FILE of the name
+    /// before it, any other a LIST.
+    fn parse(values: &[String]) -> prism::Result<AovOutputs> {
+        let usage = |m: String| Error::Usage(format!("--aov: {m}"));
+        let mut out = AovOutputs {
+            in_output: Vec::new(),
+            own_files: Vec::new(),
+        };
+        let is_file = |v: &String| Path::new(v).extension().is_some();
+        let mut groups: Vec<&[String]> = Vec::new();
+        let mut i = 0;
+        while i < values.len() {
+            let len = if values.get(i + 1).is_some_and(is_file) {
+                2
+            } else {
+                1
+            };
+            groups.push(&values[i..i + len]);
+            i += len;
+        }
+        for group in groups {
+            match group {
+                [file] if is_file(file) => {
+                    return Err(usage(format!(
+                        "{file}: expected a layer name before the file (--aov NAME FILE)"
+                    )));
+                }
+                [list] => out.in_output.extend(Aov::parse_list(list).map_err(usage)?),
+                [name, file] => {
+                    let aov = Aov::parse(name).map_err(usage)?;
+                    let path = PathBuf::from(file);
+                    let ext = path
+                        .extension()
+                        .and_then(|e| e.to_str())
+                        .map(str::to_ascii_lowercase);
+                    match ext.as_deref() {
+                        Some("exr") => {}
+                        Some("png") if aov.fits_png() => {}
+                        Some("png") => {
+                            return Err(usage(format!(
+                                "{name} {file}: an 8-bit PNG cannot hold the {name} layer; write it as .exr"
+                            )));
+                        }
+                        _ => {
+                            return Err(usage(format!(
+                                "{name} {file}: the file must end in .exr{} (the scene goes before --aov)",
+                                if aov.fits_png() { " or .png" } else { "" }
+                            )));
+                        }
+                    }
+                    out.own_files.push((aov, path));
+                }
+                _ => return Err(usage("expected LAYERS or NAME FILE".into())),
+            }
+        }
+        let all = out.all();
+        if let Some(twice) = all
+            .iter()
+            .find(|a| all.iter().filter(|b| b == a).count() > 1)
+        {
+            return Err(usage(format!("{} is asked for twice", twice.name())));
+        }
+        Ok(out)
+    }
+
+    /// Every layer asked for.
+    fn all(&self) -> Vec<Aov> {
+        let own = self.own_files.iter().map(|(a, _)| *a);
+        self.in_output.iter().copied().chain(own).collect()
+    }
+
+    /// Refuses what cannot be written: layers in a PNG, first-hit layers in a partial or
+    /// across a checkpoint (both keep the beauty's sums only).
+    fn check(&self, args: &RenderArgs, output_is_exr: bool) -> prism::Result<()> {
+        if let Some(a) = self.in_output.first() {
+            if args.partial.is_some() {
+                return Err(Error::Usage(format!(
+                    "--aov {}: a --partial holds sums, not layers; name a file per layer (--aov {} FILE.exr)",
+                    a.name(),
+                    a.name()
+                )));
+            }
+            if !output_is_exr {
+                return Err(Error::Usage(format!(
+                    "--aov {}: layers go into the -o image, and {} is not an EXR; use -o NAME.exr, or --aov {} FILE for a file of its own",
+                    a.name(),
+                    args.output.display(),
+                    a.name()
+                )));
+            }
+        }
+        let first_hit = self.all().into_iter().find(|a| a.feature().is_some());
+        let keeps_sums = [
+            ("--partial", args.partial.is_some()),
+            ("--checkpoint", args.checkpoint.is_some()),
+            ("--resume", args.resume.is_some()),
+        ];
+        if let (Some(a), Some((option, _))) = (first_hit, keeps_sums.iter().find(|(_, on)| *on)) {
+            return Err(Error::Usage(format!(
+                "--aov {}: {option} keeps the beauty's sums only, so the {} layer would cover only the last run's samples; render it without {option}",
+                a.name(),
+                a.name()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Writes `layer` to a file of its own: an EXR whose R, G, B show it (a one-channel layer
+/// grey; primitive ids stay one UINT channel), or an 8-bit PNG (albedo as sRGB; spp scaled
+/// so the most-sampled pixel is white). Returns a note on how to read a PNG of counts.
+fn write_own_file(path: &Path, w: u32, h: u32, layer: Layer) -> prism::Result<Option<String>> {
+    use prism::output::Samples;
+    let is_exr = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    let planes: Vec<&[f32]> = layer
+        .channels
+        .iter()
+        .filter_map(|c| match &c.samples {
+            Samples::F32(v) => Some(v.as_slice()),
+            Samples::U32(_) => None,
+        })
+        .collect();
+    if planes.is_empty() {
+        let unnamed = Layer {
+            name: String::new(),
+            ..layer
+        };
+        prism::output::write_exr_layers(path, w, h, &[unnamed])?;
+        return Ok(None);
+    }
+    let rgb: Vec<[f32; 3]> = (0..w as usize * h as usize)
+        .map(|i| match planes.as_slice() {
+            [v] => [v[i]; 3],
+            [r, g, b] => [r[i], g[i], b[i]],
+            _ => unreachable!("output layers have one or three channels"),
+        })
+        .collect();
+    if is_exr || layer.name != Aov::Spp.name() {
+        prism::output::write_image(path, w, h, &rgb)?;
+        return Ok(None);
+    }
+    // Stored linearly, so the 8-bit value is proportional to the count.
+    let most = rgb.iter().map(|p| p[0]).fold(0.0, f32::max);
+    let scale = 1.0 / most.max(1.0);
+    let scaled: Vec<[f32; 3]> = rgb
+        .iter()
+        .map(|p| [prism::output::srgb_to_linear(p[0] * scale); 3])
+        .collect();
+    prism::output::write_image(path, w, h, &scaled)?;
+    Ok(Some(format!(
+        "samples per pixel, white = {most} (8-bit value × {:.3} = samples)",
+        most / 255.0
+    )))
 }
 
 /// `out_####.png` → `out_0042.png`; without a `#` run the frame goes before the extension.

@@ -79,6 +79,23 @@ pub const ERROR_PARTIALS: Binding = binding(
     &[Kernel::Estimate],
     always,
 );
+/// The first-hit output layers' per-pixel sums (shaders/aovs.wgsl), each bound only when
+/// the render asks for the layer.
+pub const AOV_ALBEDO: Binding = binding(FRAME_GROUP, "AOV_ALBEDO", 14, RENDER, |f| {
+    f.contains(Feature::AovAlbedo)
+});
+pub const AOV_NORMAL: Binding = binding(FRAME_GROUP, "AOV_NORMAL", 15, RENDER, |f| {
+    f.contains(Feature::AovNormal)
+});
+pub const AOV_DEPTH: Binding = binding(FRAME_GROUP, "AOV_DEPTH", 16, RENDER, |f| {
+    f.contains(Feature::AovDepth)
+});
+pub const AOV_POSITION: Binding = binding(FRAME_GROUP, "AOV_POSITION", 17, RENDER, |f| {
+    f.contains(Feature::AovPosition)
+});
+pub const AOV_PRIMITIVE: Binding = binding(FRAME_GROUP, "AOV_PRIMITIVE", 18, RENDER, |f| {
+    f.contains(Feature::AovPrimitive)
+});
 
 /// The BVH nodes of whichever tree the scene has (binary or wide).
 pub const NODES: Binding = binding(SCENE_GROUP, "NODES", 0, TRACING_KERNELS, always);
@@ -134,6 +151,11 @@ pub const ALL: &[&Binding] = &[
     &ACTIVE_PIXELS,
     &ACTIVE_COUNT,
     &ERROR_PARTIALS,
+    &AOV_ALBEDO,
+    &AOV_NORMAL,
+    &AOV_DEPTH,
+    &AOV_POSITION,
+    &AOV_PRIMITIVE,
     &NODES,
     &PRIM_REFS,
     &TRIANGLES,

@@ -62,11 +62,18 @@ pub enum Feature {
     /// The tree is the compressed 8-wide BVH (wide_bvh.wgsl) rather than the binary one.
     /// A data format, not a capability: the full shader keeps the scene's choice.
     WideBvh,
+    /// First-hit output layers (shaders/aovs.wgsl), each summed per pixel only when the
+    /// render asks for it. Outputs, not capabilities: the full shader leaves them out.
+    AovAlbedo,
+    AovNormal,
+    AovDepth,
+    AovPosition,
+    AovPrimitive,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 36] = [
+    pub const ALL: [Feature; 41] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -103,6 +110,20 @@ impl Feature {
         Feature::MeshUvs,
         Feature::Instances,
         Feature::WideBvh,
+        Feature::AovAlbedo,
+        Feature::AovNormal,
+        Feature::AovDepth,
+        Feature::AovPosition,
+        Feature::AovPrimitive,
+    ];
+
+    /// The first-hit output layers.
+    pub const AOVS: [Feature; 5] = [
+        Feature::AovAlbedo,
+        Feature::AovNormal,
+        Feature::AovDepth,
+        Feature::AovPosition,
+        Feature::AovPrimitive,
     ];
 
     /// The identifier used in shader directives and reports.
@@ -144,6 +165,11 @@ impl Feature {
             Feature::MeshUvs => "mesh_uvs",
             Feature::Instances => "instances",
             Feature::WideBvh => "wide_bvh",
+            Feature::AovAlbedo => "aov_albedo",
+            Feature::AovNormal => "aov_normal",
+            Feature::AovDepth => "aov_depth",
+            Feature::AovPosition => "aov_position",
+            Feature::AovPrimitive => "aov_primitive",
         }
     }
 
@@ -205,9 +231,17 @@ impl Features {
         Features(self.0 | other.0)
     }
 
+    /// Whether any first-hit output layer is on (shaders/aovs.wgsl is needed).
+    pub fn has_aovs(self) -> bool {
+        Feature::AOVS.into_iter().any(|f| self.contains(f))
+    }
+
     /// Every capability, with the tree format of `scene`: the full shader for a scene.
+    /// Output layers are the render's choice, not capabilities, and stay out.
     pub fn full_for(scene: Features) -> Features {
-        let all = Features::all().without(Feature::WideBvh);
+        let all = Feature::AOVS
+            .into_iter()
+            .fold(Features::all().without(Feature::WideBvh), Features::without);
         if scene.contains(Feature::WideBvh) {
             all.with(Feature::WideBvh)
         } else {

@@ -40,6 +40,10 @@ pub fn storage<T: bytemuck::Pod>(
             "triangles" | "triangle normals" | "triangle uvs" | "bvh nodes" | "wide bvh nodes"
             | "primitive refs" => "use smaller meshes",
             "rays" => "trace fewer rays per call",
+            "albedo layer" | "normal layer" | "depth layer" | "position layer"
+            | "primitive layer" => {
+                "ask for fewer output layers, or render the image in tiles (--tile-region X,Y,W,H, an image each)"
+            }
             _ => "use a smaller scene",
         };
         return Err(Error::Usage(format!(

@@ -130,6 +130,8 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
             sum,
             sum_sq,
             sum_odd,
+            // Partials hold the beauty's sums only.
+            layers: Default::default(),
             sequence: first.sequence,
             rays,
             seconds,

@@ -1,5 +1,6 @@
 //! Everything that talks to wgpu: the device, scene upload, the render loop, the trace API.
 
+pub mod aov;
 mod buffers;
 pub mod checkpoint;
 mod counts;

@@ -2,6 +2,7 @@
 //! speed, the stop rules (samples, target error, time limit, interrupt), adaptive rounds
 //! and checkpoints; the sums are read back at the end (and for each checkpoint).
 
+use super::aov::{self, Aov, LayerSums};
 use super::checkpoint::{Checkpoint, RenderIdentity};
 use super::counts::RayCounts;
 use super::device::Gpu;
@@ -57,6 +58,9 @@ pub struct RenderOptions {
     /// Use the shader with every feature instead of the scene's specialised one (for
     /// comparison; the image is the same).
     pub full_shader: bool,
+    /// Output layers to render beside the beauty; the shader sums only the first-hit
+    /// layers named here.
+    pub aovs: Vec<Aov>,
 }
 
 impl RenderOptions {
@@ -80,6 +84,7 @@ impl RenderOptions {
             interrupt: None,
             tile_size: 256,
             full_shader: false,
+            aovs: Vec::new(),
         }
     }
 }
@@ -87,14 +92,15 @@ impl RenderOptions {
 impl RenderOptions {
     /// The feature set the render's shader is built for.
     pub fn shader_features(&self, scene: &GpuScene) -> Features {
-        if self.full_shader {
+        let shader = if self.full_shader {
             Features::full_for(scene.features)
         } else {
             scene.features.union(sampling_features(
                 self.settings.sampler,
                 self.settings.filter,
             ))
-        }
+        };
+        shader.union(aov::features(&self.aovs))
     }
 
     /// Whether checkpoint `c` can continue into this render: same scene and settings,
@@ -260,6 +266,9 @@ pub struct Accumulation {
     /// Per pixel: sum of r, g, b and the count of the samples with odd indices (replicate
     /// 1 of the sequence samplers; replicate 0 is `sum` minus this).
     pub sum_odd: Vec<[f32; 4]>,
+    /// The first-hit output layers' sums, those the render was asked for
+    /// ([`aov::layer`] makes them images).
+    pub layers: LayerSums,
     /// The samples come from a sequence sampler's two replicates (see [`estimated_rmse`]).
     pub sequence: bool,
     pub rays: RayCounts,
@@ -463,6 +472,7 @@ pub fn render_in(
             sum: film.sum,
             sum_sq: film.sum_sq,
             sum_odd: film.sum_odd,
+            layers: film.layers,
             sequence,
             rays: film.rays,
             seconds: earlier_seconds + start.elapsed().as_secs_f64(),

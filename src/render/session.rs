@@ -3,6 +3,7 @@
 //! GPU; the film stays there and is read back only when asked. `render()`, the preview
 //! and everything built on them drive a session.
 
+use super::aov::LayerSums;
 use super::buffers::{SceneBuffers, bind_group, read_back, storage};
 use super::checkpoint::Checkpoint;
 use super::counts::RayCounts;
@@ -31,6 +32,8 @@ pub struct FilmSums {
     pub sum_sq: Vec<[f32; 4]>,
     /// Per pixel: sum of r, g, b and the count of the odd-indexed samples.
     pub sum_odd: Vec<[f32; 4]>,
+    /// The first-hit output layers' sums, where the render has them.
+    pub layers: LayerSums,
     pub rays: RayCounts,
 }
 
@@ -49,6 +52,65 @@ pub struct Session<'g> {
     film_params: GpuDispatch,
 }
 
+/// The first-hit output layers' sum buffers, those the render asks for.
+#[derive(Default)]
+struct LayerBuffers {
+    albedo: Option<wgpu::Buffer>,
+    normal: Option<wgpu::Buffer>,
+    depth: Option<wgpu::Buffer>,
+    position: Option<wgpu::Buffer>,
+    primitive: Option<wgpu::Buffer>,
+}
+
+impl LayerBuffers {
+    /// Zeroed sums for the layers the shader for `features` declares.
+    fn new(gpu: &Gpu, features: Features, pixels: usize) -> Result<LayerBuffers> {
+        use crate::gpu::bindings::{
+            AOV_ALBEDO, AOV_DEPTH, AOV_NORMAL, AOV_POSITION, AOV_PRIMITIVE, Binding,
+        };
+        let usage = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let zeroed = |binding: &Binding, label: &str, bytes_per_pixel: usize| {
+            (binding.used)(features)
+                .then(|| storage(gpu, label, &vec![0u8; pixels * bytes_per_pixel], usage))
+                .transpose()
+        };
+        Ok(LayerBuffers {
+            albedo: zeroed(&AOV_ALBEDO, "albedo layer", 16)?,
+            normal: zeroed(&AOV_NORMAL, "normal layer", 16)?,
+            depth: zeroed(&AOV_DEPTH, "depth layer", 8)?,
+            position: zeroed(&AOV_POSITION, "position layer", 16)?,
+            primitive: zeroed(&AOV_PRIMITIVE, "primitive layer", 4)?,
+        })
+    }
+
+    fn all(&self) -> impl Iterator<Item = &wgpu::Buffer> {
+        [
+            &self.albedo,
+            &self.normal,
+            &self.depth,
+            &self.position,
+            &self.primitive,
+        ]
+        .into_iter()
+        .flatten()
+    }
+
+    fn read(&self, gpu: &Gpu) -> Result<LayerSums> {
+        fn sums<T: bytemuck::Pod>(gpu: &Gpu, b: &Option<wgpu::Buffer>) -> Result<Option<Vec<T>>> {
+            b.as_ref()
+                .map(|b| Ok(bytemuck::pod_collect_to_vec(&read_back(gpu, b)?)))
+                .transpose()
+        }
+        Ok(LayerSums {
+            albedo: sums(gpu, &self.albedo)?,
+            normal: sums(gpu, &self.normal)?,
+            depth: sums(gpu, &self.depth)?,
+            position: sums(gpu, &self.position)?,
+            primitive: sums(gpu, &self.primitive)?,
+        })
+    }
+}
+
 /// The GPU buffers of a session's film and the bind groups over them.
 struct Film {
     _scene_info: wgpu::Buffer,
@@ -57,6 +119,7 @@ struct Film {
     sum: wgpu::Buffer,
     sq: wgpu::Buffer,
     odd: wgpu::Buffer,
+    layers: LayerBuffers,
     counters: wgpu::Buffer,
     poisson: Option<wgpu::Buffer>,
     _active: Option<wgpu::Buffer>,
@@ -303,6 +366,7 @@ impl<'g> Session<'g> {
             sum: bytemuck::pod_collect_to_vec(&read_back(gpu, &self.film.sum)?),
             sum_sq: bytemuck::pod_collect_to_vec(&read_back(gpu, &self.film.sq)?),
             sum_odd: bytemuck::pod_collect_to_vec(&read_back(gpu, &self.film.odd)?),
+            layers: self.film.layers.read(gpu)?,
             rays: self.ray_counts()?,
         })
     }
@@ -328,7 +392,10 @@ impl<'g> Session<'g> {
             &self.film.sq,
             &self.film.odd,
             &self.film.counters,
-        ] {
+        ]
+        .into_iter()
+        .chain(self.film.layers.all())
+        {
             encoder.clear_buffer(buffer, 0, None);
         }
         gpu.queue.submit([encoder.finish()]);
@@ -396,6 +463,9 @@ impl Film {
         let sum = accumulation("accumulated sum", resume.map(|c| &c.sum[..]))?;
         let sq = accumulation("accumulated squares", resume.map(|c| &c.sum_sq[..]))?;
         let odd = accumulation("accumulated odd samples", resume.map(|c| &c.sum_odd[..]))?;
+        // The output layers start from zero: checkpoints hold the beauty's sums only, and
+        // the caller refuses a resume with first-hit layers.
+        let layers = LayerBuffers::new(gpu, shader_features, pixels)?;
         let counters = storage(
             gpu,
             "ray counters",
@@ -457,6 +527,11 @@ impl Film {
                 (&ACTIVE_PIXELS, active.as_ref()),
                 (&ACTIVE_COUNT, active_count.as_ref()),
                 (&ERROR_PARTIALS, Some(&partials)),
+                (&AOV_ALBEDO, layers.albedo.as_ref()),
+                (&AOV_NORMAL, layers.normal.as_ref()),
+                (&AOV_DEPTH, layers.depth.as_ref()),
+                (&AOV_POSITION, layers.position.as_ref()),
+                (&AOV_PRIMITIVE, layers.primitive.as_ref()),
             ]
         };
         let bind0 = bind_group(
@@ -484,6 +559,7 @@ impl Film {
             sum,
             sq,
             odd,
+            layers,
             counters,
             poisson,
             _active: active,

@@ -272,6 +272,7 @@ mod tests {
             sum: vec![[0.5, 0.5, 0.5, 3.0]; 8],
             sum_sq: vec![[0.1, 0.1, 0.1, 3.0]; 8],
             sum_odd: vec![[0.2, 0.2, 0.2, 1.0]; 8],
+            layers: Default::default(),
             sequence: true,
             rays: RayCounts {
                 camera: 24,

@@ -341,3 +341,114 @@ fn bench_names_the_adapter_once() {
     let count = stdout.matches(&name).count() + stderr.matches(&name).count();
     assert_eq!(count, 1, "stdout:\n{stdout}\nstderr:\n{stderr}");
 }
+
+#[test]
+fn output_layers_go_into_the_exr_beside_the_beauty_or_into_files_of_their_own() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = scratch_dir("cli", "aovs");
+    let scene = repo_path("scenes/minimal.toml");
+    let small = ["--width", "24", "--height", "16", "--spp", "4"];
+    let run = |args: &[&str]| {
+        let out = prism()
+            .arg("render")
+            .arg(&scene)
+            .args(small)
+            .args(args)
+            .current_dir(&dir)
+            .output_within(120);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run(&["-o", "plain.exr"]);
+    run(&[
+        "-o",
+        "layered.exr",
+        "--aov",
+        "albedo,depth,primitive,variance",
+        "--aov",
+        "normal",
+        "normal.exr",
+        "--aov",
+        "spp",
+        "spp.png",
+    ]);
+    let (w, h, channels) = prism::output::read_exr_channels(&dir.join("layered.exr")).unwrap();
+    assert_eq!((w, h), (24, 16));
+    let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "B",
+            "G",
+            "R",
+            "albedo.B",
+            "albedo.G",
+            "albedo.R",
+            "depth.Z",
+            "primitive.id",
+            "variance.V"
+        ]
+    );
+    assert!(matches!(channels[7].1, prism::output::Samples::U32(_)));
+    // Viewers (and prism diff) read the beauty of a layered file: the plain render's.
+    let plain = prism::output::read_image(&dir.join("plain.exr")).unwrap();
+    let layered = prism::output::read_image(&dir.join("layered.exr")).unwrap();
+    assert!(
+        plain == layered,
+        "the beauty is the same with layers beside it"
+    );
+    // A layer in a file of its own: its R, G, B.
+    let (_, _, normal) = prism::output::read_image(&dir.join("normal.exr")).unwrap();
+    let lengths: Vec<f32> = normal
+        .iter()
+        .map(|n| glam::Vec3::from_array(*n).length())
+        .collect();
+    let background = lengths.iter().filter(|&&l| l == 0.0).count();
+    let unit = lengths.iter().filter(|&&l| (l - 1.0).abs() < 0.02).count();
+    assert!(
+        background > 0 && background + unit > lengths.len() * 3 / 4,
+        "{lengths:?}"
+    );
+    let (_, _, spp) = prism::output::read_image(&dir.join("spp.png")).unwrap();
+    assert!(
+        spp.iter().all(|p| (p[0] - 1.0).abs() < 1e-6),
+        "every pixel took the most"
+    );
+}
+
+#[test]
+fn each_frame_of_a_sequence_has_its_own_layers() {
+    if gpu().is_none() {
+        return;
+    }
+    let dir = scratch_dir("cli", "aov_frames");
+    let scene = repo_path("scenes/orbit.toml");
+    for (frames, name) in [("0..2", "two_####.exr"), ("1..2", "one_####.exr")] {
+        let out = prism()
+            .arg("render")
+            .arg(&scene)
+            .args(["--width", "24", "--height", "16", "--spp", "2"])
+            .args(["--frames", frames, "-o", name, "--aov", "depth,primitive"])
+            .current_dir(&dir)
+            .output_within(120);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let (_, _, after_frame_0) =
+        prism::output::read_exr_channels(&dir.join("two_0001.exr")).unwrap();
+    let (_, _, alone) = prism::output::read_exr_channels(&dir.join("one_0001.exr")).unwrap();
+    assert!(
+        after_frame_0 == alone,
+        "frame 1's layers do not hold frame 0's samples"
+    );
+    let (_, _, frame_0) = prism::output::read_exr_channels(&dir.join("two_0000.exr")).unwrap();
+    assert!(frame_0 != alone, "the camera moved between the frames");
+}

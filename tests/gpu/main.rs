@@ -4,6 +4,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod aovs;
 mod cli;
 mod convergence;
 mod golden;
