@@ -179,14 +179,13 @@ pub fn layer(acc: &Accumulation, aov: Aov, render_origin: DVec3) -> Option<Layer
         ),
         Aov::Position => {
             // The mean in render space, moved to world space in f64.
-            let world = sums.position.as_ref()?.iter().flat_map(|s| {
-                let m: Vec<f32> = mean_over_hits(s, 0.0).collect();
-                let p = if s[3] > 0.0 {
-                    DVec3::new(m[0] as f64, m[1] as f64, m[2] as f64) + render_origin
+            let world = sums.position.as_ref()?.iter().flat_map(|&[x, y, z, hits]| {
+                if hits > 0.0 {
+                    let mean = DVec3::new(x as f64, y as f64, z as f64) / hits as f64;
+                    (mean + render_origin).as_vec3().to_array()
                 } else {
-                    DVec3::ZERO
-                };
-                [p.x as f32, p.y as f32, p.z as f32]
+                    [0.0; 3]
+                }
             });
             planar(world, n, &["X", "Y", "Z"])
         }
