@@ -13,31 +13,6 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Smallest error a render may be asked to reach: the film's f32 sums round each sample by
-/// about 6e-8 of its value, so estimates below about 1e-6 of a unit-bright image say more
-/// about rounding than about noise, and such a target would only ever stop at the cap.
-const MIN_ERROR_TARGET: f64 = 1e-6;
-
-/// Checks an error target (`--target-error`, `--adaptive-threshold`) and makes it f32.
-fn error_target(option: &'static str) -> impl Fn(f64) -> prism::Result<f32> {
-    move |e| {
-        if !(e > 0.0 && e.is_finite()) {
-            return Err(Error::Usage(format!(
-                "{option} {e}: expected a positive number"
-            )));
-        }
-        if e < MIN_ERROR_TARGET {
-            return Err(Error::Usage(format!(
-                "{option} {e:e}: below {MIN_ERROR_TARGET:e}, where the f32 film's rounding (about 6e-8 per sample) outweighs the noise an estimate could measure; ask for at least {MIN_ERROR_TARGET:e}"
-            )));
-        }
-        Ok(e as f32)
-    }
-}
-
-/// The sample cap of a render that stops on --target-error or --time-limit.
-const EARLY_STOP_SPP_CAP: u32 = 1 << 16;
-
 /// `A..B` with whole numbers A < B (`--samples`, `--frames`): B is not included.
 fn whole_range(text: &str) -> Result<Range<u32>, String> {
     let parsed = text
@@ -230,25 +205,13 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     // pass, then save the checkpoint and the image.
     let (interrupt, stop_signal) = install_stop_signals()?;
     options.interrupt = Some(interrupt);
-    options.target_error = args
-        .target_error
-        .map(error_target("--target-error"))
-        .transpose()?;
-    options.time_limit = args.time_limit;
-    if args.time_limit.is_some_and(|t| !(t > 0.0 && t.is_finite())) {
-        return Err(
-            Error::Usage("--time-limit must be a positive number of seconds".into()).into(),
-        );
+    prism::render::stop::StopRules {
+        target_error: args.target_error,
+        time_limit: args.time_limit,
+        adaptive_threshold: args.adaptive_threshold,
+        spp_given: args.spp.is_some(),
     }
-    if let Some(t) = args.adaptive_threshold {
-        options.settings.adaptive_threshold = error_target("--adaptive-threshold")(t)?;
-    } else if let Some(t) = options.target_error {
-        options.settings.adaptive_threshold = t;
-    }
-    if (args.target_error.is_some() || args.time_limit.is_some()) && args.spp.is_none() {
-        // With a stop rule the sample count is only a cap.
-        options.settings.spp = EARLY_STOP_SPP_CAP;
-    }
+    .apply(&mut options)?;
     options.validate()?;
     if let Some(message) = prepared.scene.chain_gain_error(options.settings.max_depth) {
         return Err(Error::Usage(message).into());

@@ -10,6 +10,7 @@ pub mod probe;
 pub mod progressive;
 pub mod session;
 pub mod stats;
+pub mod stop;
 pub mod trace;
 
 pub use counts::RayCounts;
