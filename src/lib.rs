@@ -46,6 +46,8 @@ pub mod noise;
 pub mod output;
 #[cfg(feature = "preview")]
 pub mod preview;
+#[cfg(feature = "python")]
+mod python;
 pub mod reference;
 pub mod render;
 pub mod sampling;
