@@ -138,7 +138,7 @@ fn image_array(
     }
 }
 
-/// Pixels (row by row) as an H×W×3 float32 array, without a copy.
+/// Pixels (row by row) as an H×W×3 float32 array that owns the one flat copy made here.
 fn image_to_numpy<'py>(
     py: Python<'py>,
     width: u32,
@@ -387,7 +387,7 @@ fn prepared(py: Python<'_>, scene: crate::scene::Scene, source: PathBuf) -> PyRe
 /// Casts rays through the renderer's own traversal (closest hit, or any hit for shadow
 /// queries). origins and directions: N×3 arrays (float32; float64 and lists converted)
 /// in the scene file's world space; directions need not be unit length, t is in units of
-/// the direction given. Hits count for t in (t_min, t_max).
+/// the direction given. Hits count for t in (t_min, t_max); t_max None: no limit.
 ///
 /// Returns a dict of NumPy arrays: `hit` (bool, N), `t` (float32, N; -1 for a miss, as
 /// the GPU reports it), `prim` (uint32, N: shapes in scene order, then triangles;
@@ -395,7 +395,7 @@ fn prepared(py: Python<'_>, scene: crate::scene::Scene, source: PathBuf) -> PyRe
 /// surface's (u, v) for a shape) and `normal` (float32, N×3: the unit geometric normal,
 /// world space). With any_hit, t and prim are those of some hit, not the closest.
 #[pyfunction]
-#[pyo3(signature = (scene, origins, directions, any_hit=false, t_min=0.0, t_max=f32::MAX))]
+#[pyo3(signature = (scene, origins, directions, any_hit=false, t_min=0.0, t_max=None))]
 fn trace<'py>(
     py: Python<'py>,
     scene: &Bound<'py, Scene>,
@@ -403,8 +403,9 @@ fn trace<'py>(
     directions: &Bound<'py, PyAny>,
     any_hit: bool,
     t_min: f32,
-    t_max: f32,
+    t_max: Option<f32>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let t_max = t_max.unwrap_or(f32::MAX);
     let (o_shape, o) = f32_array(py, origins, "origins")?;
     let (d_shape, d) = f32_array(py, directions, "directions")?;
     for (name, shape) in [("origins", &o_shape), ("directions", &d_shape)] {

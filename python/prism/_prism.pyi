@@ -42,7 +42,7 @@ def trace(
     directions: npt.ArrayLike,
     any_hit: bool = False,
     t_min: float = 0.0,
-    t_max: float = ...,
+    t_max: Optional[float] = None,
 ) -> dict[str, npt.NDArray[Any]]: ...
 def diff(
     a: npt.ArrayLike, b: npt.ArrayLike, metric: Literal["flip", "rmse", "psnr"] = "flip"
