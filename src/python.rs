@@ -8,6 +8,8 @@
 //! the current pass and raises KeyboardInterrupt.
 
 use crate::gpu::layout::{GpuRay, NONE};
+use crate::output::{Channel, Layer, Samples};
+use crate::render::aov::{self, Aov};
 use crate::render::progressive::warm_up;
 use crate::render::stop::StopRules;
 use crate::render::{Gpu, GpuOptions, RenderOptions, RenderStats};
@@ -16,7 +18,7 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{IntoPyDict, PyDict, PyString};
+use pyo3::types::{IntoPyDict, PyDict, PyString, PyTuple};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -152,6 +154,60 @@ fn image_to_numpy<'py>(
         .into_pyarray(py)
 }
 
+/// Output layer names from a list of str or one comma-separated str.
+fn aov_names(names: &Bound<'_, PyAny>) -> PyResult<Vec<Aov>> {
+    let list: Vec<String> = match names.extract::<String>() {
+        Ok(text) => vec![text],
+        Err(_) => names.extract().map_err(|_| {
+            PyTypeError::new_err("aovs: expected a list of layer names or a comma-separated str")
+        })?,
+    };
+    Aov::parse_list(&list.join(",")).map_err(|e| PyValueError::new_err(format!("aovs: {e}")))
+}
+
+/// A layer as one array: H×W for one channel, H×W×C for more (uint32 for ids).
+fn layer_to_numpy<'py>(
+    py: Python<'py>,
+    width: u32,
+    height: u32,
+    layer: &Layer,
+) -> Bound<'py, PyAny> {
+    let (w, h) = (width as usize, height as usize);
+    let planes: Vec<Vec<f32>> = match &layer.channels[..] {
+        [
+            Channel {
+                samples: Samples::U32(ids),
+                ..
+            },
+        ] => {
+            return Array2::from_shape_vec((h, w), ids.clone())
+                .expect("one id per pixel")
+                .into_pyarray(py)
+                .into_any();
+        }
+        channels => channels
+            .iter()
+            .map(|c| match &c.samples {
+                Samples::F32(v) => v.clone(),
+                Samples::U32(v) => v.iter().map(|&x| x as f32).collect(),
+            })
+            .collect(),
+    };
+    if let [plane] = &planes[..] {
+        return Array2::from_shape_vec((h, w), plane.clone())
+            .expect("one value per pixel")
+            .into_pyarray(py)
+            .into_any();
+    }
+    let interleaved: Vec<f32> = (0..w * h)
+        .flat_map(|i| planes.iter().map(move |p| p[i]))
+        .collect();
+    Array3::from_shape_vec((h, w, planes.len()), interleaved)
+        .expect("a value per channel and pixel")
+        .into_pyarray(py)
+        .into_any()
+}
+
 /// Python's signal handlers run from a GIL-free render: Ctrl-C's KeyboardInterrupt.
 // The closure stays: `Python::check_signals` has one lifetime, not the `for<'py>` that
 // `attach` asks for, which clippy's suggestion misses.
@@ -183,12 +239,19 @@ impl Scene {
     /// of linear RGB (the mean of each pixel's samples, what an EXR output holds), stats
     /// a dict with the keys of `prism render --stats` plus `passes` and `samples_done`.
     ///
+    /// aovs: output layers to render beside the image (names as `prism render --aov`:
+    /// albedo, normal, depth, position, primitive, spp, variance; a list or a comma
+    /// separated str). With them the result is (image, stats, layers), layers a dict of
+    /// NumPy arrays by name: H×W×3 float32 for albedo, normal and position, H×W float32
+    /// for depth, spp and variance, H×W uint32 for primitive (docs/scene-format.md,
+    /// "Output layers", says what each holds).
+    ///
     /// With target_error or time_limit and no spp, spp is a cap of 65536 as in the CLI.
     /// sampler: sobol, center, grid, random, jittered, poisson or adaptive; filter: box,
     /// tent or gaussian. Invalid values raise UsageError (a ValueError) with the CLI's
     /// message. The GIL is released while the GPU works; Ctrl-C stops the render after
     /// the current pass and raises KeyboardInterrupt.
-    #[pyo3(signature = (spp=None, seed=None, sampler=None, target_error=None, time_limit=None, width=None, height=None, max_depth=None, *, filter=None, adaptive_threshold=None))]
+    #[pyo3(signature = (spp=None, seed=None, sampler=None, target_error=None, time_limit=None, width=None, height=None, max_depth=None, *, filter=None, adaptive_threshold=None, aovs=None))]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
         &self,
@@ -203,7 +266,8 @@ impl Scene {
         max_depth: Option<u32>,
         filter: Option<&str>,
         adaptive_threshold: Option<f64>,
-    ) -> PyResult<(Bound<'py, PyArrayDyn<f32>>, Bound<'py, PyAny>)> {
+        aovs: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
         let start = Instant::now();
         let prepared = &self.prepared;
         let mut options = RenderOptions::from_scene(&prepared.scene);
@@ -218,6 +282,9 @@ impl Scene {
         }
         if let Some(name) = filter {
             s.filter = parse_named("filter", name)?;
+        }
+        if let Some(names) = aovs {
+            options.aovs = aov_names(names)?;
         }
         StopRules {
             target_error,
@@ -280,7 +347,17 @@ impl Scene {
             .import("json")?
             .call_method1("loads", (json.to_string(),))?;
         let (w, h) = image.film_size();
-        Ok((image_to_numpy(py, w, h, &image.mean()), stats))
+        let beauty = image_to_numpy(py, w, h, &image.mean()).into_any();
+        if aovs.is_none() {
+            return PyTuple::new(py, [beauty, stats]);
+        }
+        let layers = PyDict::new(py);
+        for &a in &options.aovs {
+            let layer = aov::layer(&image, a, prepared.scene.render_origin)
+                .expect("the render summed the layers it was asked for");
+            layers.set_item(a.name(), layer_to_numpy(py, w, h, &layer))?;
+        }
+        PyTuple::new(py, [beauty, stats, layers.into_any()])
     }
 
     /// Image width in pixels, from the scene file.
@@ -492,11 +569,7 @@ fn diff(py: Python<'_>, a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, metric: &str
         Metric::Rmse => crate::metrics::rmse(&a, &b),
         Metric::Psnr => crate::metrics::psnr(&a, &b, 1.0),
         Metric::Flip => {
-            let display = |img: &[[f32; 3]]| -> Vec<[f32; 3]> {
-                img.iter()
-                    .map(|p| p.map(|c| crate::output::linear_to_srgb(c.clamp(0.0, 1.0))))
-                    .collect()
-            };
+            let display = crate::metrics::as_displayed;
             crate::metrics::mean_flip(&display(&a), &display(&b), wa, ha)
         }
     }))
@@ -508,6 +581,30 @@ fn diff(py: Python<'_>, a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, metric: &str
 fn read_image<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
     let (w, h, pixels) = py.detach(move || crate::output::read_image(&path))?;
     Ok(image_to_numpy(py, w, h, &pixels))
+}
+
+/// Every channel of an EXR (a layered one from `prism render --aov` included) as a dict
+/// of H×W arrays by full channel name (`R`, `albedo.G`, `primitive.id`): float32, or
+/// uint32 for UINT channels.
+#[pyfunction]
+fn read_channels<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let (w, h, channels) = py.detach(move || crate::output::read_exr_channels(&path))?;
+    let (w, h) = (w as usize, h as usize);
+    let out = PyDict::new(py);
+    for (name, samples) in channels {
+        let array = match samples {
+            Samples::F32(v) => Array2::from_shape_vec((h, w), v)
+                .expect("one value per pixel")
+                .into_pyarray(py)
+                .into_any(),
+            Samples::U32(v) => Array2::from_shape_vec((h, w), v)
+                .expect("one value per pixel")
+                .into_pyarray(py)
+                .into_any(),
+        };
+        out.set_item(name, array)?;
+    }
+    Ok(out)
 }
 
 /// Writes an H×W×3 linear RGB array as `prism render` writes its image: .exr keeps the
@@ -537,6 +634,7 @@ fn prism_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(diff, m)?)?;
     m.add_function(wrap_pyfunction!(read_image, m)?)?;
     m.add_function(wrap_pyfunction!(write_image, m)?)?;
+    m.add_function(wrap_pyfunction!(read_channels, m)?)?;
     m.add_function(wrap_pyfunction!(device, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

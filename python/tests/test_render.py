@@ -85,3 +85,36 @@ def test_bad_options_raise_value_errors_with_the_cli_message(kwargs, message):
     with pytest.raises(ValueError, match=None) as raised:
         prism.load(SCENE).render(**kwargs)
     assert message in str(raised.value)
+
+
+def test_output_layers_equal_the_clis_layered_exr(gpu, prism_cli, tmp_path):
+    out = tmp_path / "layers.exr"
+    flags = [f"--{k}={v}" for k, v in SETTINGS.items()]
+    run_cli(prism_cli, "render", SCENE, "-o", out, "--aov", "albedo,depth,primitive,spp", *flags)
+    image, _, layers = prism.load(SCENE).render(**SETTINGS, aovs="albedo,depth,primitive,spp")
+    cli = prism.read_channels(out)
+    assert np.array_equal(image, prism.read_image(out))
+    for c, name in enumerate("RGB"):
+        assert np.array_equal(layers["albedo"][..., c], cli[f"albedo.{name}"])
+    assert np.array_equal(layers["depth"], cli["depth.Z"])
+    assert np.array_equal(layers["primitive"], cli["primitive.id"])
+    assert np.array_equal(layers["spp"], cli["spp.count"])
+    assert sorted(layers) == ["albedo", "depth", "primitive", "spp"]
+    assert layers["albedo"].shape == (32, 48, 3) and layers["albedo"].dtype == np.float32
+    assert layers["depth"].shape == (32, 48) and layers["primitive"].dtype == np.uint32
+    assert (layers["spp"] == 8).all()
+    # From the scene file: the top row is sky (no hit: depth inf, no id); the floor
+    # sphere (id 2, diffuse the default) fills the bottom row; the red sphere (id 0,
+    # diffuse [0.8, 0.15, 0.1]) is on the left.
+    assert np.isinf(layers["depth"][0]).all() and (layers["primitive"][0] == 2**32 - 1).all()
+    assert (layers["primitive"][-1] == 2).all()
+    red = layers["primitive"] == 0
+    assert red[:, :24].sum() > 50 and red[:, 24:].sum() == 0
+    # Inside the red outline (the pixel and its 4 neighbours red) every sample hit red.
+    inside = red.copy()
+    inside[1:-1, 1:-1] &= red[:-2, 1:-1] & red[2:, 1:-1] & red[1:-1, :-2] & red[1:-1, 2:]
+    inside[[0, -1], :] = inside[:, [0, -1]] = False
+    assert inside.sum() > 20
+    np.testing.assert_allclose(layers["albedo"][inside], np.tile([0.8, 0.15, 0.1], (inside.sum(), 1)), rtol=1e-6)
+    with pytest.raises(ValueError, match="unknown output layer \"colour\""):
+        prism.load(SCENE).render(**SETTINGS, aovs=["albedo", "colour"])

@@ -79,10 +79,7 @@ pub fn run(args: &DiffArgs) -> anyhow::Result<()> {
         let display = |img: &[[f32; 3]]| -> Vec<[f32; 3]> {
             match input.space {
                 "srgb" => img.to_vec(),
-                _ => img
-                    .iter()
-                    .map(|p| p.map(|c| prism::output::linear_to_srgb(c.clamp(0.0, 1.0))))
-                    .collect(),
+                _ => prism::metrics::as_displayed(img),
             }
         };
         let (w, h) = (input.width as usize, input.height as usize);

@@ -68,6 +68,15 @@ pub struct DiffInput {
     pub space: &'static str,
 }
 
+/// A linear image as a display shows it, the way FLIP (which judges displayed images)
+/// must see it: clamped to [0, 1] and sRGB-encoded, as a PNG of it would be.
+pub fn as_displayed(linear: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    linear
+        .iter()
+        .map(|p| p.map(|c| crate::output::linear_to_srgb(c.clamp(0.0, 1.0))))
+        .collect()
+}
+
 /// Reads two images for comparison; a size mismatch is an error naming both sizes.
 pub fn load_pair(a: &std::path::Path, b: &std::path::Path) -> crate::Result<DiffInput> {
     let is_png = |p: &std::path::Path| {
