@@ -262,7 +262,8 @@ fn normal_mapped(s: Surface, b: Texture) -> Surface {
 fn texture_colour(t: Texture, s: Surface, base: vec3f) -> vec3f {
 //#if image_textures
     if t.kind == TEXTURE_IMAGE {
-        return image_at(t, s).rgb;
+        // The texel, tinted by the texture's colour (1 unless set; glTF's base colour factor).
+        return image_at(t, s).rgb * t.color;
     }
 //#endif
     let p = s.solid_point + select(vec3f(0.0), t.world_from_render, s.solid_in_render_space);

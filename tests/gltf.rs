@@ -513,3 +513,63 @@ fn mutated_gltf_files_never_panic() {
     assert!(ok > 0 && errors > 0);
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// A one-triangle file whose material's base colour texture reads `image_uri` through
+/// TEXCOORD_`tex_coord`.
+fn textured_triangle(dir: &Path, image_uri: &str, tex_coord: u32) {
+    let floats: [f32; 15] = [
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0,
+    ];
+    let bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+    std::fs::write(dir.join("t.bin"), &bin).unwrap();
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1, "TEXCOORD_1": 1}}, "material": 0}}]}}],
+        "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0, "texCoord": {tex_coord}}}}}}}],
+        "textures": [{{"source": 0}}], "images": [{{"uri": "{image_uri}"}}],
+        "buffers": [{{"uri": "t.bin", "byteLength": 60}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+                      {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]}}"#
+    );
+    std::fs::write(dir.join("t.gltf"), json).unwrap();
+}
+
+#[test]
+fn base_colour_textures_load_as_tinted_srgb_image_textures_or_say_why_not() {
+    let dir = common::scratch_dir("gltf", "base_colour");
+    image::RgbImage::from_pixel(2, 2, image::Rgb([255, 128, 0]))
+        .save(dir.join("orange.png"))
+        .unwrap();
+    textured_triangle(&dir, "orange.png", 0);
+    let scene = load(&dir, &object("t.gltf", "")).unwrap();
+    let m = scene.materials.last().unwrap();
+    let t = m.texture.as_ref().expect("the base colour texture");
+    assert_eq!(t.kind, prism::scene::TextureKind::Image);
+    assert_eq!(
+        t.color, m.diffuse,
+        "tinted by the base colour factor (default 1)"
+    );
+    let image = &scene.images[t.image.unwrap().image];
+    assert_eq!(image.color_space, prism::scene::ColorSpace::Srgb);
+    assert_eq!(image.levels[0].texels, vec![[255, 128, 0, 255]; 4]);
+    // An object material replaces the file's, texture and all.
+    let plain = load(&dir, &object("t.gltf", "material = \"m\"")).unwrap();
+    assert!(plain.materials.iter().all(|m| m.texture.is_none()) && plain.images.is_empty());
+    // Another texture coordinate set: left out, with a warning.
+    textured_triangle(&dir, "orange.png", 1);
+    let scene = load(&dir, &object("t.gltf", "")).unwrap();
+    assert!(scene.materials.last().unwrap().texture.is_none());
+    assert!(
+        scene.warnings.iter().any(|w| w.contains("TEXCOORD_1")),
+        "{:?}",
+        scene.warnings
+    );
+    // A missing image is an error about the file.
+    textured_triangle(&dir, "missing.png", 0);
+    let e = load(&dir, &object("t.gltf", "")).unwrap_err().to_string();
+    assert!(
+        e.contains("t.gltf") && e.contains("not a valid glTF 2.0 file"),
+        "{e}"
+    );
+}

@@ -3,9 +3,11 @@
 //! scene's node tree (or the first scene's) with each node's transform composed down the
 //! tree, every triangle primitive (lists, strips and fans) with its normals and first
 //! texture coordinates, and each primitive's metallic-roughness material mapped onto
-//! prism's Phong material (docs/scene-format.md gives the mapping).
+//! prism's Phong material with its base colour texture (docs/scene-format.md gives the
+//! mapping).
 
 use super::Material;
+use super::image::MipLevel;
 use glam::{DAffine3, DMat4, Vec3};
 use gltf::mesh::Mode;
 
@@ -28,8 +30,16 @@ pub struct GltfPrimitive {
 
 pub struct GltfMeshes {
     pub primitives: Vec<GltfPrimitive>,
-    /// The file's materials in file order, mapped onto prism's.
+    /// The file's materials in file order, mapped onto prism's (their textures not yet
+    /// attached: see `base_colour_images`).
     pub materials: Vec<Material>,
+    /// Per material, the index into `images` of its base colour texture's image.
+    pub base_colour_images: Vec<Option<usize>>,
+    /// The file's images that base colour textures use, decoded to RGBA8 (others: None).
+    pub images: Vec<Option<MipLevel>>,
+    /// What was left out that a user would miss (textures read through other texture
+    /// coordinate sets, ...).
+    pub notes: Vec<String>,
     /// Primitives of points or lines, left out.
     pub skipped_primitives: usize,
     /// The bytes of the buffers (for the scene's content hash).
@@ -49,9 +59,43 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
         .default_scene()
         .or_else(|| document.scenes().next())
         .ok_or("the file has no scene")?;
+    let mut notes = Vec::new();
+    let base_colour_images: Vec<Option<usize>> = document
+        .materials()
+        .map(|m| {
+            let info = m.pbr_metallic_roughness().base_color_texture()?;
+            if info.tex_coord() != 0 {
+                notes.push(format!(
+                    "materials[{}]: the base colour texture reads TEXCOORD_{}, and prism reads TEXCOORD_0 only: left out",
+                    m.index().unwrap_or(0),
+                    info.tex_coord()
+                ));
+                return None;
+            }
+            Some(info.texture().source().index())
+        })
+        .collect();
+    let images = if base_colour_images.iter().any(Option::is_some) {
+        let decoded =
+            gltf::import_images(&document, Some(dir), &buffers).map_err(|e| e.to_string())?;
+        decoded
+            .into_iter()
+            .enumerate()
+            .map(|(i, data)| {
+                let used = base_colour_images.contains(&Some(i));
+                used.then(|| rgba8(data).map_err(|e| format!("images[{i}]: {e}")))
+                    .transpose()
+            })
+            .collect::<Result<Vec<_>, String>>()?
+    } else {
+        Vec::new()
+    };
     let mut out = GltfMeshes {
         primitives: Vec::new(),
         materials: document.materials().map(|m| material(&m)).collect(),
+        base_colour_images,
+        images,
+        notes,
         skipped_primitives: 0,
         buffer_bytes: Vec::new(),
     };
@@ -124,6 +168,52 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
     }
     out.buffer_bytes = buffers.into_iter().map(|b| b.0).collect();
     Ok(out)
+}
+
+/// A decoded glTF image as RGBA8 texels (16-bit channels keep their high byte).
+fn rgba8(data: gltf::image::Data) -> Result<MipLevel, String> {
+    use gltf::image::Format;
+    let channels = match data.format {
+        Format::R8 => 1,
+        Format::R8G8 => 2,
+        Format::R8G8B8 => 3,
+        Format::R8G8B8A8 => 4,
+        Format::R16 => 1,
+        Format::R16G16 => 2,
+        Format::R16G16B16 => 3,
+        Format::R16G16B16A16 => 4,
+        Format::R32G32B32FLOAT | Format::R32G32B32A32FLOAT => {
+            return Err("a floating-point image; base colour textures are PNG or JPEG".into());
+        }
+    };
+    let wide = matches!(
+        data.format,
+        Format::R16 | Format::R16G16 | Format::R16G16B16 | Format::R16G16B16A16
+    );
+    // Little-endian u16 samples: the high byte is the second of each pair.
+    let bytes: Vec<u8> = if wide {
+        data.pixels.chunks_exact(2).map(|p| p[1]).collect()
+    } else {
+        data.pixels
+    };
+    let texels = bytes
+        .chunks_exact(channels)
+        .map(|c| match *c {
+            [v] => [v, v, v, 255],
+            [v, a] => [v, v, v, a],
+            [r, g, b] => [r, g, b, 255],
+            [r, g, b, a] => [r, g, b, a],
+            _ => unreachable!("1 to 4 channels"),
+        })
+        .collect::<Vec<_>>();
+    if texels.len() != data.width as usize * data.height as usize {
+        return Err("its pixel data does not match its size".into());
+    }
+    Ok(MipLevel {
+        width: data.width,
+        height: data.height,
+        texels,
+    })
 }
 
 /// A metallic-roughness material as a Phong one: diffuse = base × (1 − metallic),

@@ -55,6 +55,23 @@ impl Image {
         })?;
         let rgba = decoded.to_rgba8();
         let (width, height) = rgba.dimensions();
+        let base = MipLevel {
+            width,
+            height,
+            texels: rgba.pixels().map(|p| p.0).collect(),
+        };
+        Image::from_level(path, base, color_space, max_size)
+    }
+
+    /// An image from its decoded full-resolution texels (`path` names where they came
+    /// from, for errors and for sharing), with its mip chain as [`Image::decode`] builds it.
+    pub fn from_level(
+        path: &Path,
+        base: MipLevel,
+        color_space: ColorSpace,
+        max_size: Option<u32>,
+    ) -> Result<Image> {
+        let (width, height) = (base.width, base.height);
         let side = super::MAX_IMAGE_SIDE;
         // With a max_size the larger levels are dropped below, so only its own bound counts.
         if max_size.is_none_or(|m| m > side) && (width > side || height > side) {
@@ -65,11 +82,6 @@ impl Image {
                 ),
             });
         }
-        let base = MipLevel {
-            width,
-            height,
-            texels: rgba.pixels().map(|p| p.0).collect(),
-        };
         let mut levels = mip_chain(base, color_space);
         if let Some(limit) = max_size {
             let keep_from = levels

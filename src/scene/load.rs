@@ -433,6 +433,7 @@ impl Ctx<'_> {
                         key.1,
                         material,
                         &mut materials,
+                        &mut self.images.borrow_mut(),
                         &mut self.content.borrow_mut(),
                     )
                     .map_err(|e| match e {

@@ -1,13 +1,14 @@
 //! Meshes from OBJ/MTL files (through tobj) and PLY files (`ply.rs`), placed in render
 //! space, with degenerate triangles dropped.
 
-use super::{Material, Mesh};
+use super::image::{ColorSpace, Image};
+use super::{FadeKind, ImageSampling, Material, Mesh, Texture, TextureFilter, TextureKind};
 use crate::error::{Error, Result};
 use crate::hash::StableHasher;
 use glam::{DAffine3, DVec3, Vec3};
 use std::cell::RefCell;
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A mesh as loaded, plus what was dropped on the way.
 pub struct LoadedMesh {
@@ -28,6 +29,7 @@ pub fn load_mesh(
     smooth: bool,
     override_material: Option<u32>,
     materials: &mut Vec<Material>,
+    images: &mut Vec<Image>,
     content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
     // Open it ourselves first: tobj's OpenFileFailed says nothing about why.
@@ -40,7 +42,14 @@ pub fn load_mesh(
     match extension.as_str() {
         "obj" => load_obj(path, builder, override_material, materials, content),
         "ply" => load_ply(path, builder, override_material.unwrap_or(0), content),
-        "gltf" | "glb" => load_gltf(path, builder, override_material, materials, content),
+        "gltf" | "glb" => {
+            let model = GltfMaterials {
+                override_material,
+                materials,
+                images,
+            };
+            load_gltf(path, builder, model, content)
+        }
         _ => Err(asset_error(
             path,
             format!(
@@ -75,15 +84,26 @@ fn load_ply(
     builder.finish("the PLY file has no faces (`element face`)", Vec::new())
 }
 
+/// Where a glTF file's materials go: the scene's lists, unless the object gives its own.
+struct GltfMaterials<'a> {
+    override_material: Option<u32>,
+    materials: &'a mut Vec<Material>,
+    images: &'a mut Vec<Image>,
+}
+
 /// A glTF file: its default scene's primitives, placed by their nodes, with the file's
-/// materials unless `override_material` is given.
+/// materials (and their base colour textures) unless the object gives its own.
 fn load_gltf(
     path: &Path,
     mut builder: MeshBuilder,
-    override_material: Option<u32>,
-    materials: &mut Vec<Material>,
+    target: GltfMaterials,
     content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
+    let GltfMaterials {
+        override_material,
+        materials,
+        images,
+    } = target;
     let bytes = read_hashed(path, content)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     // The crate's accessor reads index into buffers; malformed data must become an error
@@ -97,7 +117,24 @@ fn load_gltf(
     }
     let first_material = materials.len() as u32;
     if override_material.is_none() {
-        materials.extend(gltf.materials.iter().cloned());
+        // Each image a base colour texture uses, once, as sRGB (glTF §3.9.2).
+        let mut image_index = vec![None; gltf.images.len()];
+        for (i, level) in gltf.images.iter().enumerate() {
+            if let Some(level) = level {
+                content.write_field(level.texels.as_flattened());
+                let name = PathBuf::from(format!("{}#images[{i}]", path.display()));
+                let image = Image::from_level(&name, level.clone(), ColorSpace::Srgb, None)?;
+                image_index[i] = Some(images.len());
+                images.push(image);
+            }
+        }
+        for (m, image) in gltf.materials.iter().zip(&gltf.base_colour_images) {
+            let mut m = m.clone();
+            if let Some(image) = image.and_then(|i| image_index[i]) {
+                m.texture = Some(base_colour_texture(image, m.diffuse));
+            }
+            materials.push(m);
+        }
     }
     for p in &gltf.primitives {
         builder.add(&Model {
@@ -111,14 +148,39 @@ fn load_gltf(
                 .unwrap_or(0),
         })?;
     }
-    let warnings = match gltf.skipped_primitives {
-        0 => Vec::new(),
-        n => vec![format!(
-            "{}: {n} primitives of points or lines left out (prism renders triangles)",
-            path.display()
-        )],
-    };
+    let mut warnings: Vec<String> = gltf
+        .notes
+        .iter()
+        .map(|n| format!("{}: {n}", path.display()))
+        .collect();
+    if gltf.skipped_primitives > 0 {
+        warnings.push(format!(
+            "{}: {} primitives of points or lines left out (prism renders triangles)",
+            path.display(),
+            gltf.skipped_primitives
+        ));
+    }
     builder.finish("the glTF file has no triangles", warnings)
+}
+
+/// A glTF base colour texture: the image's texel times `factor` (the material's diffuse,
+/// base colour factor × (1 − metallic)), read through TEXCOORD_0, trilinear.
+fn base_colour_texture(image: usize, factor: Vec3) -> Texture {
+    Texture {
+        kind: TextureKind::Image,
+        color: factor,
+        uv_transform: Texture::uv_transform([1.0, 1.0], 0.0, [0.0, 0.0]),
+        frequency: 1.0,
+        noise_frequency: 1.0,
+        noise_amplitude: 1.0,
+        octaves: 4,
+        fade: FadeKind::Cubic,
+        seed: 0,
+        image: Some(ImageSampling {
+            image,
+            filter: TextureFilter::Trilinear,
+        }),
+    }
 }
 
 /// An OBJ file and its MTL files.

@@ -480,3 +480,109 @@ fn specular_map_replaces_the_specular_colour() {
     );
     assert!(worst(&one, &zero) > 0.3, "no highlight to replace");
 }
+
+/// A glTF quad whose material has a base colour texture (a 4×4 PNG of four 2×2 blocks)
+/// and a base colour factor: the albedo layer holds texel × factor (× (1 − metallic)),
+/// with glTF's uv origin at the image's top-left corner.
+#[test]
+fn a_gltf_base_colour_texture_is_tinted_by_its_factor_where_its_uv_maps_it() {
+    use prism::render::aov::{self, Aov};
+    let dir = scratch("gltf_base_colour");
+    let blocks = [
+        [230u8, 40, 20],
+        [20, 200, 60],
+        [30, 60, 220],
+        [240, 220, 30],
+    ];
+    // Block (bx, by): top-left, top-right, bottom-left, bottom-right of the image.
+    image::RgbImage::from_fn(4, 4, |x, y| {
+        image::Rgb(blocks[(y / 2 * 2 + x / 2) as usize])
+    })
+    .save(dir.join("blocks.png"))
+    .unwrap();
+    // Corners (-1, 1), (1, 1), (1, -1), (-1, -1) at uv (0, 0), (1, 0), (1, 1), (0, 1).
+    let floats: [f32; 20] = [
+        -1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, -1.0, 0.0, -1.0, -1.0, 0.0, //
+        0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0,
+    ];
+    let mut bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+    bin.extend([0u16, 2, 1, 0, 3, 2].iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join("quad.bin"), &bin).unwrap();
+    let json = r#"{
+      "asset": {"version": "2.0"},
+      "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+      "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+      "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 1.0, 0.8, 1.0], "metallicFactor": 0.25, "baseColorTexture": {"index": 0}}}],
+      "textures": [{"source": 0}], "images": [{"uri": "blocks.png"}],
+      "buffers": [{"uri": "quad.bin", "byteLength": 92}],
+      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 32}, {"buffer": 0, "byteOffset": 80, "byteLength": 12}],
+      "accessors": [
+        {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1, -1, 0], "max": [1, 1, 0]},
+        {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+        {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+      ]
+    }"#;
+    std::fs::write(dir.join("quad.gltf"), json).unwrap();
+    let scene = parse_in(
+        &dir,
+        r#"
+        [camera]
+        position = [0, 0, 3]
+        look_at = [0, 0, 0]
+        fov_deg = 60
+        [[objects]]
+        type = "mesh"
+        file = "quad.gltf"
+        "#,
+    );
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    let prepared = Prepared::new(scene);
+    let size = 32;
+    let mut options = prism::render::RenderOptions::new(RenderSettings {
+        width: size,
+        height: size,
+        spp: 1,
+        sampler: prism::scene::SamplerKind::Center,
+        ..prepared.scene.render.clone()
+    });
+    options.aovs = vec![Aov::Albedo];
+    let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+    let layer = aov::layer(&acc, Aov::Albedo, prepared.scene.render_origin).unwrap();
+    let albedo: Vec<&[f32]> = layer
+        .channels
+        .iter()
+        .map(|c| match &c.samples {
+            prism::output::Samples::F32(v) => v.as_slice(),
+            prism::output::Samples::U32(_) => unreachable!(),
+        })
+        .collect();
+    // diffuse = base colour factor × (1 − metallic).
+    let factor = [0.5 * 0.75, 0.75, 0.8 * 0.75];
+    let mut checked = [0; 4];
+    for y in 0..size {
+        for x in 0..size {
+            let (o, d) = pixel_centre_ray(&prepared.scene, size, x, y);
+            let p = o + d * (-o.z / d.z);
+            let (u, v) = ((p.x + 1.0) / 2.0, (1.0 - p.y) / 2.0);
+            // Inside a block's inner half, bilinear filtering reads that block alone.
+            let inner = |t: f64| (0.13..0.37).contains(&(t % 0.5));
+            if !(inner(u) && inner(v) && u < 1.0 && v < 1.0) {
+                continue;
+            }
+            let block = (v * 2.0).floor() as usize * 2 + (u * 2.0).floor() as usize;
+            checked[block] += 1;
+            let i = (y * size + x) as usize;
+            for c in 0..3 {
+                let want = srgb_to_linear(blocks[block][c] as f32 / 255.0) * factor[c];
+                let got = albedo[c][i];
+                assert!(
+                    (got - want).abs() <= 1e-4 * want.max(0.01),
+                    "pixel {x}, {y} (uv {u:.3}, {v:.3}) channel {c}: {got} vs {want}"
+                );
+            }
+        }
+    }
+    assert!(checked.iter().all(|&n| n >= 4), "{checked:?}");
+}
