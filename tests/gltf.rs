@@ -573,3 +573,77 @@ fn base_colour_textures_load_as_tinted_srgb_image_textures_or_say_why_not() {
         "{e}"
     );
 }
+
+/// A mesh that several nodes name is held once and instanced at each node's placement
+/// (where the scene file does not instance the whole file); the instances put its
+/// vertices where the flattened file would.
+#[test]
+fn a_mesh_named_by_several_nodes_is_instanced_at_each_placement() {
+    let dir = scratch_dir("gltf", "instances");
+    let source = Source {
+        normals: None,
+        positions: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.5]],
+        texcoords: None,
+        indices: vec![0, 1, 2],
+    };
+    let nodes = r#"[{"translation": [0, 0, -3], "children": [1, 2, 3]},
+        {"mesh": 0, "translation": [5, 0, 0]},
+        {"mesh": 0, "translation": [0, 5, 0]},
+        {"mesh": 0, "translation": [0, 0, 5], "scale": [2, 2, 2]}]"#;
+    let (json, bin) = gltf(&source, 4, nodes, "[]", None);
+    std::fs::write(dir.join("three.glb"), glb(&json, &bin)).unwrap();
+    let scene = load(&dir, &object("three.glb", "translate = [1, 1, 1]")).unwrap();
+    assert!(scene.meshes.is_empty(), "every triangle is instanced");
+    assert_eq!(scene.instanced_meshes.len(), 1, "held once");
+    assert_eq!(scene.instanced_meshes[0].triangles.len(), 1);
+    let placed: Vec<Vec<glam::DVec3>> = scene
+        .mesh_instances
+        .iter()
+        .map(|inst| {
+            let mesh = &scene.instanced_meshes[inst.mesh as usize];
+            mesh.positions
+                .iter()
+                .map(|p| {
+                    inst.render_from_object.transform_point3(p.as_dvec3()) + scene.render_origin
+                })
+                .collect()
+        })
+        .collect();
+    // By hand: object translate (1, 1, 1), root (0, 0, -3), then each node's own.
+    let expect = |offset: [f64; 3], scale: f64| -> Vec<glam::DVec3> {
+        source
+            .positions
+            .iter()
+            .map(|p| {
+                glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * scale
+                    + glam::DVec3::from_array(offset)
+                    + glam::DVec3::new(1.0, 1.0, -2.0)
+            })
+            .collect()
+    };
+    let wanted = [
+        expect([5.0, 0.0, 0.0], 1.0),
+        expect([0.0, 5.0, 0.0], 1.0),
+        expect([0.0, 0.0, 5.0], 2.0),
+    ];
+    assert_eq!(placed.len(), 3);
+    for want in &wanted {
+        let found = placed.iter().any(|got| {
+            got.iter()
+                .zip(want)
+                .all(|(a, b)| (*a - *b).abs().max_element() < 1e-5)
+        });
+        assert!(found, "no instance at {want:?}: {placed:?}");
+    }
+    // A file the scene itself instances keeps its own repeats flattened (instances are one
+    // level deep): one instanced mesh of three triangles, twice.
+    let twice = format!(
+        "{}{}",
+        object("three.glb", ""),
+        object("three.glb", "translate = [10, 0, 0]")
+    );
+    let scene = load(&dir, &twice).unwrap();
+    assert_eq!(scene.instanced_meshes.len(), 1);
+    assert_eq!(scene.instanced_meshes[0].triangles.len(), 3);
+    assert_eq!(scene.mesh_instances.len(), 2);
+}

@@ -26,6 +26,13 @@ pub struct GltfPrimitive {
     pub triangles: Vec<u32>,
     /// Index into [`GltfMeshes::materials`]; None: the glTF default material.
     pub material: Option<usize>,
+    /// The node that places it, the file's mesh it belongs to, and how many nodes of the
+    /// scene use that mesh.
+    pub node: usize,
+    pub mesh: usize,
+    pub mesh_uses: usize,
+    /// Its place among its mesh's triangle primitives (the first is 0).
+    pub index_in_mesh: usize,
 }
 
 pub struct GltfMeshes {
@@ -99,6 +106,8 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
         skipped_primitives: 0,
         buffer_bytes: Vec::new(),
     };
+    // How many nodes name each mesh: a mesh named more than once can be instanced.
+    let mut node_uses = std::collections::HashMap::<usize, usize>::new();
     let mut stack: Vec<(gltf::Node, DMat4, usize)> =
         scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
     while let Some((node, parent, depth)) = stack.pop() {
@@ -111,6 +120,7 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
         let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
         let placement_matrix = parent * local;
         if let Some(mesh) = node.mesh() {
+            *node_uses.entry(mesh.index()).or_default() += 1;
             let placement = DAffine3::from_mat4(placement_matrix);
             for primitive in mesh.primitives() {
                 let what = format!("meshes[{}].primitives[{}]", mesh.index(), primitive.index());
@@ -154,6 +164,12 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
                         continue;
                     }
                 };
+                let triangle_primitives = out
+                    .primitives
+                    .iter()
+                    .rev()
+                    .take_while(|q| q.node == node.index())
+                    .count();
                 out.primitives.push(GltfPrimitive {
                     placement,
                     positions,
@@ -161,10 +177,17 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
                     texcoords,
                     triangles,
                     material: primitive.material().index(),
+                    node: node.index(),
+                    mesh: mesh.index(),
+                    mesh_uses: 0,
+                    index_in_mesh: triangle_primitives,
                 });
             }
         }
         stack.extend(node.children().map(|c| (c, placement_matrix, depth + 1)));
+    }
+    for p in &mut out.primitives {
+        p.mesh_uses = node_uses[&p.mesh];
     }
     out.buffer_bytes = buffers.into_iter().map(|b| b.0).collect();
     Ok(out)

@@ -431,6 +431,9 @@ impl Ctx<'_> {
                             render_from_object
                         },
                         key.1,
+                        // Instances are one level deep: a file the scene instances keeps
+                        // its own repeats flattened.
+                        !instanced,
                         material,
                         &mut materials,
                         &mut self.images.borrow_mut(),
@@ -454,7 +457,17 @@ impl Ctx<'_> {
                             render_from_object,
                         });
                     } else {
-                        meshes.push(loaded.mesh);
+                        if !loaded.mesh.triangles.is_empty() {
+                            meshes.push(loaded.mesh);
+                        }
+                        for part in loaded.instanced {
+                            let id = instanced_meshes.len() as u32;
+                            instanced_meshes.push(part.mesh);
+                            mesh_instances.extend(part.placements.iter().map(|p| MeshInstance {
+                                mesh: id,
+                                render_from_object: render_from_object * *p,
+                            }));
+                        }
                     }
                 }
                 kind => {

@@ -17,16 +17,31 @@ pub struct LoadedMesh {
     pub dropped: usize,
     /// What loaded but may not be what was meant (a missing MTL file).
     pub warnings: Vec<String>,
+    /// Parts the file itself repeats (a glTF mesh named by several nodes), each held once
+    /// in its own space with its placements in the file's: the caller makes them mesh
+    /// instances. `mesh` may then be empty.
+    pub instanced: Vec<InstancedPart>,
 }
 
-/// Loads the OBJ or PLY file `path` and places it with `render_from_object`. An OBJ's MTL
-/// materials are appended to `materials` unless `override_material` is given (a PLY file
-/// has none: its faces get `override_material` or the default). The bytes of every file
-/// read go into `content` as they are read.
+/// A mesh the file places more than once.
+pub struct InstancedPart {
+    pub mesh: Mesh,
+    /// The file's space from the part's, once per use.
+    pub placements: Vec<DAffine3>,
+}
+
+/// Loads the OBJ, PLY or glTF file `path` and places it with `render_from_object`. An OBJ's
+/// MTL materials (a glTF file's materials and their images) are appended to `materials`
+/// (`images`) unless `override_material` is given (a PLY file has none: its faces get
+/// `override_material` or the default). With `allow_instances`, what the file itself
+/// repeats comes back as [`InstancedPart`]s. The bytes of every file read go into
+/// `content` as they are read.
+#[allow(clippy::too_many_arguments)]
 pub fn load_mesh(
     path: &Path,
     render_from_object: &DAffine3,
     smooth: bool,
+    allow_instances: bool,
     override_material: Option<u32>,
     materials: &mut Vec<Material>,
     images: &mut Vec<Image>,
@@ -48,7 +63,13 @@ pub fn load_mesh(
                 materials,
                 images,
             };
-            load_gltf(path, builder, model, content)
+            load_gltf(
+                path,
+                builder,
+                model,
+                allow_instances.then_some(smooth),
+                content,
+            )
         }
         _ => Err(asset_error(
             path,
@@ -93,10 +114,13 @@ struct GltfMaterials<'a> {
 
 /// A glTF file: its default scene's primitives, placed by their nodes, with the file's
 /// materials (and their base colour textures) unless the object gives its own.
+/// With `instances` (Some(smooth)), a mesh that several nodes name is built once in its
+/// own space, and its nodes' placements kept for mesh instances.
 fn load_gltf(
     path: &Path,
     mut builder: MeshBuilder,
     target: GltfMaterials,
+    instances: Option<bool>,
     content: &mut StableHasher,
 ) -> Result<LoadedMesh> {
     let GltfMaterials {
@@ -136,8 +160,11 @@ fn load_gltf(
             materials.push(m);
         }
     }
+    // Per repeated mesh: its builder (in the mesh's own space, filled from the first node
+    // that names it), that node, and every naming node's placement.
+    let mut parts: Vec<(usize, MeshBuilder, usize, Vec<DAffine3>)> = Vec::new();
     for p in &gltf.primitives {
-        builder.add(&Model {
+        let model = Model {
             placement: p.placement,
             positions: &p.positions,
             normals: &p.normals,
@@ -146,7 +173,32 @@ fn load_gltf(
             material: override_material
                 .or_else(|| p.material.map(|i| first_material + i as u32))
                 .unwrap_or(0),
-        })?;
+        };
+        let Some(smooth) = instances.filter(|_| p.mesh_uses > 1) else {
+            builder.add(&model)?;
+            continue;
+        };
+        let k = match parts.iter().position(|(mesh, ..)| *mesh == p.mesh) {
+            Some(k) => k,
+            None => {
+                let own_space = MeshBuilder::new(path, &DAffine3::IDENTITY, smooth);
+                parts.push((p.mesh, own_space, p.node, Vec::new()));
+                parts.len() - 1
+            }
+        };
+        let (_, part, first_node, placements) = &mut parts[k];
+        if p.node == *first_node {
+            part.add(&Model {
+                placement: DAffine3::IDENTITY,
+                ..model
+            })?;
+        }
+        // One placement per node (its first primitive), however many primitives it has. An
+        // instance needs an inverse: a singular node (a zero scale) shows nothing anyway.
+        let det = p.placement.matrix3.determinant();
+        if p.index_in_mesh == 0 && det.is_finite() && det.abs() > 1e-300 {
+            placements.push(p.placement);
+        }
     }
     let mut warnings: Vec<String> = gltf
         .notes
@@ -160,7 +212,29 @@ fn load_gltf(
             gltf.skipped_primitives
         ));
     }
-    builder.finish("the glTF file has no triangles", warnings)
+    let instanced = parts
+        .into_iter()
+        .filter(|(.., placements)| !placements.is_empty())
+        .map(|(_, part, _, placements)| {
+            let built = part.finish("the glTF mesh has no triangles", Vec::new())?;
+            builder.dropped += built.dropped * placements.len();
+            Ok(InstancedPart {
+                mesh: built.mesh,
+                placements,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if builder.mesh.triangles.is_empty() && !instanced.is_empty() {
+        return Ok(LoadedMesh {
+            mesh: Mesh::default(),
+            dropped: builder.dropped,
+            warnings,
+            instanced,
+        });
+    }
+    let mut loaded = builder.finish("the glTF file has no triangles", warnings)?;
+    loaded.instanced = instanced;
+    Ok(loaded)
 }
 
 /// A glTF base colour texture: the image's texel times `factor` (the material's diffuse,
@@ -436,6 +510,7 @@ impl<'p> MeshBuilder<'p> {
             mesh.uvs = Some(self.uvs);
         }
         Ok(LoadedMesh {
+            instanced: Vec::new(),
             mesh,
             dropped: self.dropped,
             warnings,
