@@ -647,3 +647,59 @@ fn a_mesh_named_by_several_nodes_is_instanced_at_each_placement() {
     assert_eq!(scene.instanced_meshes[0].triangles.len(), 3);
     assert_eq!(scene.mesh_instances.len(), 2);
 }
+
+#[test]
+fn the_camera_can_come_from_a_gltf_file() {
+    let dir = scratch_dir("gltf", "camera");
+    let write = |name: &str, cameras: &str| {
+        let json = format!(
+            r#"{{"asset": {{"version": "2.0"}}, "scenes": [{{"nodes": [0]}}],
+            "nodes": [{{"translation": [0, 1, 0], "children": [1]}},
+                      {{"camera": 0, "translation": [1, 2, 3], "rotation": [0, 0.70710678, 0, 0.70710678]}}],
+            "cameras": [{cameras}]}}"#
+        );
+        std::fs::write(dir.join(name), json).unwrap();
+    };
+    write(
+        "cam.gltf",
+        r#"{"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}}"#,
+    );
+    let parse = |camera: &str| {
+        let text = format!(
+            "[camera]\n{camera}\nwidth = 64\nheight = 32\n[[objects]]\ntype = \"sphere\"\n"
+        );
+        prism::scene::parse_str(&text, &dir.join("s.toml"), &dir)
+    };
+    let scene = parse("gltf = \"cam.gltf\"").unwrap();
+    // By hand: the parent's (0, 1, 0) plus the node's (1, 2, 3); glTF cameras look down
+    // their −z, here turned 90° about +y: towards −x, +y up.
+    assert!((scene.render_origin - glam::DVec3::new(1.0, 3.0, 3.0)).length() < 1e-12);
+    let (_, up, forward) = scene.camera.basis();
+    assert!((forward - glam::DVec3::NEG_X).length() < 1e-6, "{forward}");
+    assert!((up - glam::DVec3::Y).length() < 1e-6, "{up}");
+    assert!((scene.camera.fov_y_deg - 0.5f64.to_degrees()).abs() < 1e-9);
+    assert_eq!((scene.render.width, scene.render.height), (64, 32));
+    // Both ways at once, or a file without a usable camera: refused, located.
+    let e = parse("gltf = \"cam.gltf\"\nposition = [0, 0, 5]")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("s.toml:3:12:")
+            && e.contains("camera.position: the camera comes from camera.gltf"),
+        "{e}"
+    );
+    write(
+        "ortho.gltf",
+        r#"{"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "zfar": 10, "znear": 0.1}}"#,
+    );
+    let e = parse("gltf = \"ortho.gltf\"").unwrap_err().to_string();
+    assert!(
+        e.contains("ortho.gltf") && e.contains("orthographic"),
+        "{e}"
+    );
+    let e = parse("gltf = \"missing.gltf\"").unwrap_err().to_string();
+    assert!(
+        e.contains("s.toml:2:") && e.contains("cannot read it"),
+        "{e}"
+    );
+}

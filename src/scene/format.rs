@@ -91,6 +91,9 @@ pub struct CameraDesc {
     pub focus_distance: Option<Spanned<f64>>,
     /// Name of the material whose medium the camera sits in (e.g. under water).
     pub medium: Option<Spanned<String>>,
+    /// A glTF file whose first perspective camera gives position, direction, up and
+    /// field of view.
+    pub gltf: Option<Spanned<String>>,
 }
 
 /// `[render]`: how many samples, which seed, what a miss sees.

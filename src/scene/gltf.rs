@@ -265,3 +265,58 @@ fn material(m: &gltf::Material) -> Material {
         ..Material::default()
     }
 }
+
+/// A glTF file's camera as prism's camera needs it: where it is and how it is turned in the
+/// file's scene space, and its vertical field of view.
+pub struct GltfCamera {
+    pub position: glam::DVec3,
+    /// The camera's −z and +y (glTF cameras look down their −z, +y up).
+    pub forward: glam::DVec3,
+    pub up: glam::DVec3,
+    pub yfov_deg: f64,
+}
+
+/// The first perspective camera the default scene's node tree places (depth first, in file
+/// order); an error naming what is missing where it has none.
+pub fn read_camera(bytes: &[u8]) -> Result<GltfCamera, String> {
+    let gltf::Gltf { document, .. } = gltf::Gltf::from_slice(bytes).map_err(|e| e.to_string())?;
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+        .ok_or("the file has no scene")?;
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
+        scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
+    stack.reverse();
+    let mut orthographic = false;
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth >= MAX_NODE_DEPTH {
+            return Err(format!(
+                "nodes[{}]: the node tree is deeper than {MAX_NODE_DEPTH} (a cycle?)",
+                node.index()
+            ));
+        }
+        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+        let world = parent * local;
+        if let Some(camera) = node.camera() {
+            match camera.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let at = DAffine3::from_mat4(world);
+                    return Ok(GltfCamera {
+                        position: at.translation,
+                        forward: at.transform_vector3(-glam::DVec3::Z).normalize(),
+                        up: at.transform_vector3(glam::DVec3::Y).normalize(),
+                        yfov_deg: f64::from(p.yfov()).to_degrees(),
+                    });
+                }
+                gltf::camera::Projection::Orthographic(_) => orthographic = true,
+            }
+        }
+        let children: Vec<_> = node.children().map(|c| (c, world, depth + 1)).collect();
+        stack.extend(children.into_iter().rev());
+    }
+    Err(if orthographic {
+        "its cameras are orthographic, and prism's camera is perspective".into()
+    } else {
+        "no node of its scene has a camera".into()
+    })
+}

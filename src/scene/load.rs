@@ -558,6 +558,9 @@ impl Ctx<'_> {
     }
 
     fn camera(&self, c: &CameraDesc) -> Result<Camera> {
+        if let Some(file) = &c.gltf {
+            return self.gltf_camera(c, file);
+        }
         let position = self.vec3_or(&c.position, "camera.position", DVec3::new(0.0, 0.0, 5.0))?;
         let look_at = self.vec3_or(&c.look_at, "camera.look_at", DVec3::ZERO)?;
         let up = match &c.up {
@@ -606,6 +609,64 @@ impl Ctx<'_> {
             look_at,
             up,
             fov_y_deg,
+            aperture,
+            focus_distance,
+            medium: None,
+        })
+    }
+
+    /// `camera.gltf`: the file's first perspective camera, in the file's scene space (the
+    /// world: a mesh object placing the same file does not move it). The image size stays
+    /// the scene's, so the horizontal field of view follows its aspect.
+    fn gltf_camera(&self, c: &CameraDesc, file: &Spanned<String>) -> Result<Camera> {
+        let given = [
+            ("position", c.position.as_ref().map(Spanned::span)),
+            ("look_at", c.look_at.as_ref().map(Spanned::span)),
+            ("up", c.up.as_ref().map(Spanned::span)),
+            ("fov_deg", c.fov_deg.as_ref().map(Spanned::span)),
+        ];
+        if let Some((name, Some(span))) = given.into_iter().find(|(_, s)| s.is_some()) {
+            return Err(self.error(
+                span,
+                format!("camera.{name}: the camera comes from camera.gltf; set one or the other"),
+            ));
+        }
+        let path = self.base_dir.join(file.get_ref());
+        let fail =
+            |m: String| self.error(file.span(), format!("camera.gltf: {}: {m}", path.display()));
+        let bytes = std::fs::read(&path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+        self.content.borrow_mut().write_field(&bytes);
+        let read = std::panic::catch_unwind(|| super::gltf::read_camera(&bytes))
+            .unwrap_or_else(|_| Err("the glTF reader failed on malformed data".into()));
+        let g = read.map_err(fail)?;
+        if !(g.position.is_finite() && g.forward.is_finite() && g.up.is_finite())
+            || g.forward.cross(g.up).length() < 1e-6
+            || !(g.yfov_deg > 0.0 && g.yfov_deg < 180.0)
+        {
+            return Err(fail(format!(
+                "its camera is not usable (position {}, forward {}, up {}, yfov {}°)",
+                g.position, g.forward, g.up, g.yfov_deg
+            )));
+        }
+        let aperture = self.number_or(
+            &c.aperture,
+            "camera.aperture",
+            0.0,
+            |x| x >= 0.0,
+            "a radius ≥ 0",
+        )?;
+        let focus_distance = self.number_or(
+            &c.focus_distance,
+            "camera.focus_distance",
+            1.0,
+            |x| x > 0.0,
+            "a distance > 0",
+        )?;
+        Ok(Camera {
+            position: g.position,
+            look_at: g.position + g.forward * focus_distance,
+            up: g.up,
+            fov_y_deg: g.yfov_deg,
             aperture,
             focus_distance,
             medium: None,
