@@ -42,6 +42,8 @@ pub struct GltfMeshes {
     pub materials: Vec<Material>,
     /// Per material, the index into `images` of its base colour texture's image.
     pub base_colour_images: Vec<Option<usize>>,
+    /// Per material, its normal texture's image and `scale`.
+    pub normal_images: Vec<Option<(usize, f32)>>,
     /// The file's images that base colour textures use, decoded to RGBA8 (others: None).
     pub images: Vec<Option<MipLevel>>,
     /// What was left out that a user would miss (textures read through other texture
@@ -82,15 +84,33 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
             Some(info.texture().source().index())
         })
         .collect();
-    let images = if base_colour_images.iter().any(Option::is_some) {
+    let normal_images: Vec<Option<(usize, f32)>> = document
+        .materials()
+        .map(|m| {
+            let info = m.normal_texture()?;
+            if info.tex_coord() != 0 {
+                notes.push(format!(
+                    "materials[{}]: the normal texture reads TEXCOORD_{}, and prism reads TEXCOORD_0 only: left out",
+                    m.index().unwrap_or(0),
+                    info.tex_coord()
+                ));
+                return None;
+            }
+            Some((info.texture().source().index(), info.scale()))
+        })
+        .collect();
+    let used = |i: usize| {
+        base_colour_images.contains(&Some(i)) || normal_images.iter().flatten().any(|n| n.0 == i)
+    };
+    let images = if (0..document.images().count()).any(used) {
         let decoded =
             gltf::import_images(&document, Some(dir), &buffers).map_err(|e| e.to_string())?;
         decoded
             .into_iter()
             .enumerate()
             .map(|(i, data)| {
-                let used = base_colour_images.contains(&Some(i));
-                used.then(|| rgba8(data).map_err(|e| format!("images[{i}]: {e}")))
+                used(i)
+                    .then(|| rgba8(data).map_err(|e| format!("images[{i}]: {e}")))
                     .transpose()
             })
             .collect::<Result<Vec<_>, String>>()?
@@ -101,6 +121,7 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
         primitives: Vec::new(),
         materials: document.materials().map(|m| material(&m)).collect(),
         base_colour_images,
+        normal_images,
         images,
         notes,
         skipped_primitives: 0,

@@ -2,7 +2,9 @@
 //! space, with degenerate triangles dropped.
 
 use super::image::{ColorSpace, Image};
-use super::{FadeKind, ImageSampling, Material, Mesh, Texture, TextureFilter, TextureKind};
+use super::{
+    FadeKind, ImageSampling, Material, Mesh, NormalMap, Texture, TextureFilter, TextureKind,
+};
 use crate::error::{Error, Result};
 use crate::hash::StableHasher;
 use glam::{DAffine3, DVec3, Vec3};
@@ -141,21 +143,35 @@ fn load_gltf(
     }
     let first_material = materials.len() as u32;
     if override_material.is_none() {
-        // Each image a base colour texture uses, once, as sRGB (glTF §3.9.2).
-        let mut image_index = vec![None; gltf.images.len()];
-        for (i, level) in gltf.images.iter().enumerate() {
-            if let Some(level) = level {
-                content.write_field(level.texels.as_flattened());
-                let name = PathBuf::from(format!("{}#images[{i}]", path.display()));
-                let image = Image::from_level(&name, level.clone(), ColorSpace::Srgb, None)?;
-                image_index[i] = Some(images.len());
-                images.push(image);
-            }
+        for level in gltf.images.iter().flatten() {
+            content.write_field(level.texels.as_flattened());
         }
-        for (m, image) in gltf.materials.iter().zip(&gltf.base_colour_images) {
+        // Each image once per colour space it is read in: base colour textures as sRGB,
+        // normal textures as data (glTF §3.9.2, §3.9.3).
+        let mut made: Vec<((usize, ColorSpace), usize)> = Vec::new();
+        let mut image = |i: usize, space: ColorSpace| -> Result<Option<usize>> {
+            if let Some(&(_, k)) = made.iter().find(|(key, _)| *key == (i, space)) {
+                return Ok(Some(k));
+            }
+            let Some(Some(level)) = gltf.images.get(i) else {
+                return Ok(None);
+            };
+            let name = PathBuf::from(format!("{}#images[{i}]", path.display()));
+            images.push(Image::from_level(&name, level.clone(), space, None)?);
+            made.push(((i, space), images.len() - 1));
+            Ok(Some(images.len() - 1))
+        };
+        for (k, m) in gltf.materials.iter().enumerate() {
             let mut m = m.clone();
-            if let Some(image) = image.and_then(|i| image_index[i]) {
-                m.texture = Some(base_colour_texture(image, m.diffuse));
+            if let Some(i) = gltf.base_colour_images[k] {
+                let factor = m.diffuse;
+                m.texture = image(i, ColorSpace::Srgb)?.map(|i| image_texture(i, factor));
+            }
+            if let Some((i, scale)) = gltf.normal_images[k] {
+                m.normal_map = image(i, ColorSpace::Linear)?.map(|i| NormalMap {
+                    texture: image_texture(i, Vec3::ONE),
+                    strength: scale.clamp(0.0, 10.0),
+                });
             }
             materials.push(m);
         }
@@ -237,9 +253,10 @@ fn load_gltf(
     Ok(loaded)
 }
 
-/// A glTF base colour texture: the image's texel times `factor` (the material's diffuse,
-/// base colour factor × (1 − metallic)), read through TEXCOORD_0, trilinear.
-fn base_colour_texture(image: usize, factor: Vec3) -> Texture {
+/// A glTF texture: the image's texel times `factor` (for a base colour texture the
+/// material's diffuse, base colour factor × (1 − metallic)), read through TEXCOORD_0,
+/// trilinear.
+fn image_texture(image: usize, factor: Vec3) -> Texture {
     Texture {
         kind: TextureKind::Image,
         color: factor,

@@ -586,3 +586,75 @@ fn a_gltf_base_colour_texture_is_tinted_by_its_factor_where_its_uv_maps_it() {
     }
     assert!(checked.iter().all(|&n| n >= 4), "{checked:?}");
 }
+
+/// A glTF quad facing +z whose material has a normal texture of one texel colour: the
+/// normal layer is that tangent-space normal in the frame (+x along u, +y up the image,
+/// +z the surface's), scaled by the texture's `scale`: glTF's convention, which prism's
+/// normal maps share.
+#[test]
+fn a_gltf_normal_texture_tilts_the_shading_normal_in_gltfs_frame() {
+    use prism::render::aov::{self, Aov};
+    let dir = scratch("gltf_normal");
+    let texel = [204u8, 180, 230];
+    image::RgbImage::from_pixel(4, 4, image::Rgb(texel))
+        .save(dir.join("normal.png"))
+        .unwrap();
+    let floats: [f32; 20] = [
+        -1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, -1.0, 0.0, -1.0, -1.0, 0.0, //
+        0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0,
+    ];
+    let mut bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
+    bin.extend([0u16, 2, 1, 0, 3, 2].iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join("quad.bin"), &bin).unwrap();
+    let scale = 0.5f32;
+    let json = format!(
+        r#"{{
+      "asset": {{"version": "2.0"}},
+      "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
+      "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "indices": 2, "material": 0}}]}}],
+      "materials": [{{"normalTexture": {{"index": 0, "scale": {scale}}}}}],
+      "textures": [{{"source": 0}}], "images": [{{"uri": "normal.png"}}],
+      "buffers": [{{"uri": "quad.bin", "byteLength": 92}}],
+      "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 48}}, {{"buffer": 0, "byteOffset": 48, "byteLength": 32}}, {{"buffer": 0, "byteOffset": 80, "byteLength": 12}}],
+      "accessors": [
+        {{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1, -1, 0], "max": [1, 1, 0]}},
+        {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"}},
+        {{"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}}
+      ]
+    }}"#
+    );
+    std::fs::write(dir.join("quad.gltf"), json).unwrap();
+    let scene = parse_in(
+        &dir,
+        "[camera]\nposition = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov_deg = 60\n[[objects]]\ntype = \"mesh\"\nfile = \"quad.gltf\"\n",
+    );
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    let prepared = Prepared::new(scene);
+    let size = 16;
+    let mut options = prism::render::RenderOptions::new(RenderSettings {
+        width: size,
+        height: size,
+        spp: 1,
+        sampler: prism::scene::SamplerKind::Center,
+        ..prepared.scene.render.clone()
+    });
+    options.aovs = vec![Aov::Normal];
+    let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
+    let layer = aov::layer(&acc, Aov::Normal, prepared.scene.render_origin).unwrap();
+    let n: Vec<&[f32]> = layer
+        .channels
+        .iter()
+        .map(|c| match &c.samples {
+            prism::output::Samples::F32(v) => v.as_slice(),
+            prism::output::Samples::U32(_) => unreachable!(),
+        })
+        .collect();
+    // glTF 2.0 §3.9.3: normalize((2·texel − 1) · (scale, scale, 1)), here in world axes.
+    let t = texel.map(|c| 2.0 * c as f32 / 255.0 - 1.0);
+    let want = Vec3::new(t[0] * scale, t[1] * scale, t[2]).normalize();
+    let centre = ((size / 2) * size + size / 2) as usize;
+    let got = Vec3::new(n[0][centre], n[1][centre], n[2][centre]);
+    assert!((got - want).length() < 2e-3, "normal {got} vs {want}");
+}
