@@ -273,20 +273,31 @@ pub fn read_exr_channels(path: &Path) -> Result<(u32, u32, NamedChannels)> {
         .from_file(path)
         .map_err(fail)?;
     let size = image.layer_data.size;
-    let channels = image
-        .layer_data
-        .channel_data
-        .list
-        .into_iter()
-        .map(|c| {
-            let samples = match c.sample_data {
-                FlatSamples::F32(v) => Samples::F32(v),
-                FlatSamples::U32(v) => Samples::U32(v),
-                FlatSamples::F16(v) => Samples::F32(v.into_iter().map(f32::from).collect()),
-            };
-            (c.name.to_string(), samples)
-        })
-        .collect();
+    let pixels = size.0 * size.1;
+    let mut channels = Vec::new();
+    for c in image.layer_data.channel_data.list {
+        let samples = match c.sample_data {
+            FlatSamples::F32(v) => Samples::F32(v),
+            FlatSamples::U32(v) => Samples::U32(v),
+            FlatSamples::F16(v) => Samples::F32(v.into_iter().map(f32::from).collect()),
+        };
+        let count = match &samples {
+            Samples::F32(v) => v.len(),
+            Samples::U32(v) => v.len(),
+        };
+        // Subsampled channels (chroma planes) hold fewer values than the image has pixels;
+        // callers index every channel by pixel.
+        if count != pixels {
+            return Err(Error::Asset {
+                path: path.to_path_buf(),
+                message: format!(
+                    "channel {} holds {count} values for {pixels} pixels (subsampled channels are not read)",
+                    c.name
+                ),
+            });
+        }
+        channels.push((c.name.to_string(), samples));
+    }
     Ok((size.0 as u32, size.1 as u32, channels))
 }
 
