@@ -129,17 +129,7 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
     };
     // How many nodes name each mesh: a mesh named more than once can be instanced.
     let mut node_uses = std::collections::HashMap::<usize, usize>::new();
-    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
-        scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
-    while let Some((node, parent, depth)) = stack.pop() {
-        if depth >= MAX_NODE_DEPTH {
-            return Err(format!(
-                "nodes[{}]: the node tree is deeper than {MAX_NODE_DEPTH} (a cycle?)",
-                node.index()
-            ));
-        }
-        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
-        let placement_matrix = parent * local;
+    for (node, placement_matrix) in placed_nodes(scene)? {
         if let Some(mesh) = node.mesh() {
             *node_uses.entry(mesh.index()).or_default() += 1;
             let placement = DAffine3::from_mat4(placement_matrix);
@@ -205,7 +195,6 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
                 });
             }
         }
-        stack.extend(node.children().map(|c| (c, placement_matrix, depth + 1)));
     }
     for p in &mut out.primitives {
         p.mesh_uses = node_uses[&p.mesh];
@@ -305,19 +294,8 @@ pub fn read_camera(bytes: &[u8]) -> Result<GltfCamera, String> {
         .default_scene()
         .or_else(|| document.scenes().next())
         .ok_or("the file has no scene")?;
-    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
-        scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
-    stack.reverse();
     let mut orthographic = false;
-    while let Some((node, parent, depth)) = stack.pop() {
-        if depth >= MAX_NODE_DEPTH {
-            return Err(format!(
-                "nodes[{}]: the node tree is deeper than {MAX_NODE_DEPTH} (a cycle?)",
-                node.index()
-            ));
-        }
-        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
-        let world = parent * local;
+    for (node, world) in placed_nodes(scene)? {
         if let Some(camera) = node.camera() {
             match camera.projection() {
                 gltf::camera::Projection::Perspective(p) => {
@@ -332,12 +310,33 @@ pub fn read_camera(bytes: &[u8]) -> Result<GltfCamera, String> {
                 gltf::camera::Projection::Orthographic(_) => orthographic = true,
             }
         }
-        let children: Vec<_> = node.children().map(|c| (c, world, depth + 1)).collect();
-        stack.extend(children.into_iter().rev());
     }
     Err(if orthographic {
         "its cameras are orthographic, and prism's camera is perspective".into()
     } else {
         "no node of its scene has a camera".into()
     })
+}
+
+/// Every node of `scene`'s tree, depth first in file order, with its transform composed
+/// from the root (the file's scene space from the node's).
+fn placed_nodes(scene: gltf::Scene) -> Result<Vec<(gltf::Node, DMat4)>, String> {
+    let mut out = Vec::new();
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> =
+        scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
+    stack.reverse();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth >= MAX_NODE_DEPTH {
+            return Err(format!(
+                "nodes[{}]: the node tree is deeper than {MAX_NODE_DEPTH} (a cycle?)",
+                node.index()
+            ));
+        }
+        let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+        let world = parent * local;
+        let children: Vec<_> = node.children().map(|c| (c, world, depth + 1)).collect();
+        stack.extend(children.into_iter().rev());
+        out.push((node, world));
+    }
+    Ok(out)
 }

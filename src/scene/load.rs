@@ -590,6 +590,20 @@ impl Ctx<'_> {
             |x| x > 0.0 && x < 180.0,
             "degrees in (0, 180)",
         )?;
+        let (aperture, focus_distance) = self.lens(c, forward.length())?;
+        Ok(Camera {
+            position,
+            look_at,
+            up,
+            fov_y_deg,
+            aperture,
+            focus_distance,
+            medium: None,
+        })
+    }
+
+    /// The thin lens: `camera.aperture` (default a pinhole) and `camera.focus_distance`.
+    fn lens(&self, c: &CameraDesc, default_focus: f64) -> Result<(f64, f64)> {
         let aperture = self.number_or(
             &c.aperture,
             "camera.aperture",
@@ -600,19 +614,11 @@ impl Ctx<'_> {
         let focus_distance = self.number_or(
             &c.focus_distance,
             "camera.focus_distance",
-            forward.length(),
+            default_focus,
             |x| x > 0.0,
             "a distance > 0",
         )?;
-        Ok(Camera {
-            position,
-            look_at,
-            up,
-            fov_y_deg,
-            aperture,
-            focus_distance,
-            medium: None,
-        })
+        Ok((aperture, focus_distance))
     }
 
     /// `camera.gltf`: the file's first perspective camera, in the file's scene space (the
@@ -648,20 +654,7 @@ impl Ctx<'_> {
                 g.position, g.forward, g.up, g.yfov_deg
             )));
         }
-        let aperture = self.number_or(
-            &c.aperture,
-            "camera.aperture",
-            0.0,
-            |x| x >= 0.0,
-            "a radius ≥ 0",
-        )?;
-        let focus_distance = self.number_or(
-            &c.focus_distance,
-            "camera.focus_distance",
-            1.0,
-            |x| x > 0.0,
-            "a distance > 0",
-        )?;
+        let (aperture, focus_distance) = self.lens(c, 1.0)?;
         Ok(Camera {
             position: g.position,
             look_at: g.position + g.forward * focus_distance,
