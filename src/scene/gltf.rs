@@ -129,7 +129,7 @@ pub fn read(bytes: &[u8], dir: &std::path::Path) -> Result<GltfMeshes, String> {
     };
     // How many nodes name each mesh: a mesh named more than once can be instanced.
     let mut node_uses = std::collections::HashMap::<usize, usize>::new();
-    for (node, placement_matrix) in placed_nodes(scene)? {
+    for (node, placement_matrix) in placed_nodes(&scene)? {
         if let Some(mesh) = node.mesh() {
             *node_uses.entry(mesh.index()).or_default() += 1;
             let placement = DAffine3::from_mat4(placement_matrix);
@@ -295,7 +295,7 @@ pub fn read_camera(bytes: &[u8]) -> Result<GltfCamera, String> {
         .or_else(|| document.scenes().next())
         .ok_or("the file has no scene")?;
     let mut orthographic = false;
-    for (node, world) in placed_nodes(scene)? {
+    for (node, world) in placed_nodes(&scene)? {
         if let Some(camera) = node.camera() {
             match camera.projection() {
                 gltf::camera::Projection::Perspective(p) => {
@@ -320,7 +320,7 @@ pub fn read_camera(bytes: &[u8]) -> Result<GltfCamera, String> {
 
 /// Every node of `scene`'s tree, depth first in file order, with its transform composed
 /// from the root (the file's scene space from the node's).
-fn placed_nodes(scene: gltf::Scene) -> Result<Vec<(gltf::Node, DMat4)>, String> {
+fn placed_nodes<'a>(scene: &gltf::Scene<'a>) -> Result<Vec<(gltf::Node<'a>, DMat4)>, String> {
     let mut out = Vec::new();
     let mut stack: Vec<(gltf::Node, DMat4, usize)> =
         scene.nodes().map(|n| (n, DMat4::IDENTITY, 0)).collect();
