@@ -486,7 +486,7 @@ fn specular_map_replaces_the_specular_colour() {
 /// with glTF's uv origin at the image's top-left corner.
 #[test]
 fn a_gltf_base_colour_texture_is_tinted_by_its_factor_where_its_uv_maps_it() {
-    use prism::render::aov::{self, Aov};
+    use prism::render::aov::Aov;
     let dir = scratch("gltf_base_colour");
     let blocks = [
         [230u8, 40, 20],
@@ -500,64 +500,12 @@ fn a_gltf_base_colour_texture_is_tinted_by_its_factor_where_its_uv_maps_it() {
     })
     .save(dir.join("blocks.png"))
     .unwrap();
-    // Corners (-1, 1), (1, 1), (1, -1), (-1, -1) at uv (0, 0), (1, 0), (1, 1), (0, 1).
-    let floats: [f32; 20] = [
-        -1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, -1.0, 0.0, -1.0, -1.0, 0.0, //
-        0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0,
-    ];
-    let mut bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
-    bin.extend([0u16, 2, 1, 0, 3, 2].iter().flat_map(|i| i.to_le_bytes()));
-    std::fs::write(dir.join("quad.bin"), &bin).unwrap();
-    let json = r#"{
-      "asset": {"version": "2.0"},
-      "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
-      "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
-      "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 1.0, 0.8, 1.0], "metallicFactor": 0.25, "baseColorTexture": {"index": 0}}}],
-      "textures": [{"source": 0}], "images": [{"uri": "blocks.png"}],
-      "buffers": [{"uri": "quad.bin", "byteLength": 92}],
-      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 32}, {"buffer": 0, "byteOffset": 80, "byteLength": 12}],
-      "accessors": [
-        {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1, -1, 0], "max": [1, 1, 0]},
-        {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-        {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-      ]
-    }"#;
-    std::fs::write(dir.join("quad.gltf"), json).unwrap();
-    let scene = parse_in(
-        &dir,
-        r#"
-        [camera]
-        position = [0, 0, 3]
-        look_at = [0, 0, 0]
-        fov_deg = 60
-        [[objects]]
-        type = "mesh"
-        file = "quad.gltf"
-        "#,
-    );
-    let Some(gpu) = gpu() else {
+    let material = r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 1.0, 0.8, 1.0], "metallicFactor": 0.25, "baseColorTexture": {"index": 0}}}"#;
+    let size = 32;
+    let Some((prepared, albedo)) = gltf_quad_layer(&dir, material, "blocks.png", size, Aov::Albedo)
+    else {
         return;
     };
-    let prepared = Prepared::new(scene);
-    let size = 32;
-    let mut options = prism::render::RenderOptions::new(RenderSettings {
-        width: size,
-        height: size,
-        spp: 1,
-        sampler: prism::scene::SamplerKind::Center,
-        ..prepared.scene.render.clone()
-    });
-    options.aovs = vec![Aov::Albedo];
-    let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
-    let layer = aov::layer(&acc, Aov::Albedo, prepared.scene.render_origin).unwrap();
-    let albedo: Vec<&[f32]> = layer
-        .channels
-        .iter()
-        .map(|c| match &c.samples {
-            prism::output::Samples::F32(v) => v.as_slice(),
-            prism::output::Samples::U32(_) => unreachable!(),
-        })
-        .collect();
     // diffuse = base colour factor × (1 − metallic).
     let factor = [0.5 * 0.75, 0.75, 0.8 * 0.75];
     let mut checked = [0; 4];
@@ -593,12 +541,37 @@ fn a_gltf_base_colour_texture_is_tinted_by_its_factor_where_its_uv_maps_it() {
 /// normal maps share.
 #[test]
 fn a_gltf_normal_texture_tilts_the_shading_normal_in_gltfs_frame() {
-    use prism::render::aov::{self, Aov};
+    use prism::render::aov::Aov;
     let dir = scratch("gltf_normal");
     let texel = [204u8, 180, 230];
     image::RgbImage::from_pixel(4, 4, image::Rgb(texel))
         .save(dir.join("normal.png"))
         .unwrap();
+    let scale = 0.5f32;
+    let material = format!(r#"{{"normalTexture": {{"index": 0, "scale": {scale}}}}}"#);
+    let size = 16;
+    let Some((_, n)) = gltf_quad_layer(&dir, &material, "normal.png", size, Aov::Normal) else {
+        return;
+    };
+    // glTF 2.0 §3.9.3: normalize((2·texel − 1) · (scale, scale, 1)), here in world axes.
+    let t = texel.map(|c| 2.0 * c as f32 / 255.0 - 1.0);
+    let want = Vec3::new(t[0] * scale, t[1] * scale, t[2]).normalize();
+    let centre = ((size / 2) * size + size / 2) as usize;
+    let got = Vec3::new(n[0][centre], n[1][centre], n[2][centre]);
+    assert!((got - want).length() < 1e-4, "normal {got} vs {want}");
+}
+
+/// A glTF quad facing +z (corners (-1, 1), (1, 1), (1, -1), (-1, -1) at uv (0, 0), (1, 0),
+/// (1, 1), (0, 1)) with `material` (JSON) reading `image`, seen from (0, 0, 3) with a 60°
+/// field of view: the planes of its layer `aov` in a one-centred-sample `size`² render, and
+/// the scene, or None without a GPU.
+fn gltf_quad_layer(
+    dir: &std::path::Path,
+    material: &str,
+    image: &str,
+    size: u32,
+    aov: prism::render::aov::Aov,
+) -> Option<(Prepared, Vec<Vec<f32>>)> {
     let floats: [f32; 20] = [
         -1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, -1.0, 0.0, -1.0, -1.0, 0.0, //
         0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0,
@@ -606,14 +579,13 @@ fn a_gltf_normal_texture_tilts_the_shading_normal_in_gltfs_frame() {
     let mut bin: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
     bin.extend([0u16, 2, 1, 0, 3, 2].iter().flat_map(|i| i.to_le_bytes()));
     std::fs::write(dir.join("quad.bin"), &bin).unwrap();
-    let scale = 0.5f32;
     let json = format!(
         r#"{{
       "asset": {{"version": "2.0"}},
       "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
       "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "indices": 2, "material": 0}}]}}],
-      "materials": [{{"normalTexture": {{"index": 0, "scale": {scale}}}}}],
-      "textures": [{{"source": 0}}], "images": [{{"uri": "normal.png"}}],
+      "materials": [{material}],
+      "textures": [{{"source": 0}}], "images": [{{"uri": "{image}"}}],
       "buffers": [{{"uri": "quad.bin", "byteLength": 92}}],
       "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 48}}, {{"buffer": 0, "byteOffset": 48, "byteLength": 32}}, {{"buffer": 0, "byteOffset": 80, "byteLength": 12}}],
       "accessors": [
@@ -625,14 +597,11 @@ fn a_gltf_normal_texture_tilts_the_shading_normal_in_gltfs_frame() {
     );
     std::fs::write(dir.join("quad.gltf"), json).unwrap();
     let scene = parse_in(
-        &dir,
+        dir,
         "[camera]\nposition = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov_deg = 60\n[[objects]]\ntype = \"mesh\"\nfile = \"quad.gltf\"\n",
     );
-    let Some(gpu) = gpu() else {
-        return;
-    };
+    let gpu = gpu()?;
     let prepared = Prepared::new(scene);
-    let size = 16;
     let mut options = prism::render::RenderOptions::new(RenderSettings {
         width: size,
         height: size,
@@ -640,21 +609,16 @@ fn a_gltf_normal_texture_tilts_the_shading_normal_in_gltfs_frame() {
         sampler: prism::scene::SamplerKind::Center,
         ..prepared.scene.render.clone()
     });
-    options.aovs = vec![Aov::Normal];
+    options.aovs = vec![aov];
     let acc = prepared.render(gpu, &options, &mut |_, _| {}).unwrap();
-    let layer = aov::layer(&acc, Aov::Normal, prepared.scene.render_origin).unwrap();
-    let n: Vec<&[f32]> = layer
+    let layer = prism::render::aov::layer(&acc, aov, prepared.scene.render_origin).unwrap();
+    let planes = layer
         .channels
-        .iter()
-        .map(|c| match &c.samples {
-            prism::output::Samples::F32(v) => v.as_slice(),
-            prism::output::Samples::U32(_) => unreachable!(),
+        .into_iter()
+        .map(|c| match c.samples {
+            prism::output::Samples::F32(v) => v,
+            prism::output::Samples::U32(_) => unreachable!("a float layer"),
         })
         .collect();
-    // glTF 2.0 §3.9.3: normalize((2·texel − 1) · (scale, scale, 1)), here in world axes.
-    let t = texel.map(|c| 2.0 * c as f32 / 255.0 - 1.0);
-    let want = Vec3::new(t[0] * scale, t[1] * scale, t[2]).normalize();
-    let centre = ((size / 2) * size + size / 2) as usize;
-    let got = Vec3::new(n[0][centre], n[1][centre], n[2][centre]);
-    assert!((got - want).length() < 2e-3, "normal {got} vs {want}");
+    Some((prepared, planes))
 }
