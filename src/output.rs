@@ -147,18 +147,10 @@ pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]]) ->
                     .map_err(encode_error)
             })
         }
-        Some("exr") => {
-            let flat: Vec<f32> = pixels.iter().flatten().copied().collect();
-            let img =
-                image::Rgb32FImage::from_raw(width, height, flat).ok_or_else(|| Error::Output {
-                    path: path.to_path_buf(),
-                    message: "pixel count does not match the image size".into(),
-                })?;
-            write_atomically(path, |tmp| {
-                img.save_with_format(tmp, image::ImageFormat::OpenExr)
-                    .map_err(encode_error)
-            })
-        }
+        // Through the layered writer (ZIP scanlines in increasing order), so the same
+        // pixels always give the same bytes; the image crate's tiled writer stores its
+        // tiles in the order its threads finish them.
+        Some("exr") => write_exr_layers(path, width, height, &[Layer::beauty(pixels)]),
         _ => Err(Error::Usage(format!(
             "{}: unsupported output format: use a .png or .exr file name",
             path.display()
@@ -318,4 +310,49 @@ pub fn read_image(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
         .map(|p| if linear { p.0 } else { p.0.map(srgb_to_linear) })
         .collect();
     Ok((w, h, pixels))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Image-diff tests and caches compare files: the same pixels must give the same bytes
+    /// however the writer's threads happen to finish, and read back bit for bit.
+    #[test]
+    fn the_same_pixels_always_give_the_same_exr_bytes() {
+        let (w, h) = (512u32, 384u32);
+        let pixels: Vec<[f32; 3]> = (0..w * h)
+            .map(|i| {
+                let x = (i.wrapping_mul(2_654_435_761) >> 8) as f32 / 16_777_216.0;
+                [x, x * 0.5, (i % w) as f32 / w as f32]
+            })
+            .collect();
+        let dir = std::env::temp_dir().join(format!("prism-exr-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = |k: usize| dir.join(format!("{k}.exr"));
+        let files: Vec<Vec<u8>> = (0..6)
+            .map(|k| {
+                write_image(&path(k), w, h, &pixels).unwrap();
+                std::fs::read(path(k)).unwrap()
+            })
+            .collect();
+        let (rw, rh, channels) = read_exr_channels(&path(0)).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(
+            files.iter().all(|f| f == &files[0]),
+            "EXR bytes differ between writes"
+        );
+        assert_eq!((rw, rh), (w, h));
+        for (c, name) in ["R", "G", "B"].into_iter().enumerate() {
+            let Some((_, Samples::F32(plane))) = channels.iter().find(|(n, _)| n == name) else {
+                panic!("no f32 channel {name}")
+            };
+            assert!(
+                plane
+                    .iter()
+                    .zip(&pixels)
+                    .all(|(v, p)| v.to_bits() == p[c].to_bits())
+            );
+        }
+    }
 }
