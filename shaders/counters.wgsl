@@ -22,10 +22,11 @@ fn add_counter(slot: u32, amount: u32) {
     }
 }
 
-// Adds one thread's counts to its workgroup's, and the workgroup's (one thread per slot)
-// to the counters: a few atomics per workgroup instead of per thread. Every thread of the
-// workgroup must call it (it holds a barrier).
-fn flush_counts(counts: RayCounts, local: u32) {
+// Adds one thread's counts to its workgroup's, and the workgroup's to the counters (its
+// threads share the slots, whatever their number): a few atomics per workgroup instead of
+// per thread. Every thread of the workgroup, `threads` of them, must call it (it holds a
+// barrier).
+fn flush_counts(counts: RayCounts, local: u32, threads: u32) {
     for (var k = 0u; k < COUNTS; k++) {
         if counts.n[k] != 0u {
             atomicAdd(&workgroup_counts[k], counts.n[k]);
@@ -34,12 +35,14 @@ fn flush_counts(counts: RayCounts, local: u32) {
     atomicMax(&workgroup_counts[COUNTS], counts.max_branch_weight);
     atomicMax(&workgroup_counts[COUNTS + 1u], counts.max_weight_sum);
     workgroupBarrier();
-    if local < COUNTS {
-        add_counter(local, atomicLoad(&workgroup_counts[local]));
-    } else if local == COUNTS {
-        atomicMax(&counters[COUNTER_MAX_BRANCH_WEIGHT], atomicLoad(&workgroup_counts[local]));
-    } else if local == COUNTS + 1u {
-        atomicMax(&counters[COUNTER_MAX_WEIGHT_SUM], atomicLoad(&workgroup_counts[local]));
+    for (var slot = local; slot < COUNTS + 2u; slot += threads) {
+        if slot < COUNTS {
+            add_counter(slot, atomicLoad(&workgroup_counts[slot]));
+        } else if slot == COUNTS {
+            atomicMax(&counters[COUNTER_MAX_BRANCH_WEIGHT], atomicLoad(&workgroup_counts[slot]));
+        } else {
+            atomicMax(&counters[COUNTER_MAX_WEIGHT_SUM], atomicLoad(&workgroup_counts[slot]));
+        }
     }
 }
 

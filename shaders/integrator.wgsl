@@ -387,7 +387,7 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
 fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u>, first: ptr<function, u32>) -> bool {
 //#if sampler_adaptive
     if dispatch.list_count > 0u {
-        let k = group * 64u + local;
+        let k = group * RENDER_WORKGROUP_THREADS + local;
         if k >= dispatch.list_count {
             return false;
         }
@@ -402,7 +402,12 @@ fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u
     return all(gid < dispatch.tile_size) && (*pixel).x < scene_info.width && (*pixel).y < scene_info.height;
 }
 
-@compute @workgroup_size(8, 8, 1)
+// The workgroup's shape, chosen per adapter when the pipeline is made (dispatch.rs).
+override render_workgroup_x: u32 = 8u;
+override render_workgroup_y: u32 = 8u;
+override RENDER_WORKGROUP_THREADS: u32 = render_workgroup_x * render_workgroup_y;
+
+@compute @workgroup_size(render_workgroup_x, render_workgroup_y, 1)
 fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) local: u32) {
     var counts: RayCounts;
     var pixel: vec2u;
@@ -413,5 +418,5 @@ fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) grou
             note_nan_pixel(pixel);
         }
     }
-    flush_counts(counts, local);
+    flush_counts(counts, local, RENDER_WORKGROUP_THREADS);
 }

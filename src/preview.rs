@@ -117,8 +117,6 @@ struct Films<'g> {
     /// Sample index being traced, and the first row of the next band.
     sample: u32,
     row: u32,
-    /// Rows per band, adapted to the frame-time target.
-    band_rows: u32,
     /// The full film's ray counters when last read, and the render seconds since.
     rays: RayCounts,
     uncounted_seconds: f64,
@@ -185,7 +183,14 @@ impl<'g> App<'g> {
         let camera = scene.camera.clone();
         let prepared = Prepared::new(with_settings(&scene, &settings));
         let scene_mtime = mtime(&options.scene_path);
-        let films = Films::new(gpu, &prepared, &settings, options.width, options.height)?;
+        let films = Films::new(
+            gpu,
+            &prepared,
+            &settings,
+            options.width,
+            options.height,
+            options.target_frame_seconds,
+        )?;
         Ok(App {
             gpu,
             options,
@@ -219,7 +224,14 @@ impl<'g> App<'g> {
         self.prepared.scene.camera = self.camera.clone();
         let (w, h) = (self.options.width, self.options.height);
         if self.films.made_for != (self.settings.sampler, self.settings.max_depth) {
-            self.films = Films::new(self.gpu, &self.prepared, &self.settings, w, h)?;
+            self.films = Films::new(
+                self.gpu,
+                &self.prepared,
+                &self.settings,
+                w,
+                h,
+                self.options.target_frame_seconds,
+            )?;
             self.bind_films();
         }
         let start = Instant::now();
@@ -245,7 +257,10 @@ impl<'g> App<'g> {
             std::thread::sleep(std::time::Duration::from_millis(10));
             return Ok(());
         }
-        let rows = f.band_rows.min(h - f.row);
+        // As many rows as the full film's dispatch clock, whose budget is the frame-time
+        // target, says fit in one dispatch.
+        let fit = f.full.dispatch_clock().allowance() / w as u64;
+        let rows = (fit.clamp(1, h as u64) as u32).min(h - f.row);
         let start = Instant::now();
         f.full
             .add_samples([0, f.row, w, rows], f.sample, 1, &mut |_| {})?;
@@ -260,9 +275,6 @@ impl<'g> App<'g> {
             self.count(rays, seconds);
         }
         let f = &mut self.films;
-        // Aim the next band at the target (halving or doubling at most).
-        let scale = (self.options.target_frame_seconds / seconds.max(1e-4)).clamp(0.5, 2.0);
-        f.band_rows = ((rows as f64 * scale) as u32).clamp(4, h);
         f.row += rows;
         if f.row >= h {
             f.row = 0;
@@ -355,7 +367,14 @@ impl<'g> App<'g> {
     fn rebuild(&mut self) -> anyhow::Result<()> {
         self.prepared = Prepared::new(with_settings(&self.loaded, &self.settings));
         let (w, h) = (self.options.width, self.options.height);
-        self.films = Films::new(self.gpu, &self.prepared, &self.settings, w, h)?;
+        self.films = Films::new(
+            self.gpu,
+            &self.prepared,
+            &self.settings,
+            w,
+            h,
+            self.options.target_frame_seconds,
+        )?;
         self.bind_films();
         self.restart()
     }
@@ -761,15 +780,14 @@ impl<'g> Films<'g> {
         settings: &Settings,
         w: u32,
         h: u32,
+        frame_seconds: f64,
     ) -> anyhow::Result<Films<'g>> {
         let low_size = (w.div_ceil(4).max(1), h.div_ceil(4).max(1));
-        let full = Session::new(
-            gpu,
-            &prepared.scene,
-            &prepared.gpu,
-            &options_for(prepared, settings, w, h),
-            true,
-        )?;
+        let mut full_options = options_for(prepared, settings, w, h);
+        // A frame's band is one dispatch: no tiles across it, sized to the frame target.
+        full_options.dispatch_seconds = Some(frame_seconds);
+        full_options.tile_size = Some(w.max(h));
+        let full = Session::new(gpu, &prepared.scene, &prepared.gpu, &full_options, true)?;
         // One sample per restart: the quarter-resolution look is sample 0 of a 1-spp image.
         let mut low_options = options_for(prepared, settings, low_size.0, low_size.1);
         low_options.settings.spp = 1;
@@ -781,7 +799,6 @@ impl<'g> Films<'g> {
             made_for: (settings.sampler, settings.max_depth),
             sample: 0,
             row: 0,
-            band_rows: 16,
             rays: RayCounts::default(),
             uncounted_seconds: 0.0,
             estimate: (f64::NAN, Instant::now()),

@@ -44,6 +44,16 @@ pub fn run(options: &GpuOptions) -> anyhow::Result<()> {
         say!(
             "  largest render: {most} pixels (e.g. {side}x{side}; larger images as --tile-region shards)"
         );
+        let t = prism::render::dispatch::Tuning::for_adapter(i.device_type, i.subgroup_max_size);
+        say!(
+            "  subgroup size {}..{}; renders use: workgroup {}x{}, tiles of {}², dispatches of {} s",
+            i.subgroup_min_size,
+            i.subgroup_max_size,
+            t.render_workgroup[0],
+            t.render_workgroup[1],
+            t.tile_size,
+            t.dispatch_seconds
+        );
         let mut names: Vec<String> = a
             .features
             .iter_names()

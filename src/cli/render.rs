@@ -24,6 +24,29 @@ fn whole_range(text: &str) -> Result<Range<u32>, String> {
     }
 }
 
+/// A GPU failure mid-render (a lost device) keeps the last periodic checkpoint: the error
+/// says where it is and how to go on from it.
+fn with_checkpoint_hint(e: Error, checkpoint: Option<&std::path::Path>) -> Error {
+    match (e, checkpoint) {
+        (Error::Gpu(message), Some(path)) if path.is_file() => Error::Gpu(format!(
+            "{message}. The last checkpoint, {p}, is kept: go on with --resume {p}",
+            p = path.display()
+        )),
+        (e, _) => e,
+    }
+}
+
+/// `WxH` with whole numbers of at least 1, e.g. 8x8 or 16x4.
+fn workgroup(text: &str) -> Result<[u32; 2], String> {
+    let parsed = text
+        .split_once(['x', 'X'])
+        .and_then(|(a, b)| Some([a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?]));
+    match parsed {
+        Some([x, y]) if x > 0 && y > 0 => Ok([x, y]),
+        _ => Err("expected WxH with whole numbers of at least 1, e.g. 8x8 or 16x4".into()),
+    }
+}
+
 #[derive(clap::Args)]
 pub struct RenderArgs {
     /// The scene file (TOML; docs/scene-format.md).
@@ -43,9 +66,19 @@ pub struct RenderArgs {
     /// Random seed (replaces render.seed): the same seed gives the same image.
     #[arg(long)]
     seed: Option<u32>,
-    /// Side of the square tile one dispatch renders (does not change the image).
-    #[arg(long, default_value_t = 256)]
-    tile: u32,
+    /// Side of the square tiles that bound one dispatch (does not change the image;
+    /// default: the adapter's, 256 on a CPU driver, 2048 on a GPU).
+    #[arg(long)]
+    tile: Option<u32>,
+    /// Seconds each dispatch is sized to run, from the measured cost of those before it,
+    /// so none trips a GPU watchdog (does not change the image; default: the adapter's,
+    /// 0.1 on a CPU driver, 0.05 on a GPU).
+    #[arg(long, value_name = "SECONDS")]
+    dispatch_budget: Option<f64>,
+    /// The render kernel's workgroup, WxH invocations (does not change the image;
+    /// default: the adapter's, 8x8 where its subgroups are at most 64 wide).
+    #[arg(long, value_name = "WxH", value_parser = workgroup)]
+    workgroup: Option<[u32; 2]>,
     /// Write run statistics as JSON.
     #[arg(long)]
     stats: Option<PathBuf>,
@@ -156,7 +189,7 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
         }
     }
-    for (name, v) in [("--spp", args.spp), ("--tile", Some(args.tile))] {
+    for (name, v) in [("--spp", args.spp), ("--tile", args.tile)] {
         if v == Some(0) {
             return Err(Error::Usage(format!("{name} must be at least 1")).into());
         }
@@ -173,6 +206,8 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.settings.spp = args.spp.unwrap_or(options.settings.spp);
     options.settings.seed = args.seed.unwrap_or(options.settings.seed);
     options.tile_size = args.tile;
+    options.dispatch_seconds = args.dispatch_budget;
+    options.workgroup = args.workgroup;
     options.full_shader = args.full_shader;
     options.aovs = aovs.all();
     options.settings.sampler = args.sampler.unwrap_or(options.settings.sampler);
@@ -292,7 +327,8 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
             &options,
             &identity,
             &mut progress::follow_render(&bar, options.time_limit),
-        )?;
+        )
+        .map_err(|e| with_checkpoint_hint(e, options.checkpoint.as_deref()))?;
         bar.finish_and_clear();
 
         let origin = prepared.scene.render_origin;

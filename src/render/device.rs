@@ -1,6 +1,7 @@
 //! The headless GPU context: instance, adapter choice, device, and a pipeline cache keyed by
 //! feature set so repeated renders (and the test suite) compile each shader once.
 
+use super::dispatch::Tuning;
 use crate::error::{Error, Result};
 use crate::gpu::Features;
 use crate::shader::{self, Kernel};
@@ -100,10 +101,18 @@ pub struct Gpu {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
-    pipelines: Mutex<HashMap<(Features, Kernel), Arc<wgpu::ComputePipeline>>>,
+    /// What renders on this adapter use unless told otherwise.
+    pub tuning: Tuning,
+    /// Whether the device writes GPU timestamps, which time each dispatch exactly.
+    pub timestamps: bool,
+    /// Compiled pipelines by feature set, kernel and (render kernel) workgroup size.
+    pipelines: Mutex<HashMap<PipelineKey, Arc<wgpu::ComputePipeline>>>,
     disk_cache: Option<DiskCache>,
     lost: Arc<Mutex<Option<String>>>,
 }
+
+/// A compiled pipeline's feature set, kernel and render workgroup (`[0, 0]` for the others).
+type PipelineKey = (Features, Kernel, [u32; 2]);
 
 fn backends(name: Option<&str>) -> Result<wgpu::Backends> {
     Ok(match name.map(str::to_ascii_lowercase).as_deref() {
@@ -184,11 +193,15 @@ impl Gpu {
             .as_ref()
             .filter(|_| adapter.features().contains(wgpu::Features::PIPELINE_CACHE))
             .and_then(|dir| Some(dir.join(wgpu::util::pipeline_cache_key(&info)?)));
-        let required_features = if cache_file.is_some() {
+        let mut required_features = if cache_file.is_some() {
             wgpu::Features::PIPELINE_CACHE
         } else {
             wgpu::Features::empty()
         };
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        if timestamps {
+            required_features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("prism"),
             required_features,
@@ -228,6 +241,8 @@ impl Gpu {
             adapter,
             device,
             queue,
+            tuning: Tuning::for_adapter(info.device_type, info.subgroup_max_size),
+            timestamps,
             info,
             pipelines: Mutex::new(HashMap::new()),
             disk_cache,
@@ -272,17 +287,44 @@ impl Gpu {
         Ok(value)
     }
 
-    /// The compute pipeline for a kernel and feature set, compiled once per process.
+    /// The compute pipeline for a kernel and feature set, compiled once per process (the
+    /// render kernel with this adapter's workgroup size).
     pub fn pipeline(
         &self,
         features: Features,
         kernel: Kernel,
     ) -> Result<Arc<wgpu::ComputePipeline>> {
-        let key = (features, kernel);
+        self.pipeline_sized(features, kernel, self.tuning.render_workgroup)
+    }
+
+    /// [`Gpu::pipeline`] with the render kernel's workgroup of `workgroup` (x, y)
+    /// invocations, a pipeline-overridable constant; other kernels ignore it.
+    pub fn pipeline_sized(
+        &self,
+        features: Features,
+        kernel: Kernel,
+        workgroup: [u32; 2],
+    ) -> Result<Arc<wgpu::ComputePipeline>> {
+        let workgroup = if kernel == Kernel::Render {
+            self.check_workgroup(workgroup)?;
+            workgroup
+        } else {
+            [0, 0]
+        };
+        let key = (features, kernel, workgroup);
         if let Some(p) = self.pipelines.lock().map_err(poisoned)?.get(&key) {
             return Ok(p.clone());
         }
-        let pipeline = self.compile(features, kernel, true)?;
+        let constants = [
+            ("render_workgroup_x", workgroup[0] as f64),
+            ("render_workgroup_y", workgroup[1] as f64),
+        ];
+        let constants: &[(&str, f64)] = if kernel == Kernel::Render {
+            &constants
+        } else {
+            &[]
+        };
+        let pipeline = self.compile_with(features, kernel, true, constants)?;
         let pipeline = Arc::new(pipeline);
         self.pipelines
             .lock()
@@ -371,6 +413,28 @@ impl Gpu {
             self.save_disk_cache();
         }
         Ok(pipeline)
+    }
+}
+
+impl Gpu {
+    /// Refuses a render workgroup this device cannot launch, naming its limits.
+    pub fn check_workgroup(&self, [x, y]: [u32; 2]) -> Result<()> {
+        let l = self.device.limits();
+        if x == 0
+            || y == 0
+            || x > l.max_compute_workgroup_size_x
+            || y > l.max_compute_workgroup_size_y
+            || x as u64 * y as u64 > l.max_compute_invocations_per_workgroup as u64
+        {
+            return Err(Error::Usage(format!(
+                "workgroup {x}x{y}: {} launches at most {}x{} and {} invocations per workgroup",
+                self.info.name,
+                l.max_compute_workgroup_size_x,
+                l.max_compute_workgroup_size_y,
+                l.max_compute_invocations_per_workgroup
+            )));
+        }
+        Ok(())
     }
 }
 

@@ -139,6 +139,7 @@ pub fn merge(parts: &[Checkpoint], names: &[PathBuf]) -> Result<Merged> {
             stopped_by: StopReason::SamplesDone,
             passes: 0,
             longest_pass_seconds: 0.0,
+            dispatch: Default::default(),
             spp: samples,
             sample_begin: 0,
             samples_done: samples,

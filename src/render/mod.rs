@@ -5,6 +5,7 @@ mod buffers;
 pub mod checkpoint;
 mod counts;
 pub mod device;
+pub mod dispatch;
 pub mod merge;
 pub mod probe;
 pub mod progressive;

@@ -6,6 +6,7 @@ use super::aov::{self, Aov, LayerSums};
 use super::checkpoint::{Checkpoint, RenderIdentity};
 use super::counts::RayCounts;
 use super::device::Gpu;
+use super::dispatch::DispatchReport;
 use super::session::Session;
 use crate::error::{Error, Result};
 use crate::gpu::Features;
@@ -25,10 +26,6 @@ pub const POISSON_TABLE_MAX: u32 = 1024;
 /// Target duration of one pass: short enough for stop rules and progress to react and for
 /// no dispatch to run long on a real GPU, long enough that waiting between passes is cheap.
 pub const PASS_SECONDS: f64 = 0.1;
-
-/// Camera samples one dispatch may take (tile pixels × samples), so no single submission
-/// runs long enough to trip a GPU watchdog and the progress bar keeps moving.
-pub const SAMPLES_PER_DISPATCH: u64 = 1 << 18;
 
 /// What to render and how the run goes. The image's settings are the scene's, changed
 /// as the caller asks; the rest is run control, which does not change the samples.
@@ -53,8 +50,13 @@ pub struct RenderOptions {
     pub target_error: Option<f32>,
     /// Stop after the first pass that ends past this many seconds (spp is the cap).
     pub time_limit: Option<f64>,
-    /// Side of the square tiles one dispatch covers.
-    pub tile_size: u32,
+    /// Side of the square tiles that bound one dispatch's pixels; `None`: the adapter's
+    /// (see [`super::dispatch::Tuning`]).
+    pub tile_size: Option<u32>,
+    /// Seconds each dispatch is sized to run; `None`: the adapter's.
+    pub dispatch_seconds: Option<f64>,
+    /// The render kernel's workgroup, x by y invocations; `None`: the adapter's.
+    pub workgroup: Option<[u32; 2]>,
     /// Use the shader with every feature instead of the scene's specialised one (for
     /// comparison; the image is the same).
     pub full_shader: bool,
@@ -82,7 +84,9 @@ impl RenderOptions {
             checkpoint: None,
             checkpoint_seconds: 60.0,
             interrupt: None,
-            tile_size: 256,
+            tile_size: None,
+            dispatch_seconds: None,
+            workgroup: None,
             full_shader: false,
             aovs: Vec::new(),
         }
@@ -216,8 +220,22 @@ impl RenderOptions {
         ] {
             check_image_side(name, side, MAX_IMAGE_SIDE).map_err(Error::Usage)?;
         }
-        if self.settings.spp == 0 || self.tile_size == 0 {
+        if self.settings.spp == 0 || self.tile_size == Some(0) {
             return Err(Error::Usage("spp and tile size must be at least 1".into()));
+        }
+        if let Some(s) = self.dispatch_seconds
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(Error::Usage(format!(
+                "the dispatch budget must be a positive number of seconds, not {s}"
+            )));
+        }
+        if let Some([x, y]) = self.workgroup
+            && (x == 0 || y == 0)
+        {
+            return Err(Error::Usage(format!(
+                "workgroup {x}x{y}: both sides must be at least 1"
+            )));
         }
         let end = self.sample_end.unwrap_or(self.settings.spp);
         if self.first_sample >= end || end > self.settings.spp {
@@ -287,6 +305,8 @@ pub struct Accumulation {
     pub samples_done: u32,
     pub region: [u32; 4],
     pub longest_pass_seconds: f64,
+    /// How the work was cut into dispatches (a merge's is the default).
+    pub dispatch: DispatchReport,
     /// Why the checkpoint (`RenderOptions::checkpoint`) could not be saved, if it could
     /// not: the render goes on and its image is still written; the caller reports this.
     pub checkpoint_error: Option<String>,
@@ -448,7 +468,6 @@ pub fn render_in(
     let total = options.settings.spp as u64 * region_pixels;
     // Samples are added to each pixel in index order whatever the split into passes, so
     // the pass length can follow the measured speed without changing the image.
-    let max_batch = session.max_batch(options.settings.spp);
 
     let (mut sample_begin, earlier_seconds) = match &options.resume {
         None => (options.first_sample, 0.0),
@@ -480,6 +499,7 @@ pub fn render_in(
             stopped_by,
             passes,
             longest_pass_seconds: longest_pass,
+            dispatch: session.dispatch_report(),
             spp: options.settings.spp,
             sample_begin: options.first_sample,
             samples_done,
@@ -553,7 +573,7 @@ pub fn render_in(
         let per_sample = pass_seconds / sample_count as f64;
         seconds_per_sample = per_sample / region_pixels as f64;
         let wanted = (PASS_SECONDS / per_sample.max(1e-9)).floor() as u64;
-        batch = wanted.clamp(1, (4 * sample_count as u64).min(max_batch as u64)) as u32;
+        batch = wanted.clamp(1, 4 * sample_count as u64) as u32;
         if sample_begin >= sample_end {
             break;
         }

@@ -8,7 +8,8 @@ use super::buffers::{SceneBuffers, bind_group, read_back, storage};
 use super::checkpoint::Checkpoint;
 use super::counts::RayCounts;
 use super::device::Gpu;
-use super::progressive::{POISSON_TABLE_MAX, RenderOptions, SAMPLES_PER_DISPATCH};
+use super::dispatch::{DispatchClock, DispatchReport, PassCursor};
+use super::progressive::{POISSON_TABLE_MAX, RenderOptions};
 use crate::error::{Error, Result};
 use crate::gpu::Features;
 use crate::gpu::GpuScene;
@@ -21,7 +22,9 @@ use crate::gpu::layout::{
 use crate::scene::{Camera, RenderSettings, SamplerKind, Scene};
 use crate::shader::Kernel;
 use bytemuck::Zeroable;
+use std::collections::VecDeque;
 use std::sync::Arc;
+use std::time::Instant;
 use wgpu::util::DeviceExt;
 
 /// The film's per-pixel sums and the ray counters, as read back.
@@ -49,6 +52,12 @@ pub struct Session<'g> {
     settings: RenderSettings,
     region: [u32; 4],
     tile: u32,
+    /// The render kernel's workgroup (x, y invocations).
+    workgroup: [u32; 2],
+    /// Sizes each dispatch to the time budget from the cost of those before it.
+    clock: DispatchClock,
+    /// GPU timestamps around each dispatch, where the device writes them.
+    timestamps: Option<Timestamps>,
     film_params: GpuDispatch,
 }
 
@@ -142,7 +151,8 @@ impl<'g> Session<'g> {
     ) -> Result<Session<'g>> {
         let (w, h) = (options.settings.width, options.settings.height);
         let shader_features = options.shader_features(gpu_scene);
-        let pipeline = gpu.pipeline(shader_features, Kernel::Render)?;
+        let workgroup = options.workgroup.unwrap_or(gpu.tuning.render_workgroup);
+        let pipeline = gpu.pipeline_sized(shader_features, Kernel::Render, workgroup)?;
         let adaptive = options.settings.sampler == SamplerKind::Adaptive;
         let estimator = if adaptive || estimate {
             Some(gpu.pipeline(shader_features, Kernel::Estimate)?)
@@ -179,9 +189,50 @@ impl<'g> Session<'g> {
             film,
             settings: options.settings.clone(),
             region,
-            tile: options.tile_size.min(w.max(h)),
+            tile: options
+                .tile_size
+                .unwrap_or(gpu.tuning.tile_size)
+                .clamp(1, w.max(h)),
+            workgroup,
+            clock: DispatchClock::new(
+                options
+                    .dispatch_seconds
+                    .unwrap_or(gpu.tuning.dispatch_seconds),
+            ),
+            timestamps: Timestamps::new(gpu),
             film_params,
         })
+    }
+
+    /// The render kernel's workgroup, x by y invocations.
+    pub fn workgroup(&self) -> [u32; 2] {
+        self.workgroup
+    }
+
+    /// Side of the square tiles that bound one dispatch's pixels.
+    pub fn tile_size(&self) -> u32 {
+        self.tile
+    }
+
+    /// The measured cost of this session's dispatches and the budget they are sized to.
+    pub fn dispatch_clock(&self) -> &DispatchClock {
+        &self.clock
+    }
+
+    /// How this session cuts its work into dispatches, and the longest so far.
+    pub fn dispatch_report(&self) -> DispatchReport {
+        DispatchReport {
+            budget_seconds: self.clock.budget_seconds(),
+            longest_seconds: self.clock.longest_seconds(),
+            workgroup: self.workgroup,
+            tile_size: self.tile,
+            // GPU timestamps, or the wall clock between completions.
+            timing: if self.timestamps.is_some() {
+                "timestamps"
+            } else {
+                "wall clock"
+            },
+        }
     }
 
     /// The device the session renders on.
@@ -194,17 +245,10 @@ impl<'g> Session<'g> {
         self.region
     }
 
-    /// The most samples one dispatch of a whole tile may take (at most `spp`).
-    pub fn max_batch(&self, spp: u32) -> u32 {
-        let tile_pixels = self.tile as u64 * self.tile as u64;
-        (SAMPLES_PER_DISPATCH / tile_pixels).clamp(1, spp as u64) as u32
-    }
-
     /// Adds samples `begin..begin + count` to the pixels of `area` (x, y, width, height,
-    /// inside the film's region), tile by tile, keeping one dispatch queued behind the
-    /// running one so the device never idles; `after(done)` is called as each completes
-    /// with the pixel-samples finished so far in this call. Returns, when all are done,
-    /// the dispatches it took.
+    /// inside the film's region), tile by tile, each dispatch sized to the time budget
+    /// ([`DispatchClock`]); `after(done)` is called as each completes with the
+    /// pixel-samples finished so far in this call. Returns the dispatches it took.
     pub fn add_samples(
         &self,
         area: [u32; 4],
@@ -212,73 +256,142 @@ impl<'g> Session<'g> {
         count: u32,
         after: &mut dyn FnMut(u64),
     ) -> Result<u32> {
-        let [ax, ay, aw, ah] = area;
-        let tile = self.tile;
-        let tiles: Vec<(u32, u32)> = (0..ah.div_ceil(tile))
-            .flat_map(|ty| (0..aw.div_ceil(tile)).map(move |tx| (ax + tx * tile, ay + ty * tile)))
-            .collect();
-        // Each submission with the pixel-samples done once it has finished.
-        let mut previous: Option<(wgpu::SubmissionIndex, u64)> = None;
-        let mut submitted = 0u64;
-        for &(x, y) in &tiles {
-            let size = [tile.min(ax + aw - x), tile.min(ay + ah - y)];
-            let params = GpuDispatch {
-                tile_origin: [x, y],
-                tile_size: size,
-                sample_begin: begin,
-                sample_count: count,
-                ..self.film_params
-            };
-            let index = self.submit(params, (size[0].div_ceil(8), size[1].div_ceil(8)));
-            submitted += size[0] as u64 * size[1] as u64 * count as u64;
-            if let Some((prev, done)) = previous.replace((index, submitted)) {
-                wait(self.gpu, Some(prev))?;
-                after(done);
-            }
-        }
-        wait(self.gpu, None)?;
-        after(submitted);
-        Ok(tiles.len() as u32)
+        let mut cursor = PassCursor::new(area, self.tile, begin, count);
+        let [wx, wy] = self.workgroup;
+        self.run_dispatches(
+            &mut |allowance| {
+                let d = cursor.next(allowance)?;
+                let [x, y, w, h] = d.rect;
+                let params = GpuDispatch {
+                    tile_origin: [x, y],
+                    tile_size: [w, h],
+                    sample_begin: d.sample_begin,
+                    sample_count: d.sample_count,
+                    ..self.film_params
+                };
+                Some((params, (w.div_ceil(wx), h.div_ceil(wy)), d.work()))
+            },
+            after,
+        )
     }
 
     /// One adaptive round: each of the first `active` pixels of the list the last
-    /// [`Session::estimate`] made takes `step` more samples from its own count on.
-    /// Returns the dispatches it took.
+    /// [`Session::estimate`] made takes `step` more samples from its own count on, in
+    /// runs of the list sized to the time budget. Returns the dispatches it took.
     pub fn add_adaptive_round(&self, active: u32, step: u32) -> Result<u32> {
-        let chunk = ((SAMPLES_PER_DISPATCH / step as u64).max(64) as u32).min(active);
+        let threads = self.workgroup[0] * self.workgroup[1];
+        let most = self
+            .gpu
+            .device
+            .limits()
+            .max_compute_workgroups_per_dimension as u64
+            * threads as u64;
         let mut list_begin = 0;
-        let mut dispatches = 0;
-        let mut previous: Option<wgpu::SubmissionIndex> = None;
-        while list_begin < active {
-            let list_count = chunk.min(active - list_begin);
-            let params = GpuDispatch {
-                sample_count: step,
-                list_begin,
-                list_count,
-                ..self.film_params
-            };
-            let index = self.submit(params, (list_count.div_ceil(64), 1));
-            dispatches += 1;
-            list_begin += list_count;
-            if let Some(prev) = previous.replace(index) {
-                wait(self.gpu, Some(prev))?;
+        self.run_dispatches(
+            &mut |allowance| {
+                if list_begin >= active {
+                    return None;
+                }
+                let fit = (allowance / step.max(1) as u64).clamp(1, most);
+                let list_count = (fit.min((active - list_begin) as u64)) as u32;
+                let params = GpuDispatch {
+                    sample_count: step,
+                    list_begin,
+                    list_count,
+                    ..self.film_params
+                };
+                list_begin += list_count;
+                Some((
+                    params,
+                    (list_count.div_ceil(threads), 1),
+                    list_count as u64 * step as u64,
+                ))
+            },
+            &mut |_| {},
+        )
+    }
+
+    /// Submits the dispatches `next(allowance)` gives (its parameters, workgroup counts and
+    /// pixel-samples) until it gives none, keeping one queued behind the running one so
+    /// the device never idles; each is timed as it completes, and `after` told the
+    /// pixel-samples done so far.
+    fn run_dispatches(
+        &self,
+        next: &mut dyn FnMut(u64) -> Option<Planned>,
+        after: &mut dyn FnMut(u64),
+    ) -> Result<u32> {
+        let mut in_flight: VecDeque<InFlight> = VecDeque::new();
+        let mut last_completion = Instant::now();
+        let mut dispatches = 0u32;
+        let mut done = 0u64;
+        loop {
+            if in_flight.len() == 2 || (in_flight.len() == 1 && !self.clock.is_measured()) {
+                // Before any dispatch is measured, the next waits for the first's time.
+                let d = in_flight.pop_front().expect("in flight");
+                done += d.work;
+                self.complete(d, &mut last_completion)?;
+                after(done);
             }
+            let Some((params, groups, work)) = next(self.clock.allowance()) else {
+                break;
+            };
+            let slot = (dispatches % 2) as usize;
+            let index = self.submit(params, groups, slot);
+            in_flight.push_back(InFlight {
+                index,
+                work,
+                slot,
+                submitted: Instant::now(),
+            });
+            dispatches += 1;
         }
-        wait(self.gpu, None)?;
+        while let Some(d) = in_flight.pop_front() {
+            done += d.work;
+            self.complete(d, &mut last_completion)?;
+            after(done);
+        }
         Ok(dispatches)
     }
 
-    fn submit(&self, params: GpuDispatch, groups: (u32, u32)) -> wgpu::SubmissionIndex {
+    /// Waits for a dispatch and notes its duration: from its GPU timestamps, else from the
+    /// later of its submission and the completion before it to its own completion.
+    fn complete(&self, d: InFlight, last_completion: &mut Instant) -> Result<()> {
+        wait(self.gpu, Some(d.index))?;
+        let now = Instant::now();
+        let wall = now.duration_since(d.submitted.max(*last_completion));
+        *last_completion = now;
+        let seconds = self
+            .timestamps
+            .as_ref()
+            .and_then(|t| t.seconds(self.gpu, d.slot))
+            .unwrap_or(wall.as_secs_f64());
+        self.clock.record(d.work, seconds);
+        Ok(())
+    }
+
+    fn submit(
+        &self,
+        params: GpuDispatch,
+        groups: (u32, u32),
+        slot: usize,
+    ) -> wgpu::SubmissionIndex {
         let gpu = self.gpu;
         gpu.queue
             .write_buffer(&self.film.dispatch, 0, bytemuck::bytes_of(&params));
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
+            let timestamp_writes = self.timestamps.as_ref().map(|t| t.writes(slot));
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("render"),
+                timestamp_writes,
+            });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.film.bind0, &[]);
             pass.set_bind_group(1, &self.scene_bind, &[]);
             pass.dispatch_workgroups(groups.0, groups.1, 1);
+        }
+        if let Some(t) = &self.timestamps {
+            t.resolve(&mut encoder, slot);
         }
         gpu.queue.submit([encoder.finish()])
     }
@@ -587,6 +700,109 @@ fn initial_counters(resume: Option<&Checkpoint>) -> GpuCounters {
         c.max_weight_sum = r.max_weight_sum.to_bits();
     }
     c
+}
+
+/// A dispatch about to be submitted: its parameters, workgroup counts and pixel-samples.
+type Planned = (GpuDispatch, (u32, u32), u64);
+
+/// A submitted dispatch: its submission, pixel-samples, timestamp slot and when it went.
+struct InFlight {
+    index: wgpu::SubmissionIndex,
+    work: u64,
+    slot: usize,
+    submitted: Instant,
+}
+
+/// Bytes one resolved timestamp pair is placed apart (wgpu's resolve alignment).
+const TIMESTAMP_STRIDE: u64 = wgpu::QUERY_RESOLVE_BUFFER_ALIGNMENT;
+
+/// GPU timestamps at the start and end of each dispatch, for two dispatches in flight:
+/// a query set of two pairs, resolved into one buffer and copied to a readable one each.
+struct Timestamps {
+    queries: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+    readable: [wgpu::Buffer; 2],
+    /// Nanoseconds per timestamp tick.
+    period: f64,
+}
+
+impl Timestamps {
+    fn new(gpu: &Gpu) -> Option<Timestamps> {
+        if !gpu.timestamps {
+            return None;
+        }
+        let queries = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("dispatch timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 4,
+        });
+        let buffer = |label, size, usage| {
+            gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let readable = || {
+            buffer(
+                "dispatch timestamps, readable",
+                16,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            )
+        };
+        Some(Timestamps {
+            queries,
+            resolved: buffer(
+                "dispatch timestamps, resolved",
+                2 * TIMESTAMP_STRIDE,
+                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            readable: [readable(), readable()],
+            period: gpu.queue.get_timestamp_period() as f64,
+        })
+    }
+
+    fn writes(&self, slot: usize) -> wgpu::ComputePassTimestampWrites<'_> {
+        wgpu::ComputePassTimestampWrites {
+            query_set: &self.queries,
+            beginning_of_pass_write_index: Some(2 * slot as u32),
+            end_of_pass_write_index: Some(2 * slot as u32 + 1),
+        }
+    }
+
+    fn resolve(&self, encoder: &mut wgpu::CommandEncoder, slot: usize) {
+        let first = 2 * slot as u32;
+        let offset = slot as u64 * TIMESTAMP_STRIDE;
+        encoder.resolve_query_set(&self.queries, first..first + 2, &self.resolved, offset);
+        encoder.copy_buffer_to_buffer(&self.resolved, offset, &self.readable[slot], 0, 16);
+    }
+
+    /// The seconds between the timestamps of the finished dispatch in `slot`, or `None`
+    /// where they cannot be read (the caller uses the wall clock then).
+    fn seconds(&self, gpu: &Gpu, slot: usize) -> Option<f64> {
+        let buffer = &self.readable[slot];
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        // The dispatch has finished, so this only runs the mapping callback.
+        let _ = gpu.device.poll(wgpu::PollType::Poll);
+        let ticks = match rx.try_recv() {
+            Ok(Ok(())) => slice.get_mapped_range().ok().map(|range| {
+                let t: [u64; 2] = bytemuck::pod_read_unaligned(&range);
+                t[1].saturating_sub(t[0])
+            }),
+            _ => None,
+        };
+        // Unmapping also cancels a mapping that has not happened, so the buffer is free
+        // for the next dispatch either way.
+        buffer.unmap();
+        ticks
+            .filter(|&t| t > 0)
+            .map(|t| t as f64 * self.period * 1e-9)
+    }
 }
 
 /// Bytes of one accumulation buffer per pixel (a vec4f).

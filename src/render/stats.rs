@@ -4,6 +4,7 @@
 
 use super::checkpoint::Checkpoint;
 use super::counts::RayCounts;
+use super::dispatch::DispatchReport;
 use super::merge::Merged;
 use super::progressive::{Accumulation, RenderOptions, StopReason};
 use crate::Prepared;
@@ -123,6 +124,8 @@ pub struct RenderStats {
     /// Seconds before rendering: parsing, the BVH, the pipeline and its first dispatch.
     pub setup_seconds: f64,
     pub dispatches: u32,
+    /// How the work was cut into dispatches: budget, longest, workgroup, tile, timing.
+    pub dispatch: DispatchReport,
     /// Rays this run traced (a resumed render's earlier runs left out).
     pub rays: u64,
     /// The counters, the runs before a resume included.
@@ -186,6 +189,7 @@ impl RenderStats {
             seconds: image.seconds,
             setup_seconds,
             dispatches: image.dispatches,
+            dispatch: image.dispatch.clone(),
             rays: run.rays,
             rays_by_kind: image.rays,
             rays_per_pixel: run.rays as f64 / (image.width as f64 * image.height as f64),
@@ -295,6 +299,7 @@ mod tests {
             samples_done: 3,
             region: [0, 0, 4, 2],
             longest_pass_seconds: 1.0,
+            dispatch: Default::default(),
             checkpoint_error: None,
             identity: earlier.identity.clone(),
         }
@@ -361,6 +366,7 @@ mod tests {
                 "bvh_build_seconds",
                 "bvh_depth",
                 "bvh_nodes",
+                "dispatch",
                 "dispatches",
                 "dropped_branches",
                 "dropped_triangles",

@@ -19,7 +19,7 @@ fn render(
     let scene = prism::scene::parse_str(scene, &dir.join("test.toml"), &dir).unwrap();
     let prepared = Prepared::new(scene);
     let options = RenderOptions {
-        tile_size: tile,
+        tile_size: Some(tile),
         ..RenderOptions::new(RenderSettings {
             width,
             height,
