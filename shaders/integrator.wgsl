@@ -52,7 +52,11 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
     let flip = select(1.0, -1.0, dot(s.ng, v) < 0.0);
     let ng = s.ng * flip;
     let ns = s.ns * flip;
-    var c = scene_info.ambient * m.ambient;
+    var c = vec3f(0.0);
+//#if !path
+    // Path tracing carries the light ambient stands in for.
+    c = scene_info.ambient * m.ambient;
+//#endif
 //#if point_lights
     let origin = offset_ray_origin(s.p, s.error, ng);
     // One dimension pair per light at every shaded point, used or not, and with light
@@ -132,7 +136,12 @@ fn unshadowed_light(light: Light, origin: vec3f, ns: vec3f, ng: vec3f, v: vec3f,
         }
     }
 //#endif
-    out.value = light.radiance * (light_attenuation(light, distance) * spot) * phong_reflectance(m, ns, l, v, tangent);
+//#if path
+    let reflectance = path_reflectance(m, ns, l, v);
+//#else
+    let reflectance = phong_reflectance(m, ns, l, v, tangent);
+//#endif
+    out.value = light.radiance * (light_attenuation(light, distance) * spot) * reflectance;
     return out;
 }
 
@@ -145,6 +154,7 @@ fn max3(v: vec3f) -> f32 {
     return max(max(v.x, v.y), v.z);
 }
 
+//#if !path
 //#if reflection || transparency
 // A secondary ray waiting on the stack, with the weight its radiance counts with.
 // Only shaders with image textures carry the cone (nothing else reads it).
@@ -255,6 +265,9 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
         }
 //#endif
         let m = materials[s.material];
+//#if emission
+        color += w * m.emission;
+//#endif
         let local = direct_light(s, r.ray, state, counts);
         if r.depth >= scene_info.max_depth {
             color += w * local;
@@ -332,8 +345,13 @@ fn radiance(ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, R
 //#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive
     camera_hit_noted(ray, hit, s);
 //#endif
-    return direct_light(s, ray, state, counts);
+    var c = direct_light(s, ray, state, counts);
+//#if emission
+    c += materials[s.material].emission;
+//#endif
+    return c;
 }
+//#endif
 //#endif
 
 // Adds samples `first .. first + count` (capped at the render's spp) to `pixel`.

@@ -100,6 +100,7 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/integrator.wgsl"),
     ),
     ("aovs.wgsl", include_str!("../shaders/aovs.wgsl")),
+    ("path.wgsl", include_str!("../shaders/path.wgsl")),
     ("trace_api.wgsl", include_str!("../shaders/trace_api.wgsl")),
 ];
 
@@ -172,11 +173,14 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
             if has(Feature::Refraction) || has(Feature::Fresnel) {
                 list.push("materials/dielectric.wgsl");
             }
-            if has(Feature::Reflection) || has(Feature::Transparency) {
+            if has(Feature::Reflection) || has(Feature::Transparency) || has(Feature::Path) {
                 list.push("media.wgsl");
             }
             if features.has_aovs() {
                 list.push("aovs.wgsl");
+            }
+            if has(Feature::Path) {
+                list.push("path.wgsl");
             }
             list.push("integrator.wgsl");
         }

@@ -395,7 +395,7 @@ fn option_values_out_of_range_are_named() {
         // Bounces, like image sizes, by one check naming the option (scene::check_bounces).
         (
             &["render", "s.toml", "--max-depth", "17"],
-            "--max-depth: expected 0..=16, got 17",
+            "--max-depth: expected 0..=16 with the whitted integrator, got 17",
         ),
         // Every image size is checked by the one scene::check_image_side, naming the option.
         (

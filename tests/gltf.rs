@@ -389,6 +389,14 @@ fn strips_fans_and_materials_follow_the_spec() {
     assert_eq!(m.specular.to_array(), [0.9, 0.6, 0.2]);
     assert_eq!(m.reflectivity.to_array(), [0.9, 0.6, 0.2]);
     assert_eq!(m.alpha, 1.0);
+    assert_eq!(m.emission.to_array(), [0.0; 3]);
+    // Emission: the emissive factor times KHR_materials_emissive_strength.
+    let glow = r#"[{"emissiveFactor": [1, 0.5, 0.25], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 8}}}]"#;
+    let (json, bin) = gltf(&quad(vec![0, 1, 2]), 4, IDENTITY_NODE, glow, None);
+    std::fs::write(dir.join("glow.glb"), glb(&json, &bin)).unwrap();
+    let scene = load(&dir, &object("glow.glb", "")).unwrap();
+    let m = &scene.materials[scene.meshes[0].materials[0] as usize];
+    assert_eq!(m.emission.to_array(), [8.0, 4.0, 2.0]);
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -85,7 +85,9 @@ fn expected() -> Vec<Expected> {
                 texture,
                 bump,
                 specular_map,
-                anisotropy
+                anisotropy,
+                emission,
+                _pad
             ]
         ),
         fields!(

@@ -154,7 +154,7 @@ const CASES: &[Case] = &[
         files: &[],
         expect: &[
             "scene.toml:2:13",
-            "render.max_depth: expected 0..=16, got 17",
+            "render.max_depth: expected 0..=16 with the whitted integrator, got 17",
         ],
     },
     Case {

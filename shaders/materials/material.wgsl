@@ -21,6 +21,10 @@ struct Material {
     specular_map: u32,
     // Ward roughness (along, across the tangent); (0, 0) keeps the Phong lobe.
     anisotropy: vec2f,
+    // Radiance emitted from both sides (the path and Whitted integrators add it).
+    emission: vec3f,
+    _pad: f32,
 }
 
 @group(SCENE_GROUP) @binding(MATERIALS_BINDING) var<storage, read> materials: array<Material>;
+

@@ -91,6 +91,10 @@ pub struct RenderArgs {
     /// The tree the shader walks: binary or wide (replaces the scene's `render.bvh`).
     #[arg(long)]
     bvh: Option<prism::scene::BvhKind>,
+    /// How light is carried: whitted (the lecture's rays) or path (path tracing);
+    /// replaces the scene's `render.integrator`.
+    #[arg(long)]
+    integrator: Option<prism::scene::IntegratorKind>,
     /// Adaptive sampler: a pixel stops once its neighbourhood's estimated standard error
     /// is at most this (default: --target-error if given, else the scene's).
     #[arg(long)]
@@ -212,8 +216,10 @@ pub fn run(args: &RenderArgs, gpu_options: &GpuOptions) -> anyhow::Result<()> {
     options.aovs = aovs.all();
     options.settings.sampler = args.sampler.unwrap_or(options.settings.sampler);
     options.settings.filter = args.filter.unwrap_or(options.settings.filter);
+    options.settings.integrator = args.integrator.unwrap_or(options.settings.integrator);
     if let Some(depth) = args.max_depth {
-        prism::scene::check_bounces("--max-depth", depth).map_err(Error::Usage)?;
+        prism::scene::check_bounces("--max-depth", depth, options.settings.integrator)
+            .map_err(Error::Usage)?;
         options.settings.max_depth = depth;
     }
     if let Some(range) = &args.samples {

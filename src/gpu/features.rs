@@ -69,11 +69,16 @@ pub enum Feature {
     AovDepth,
     AovPosition,
     AovPrimitive,
+    /// The path integrator (path.wgsl) instead of Whitted's ray tree. A mode, not a
+    /// capability: the full shader keeps the render's choice.
+    Path,
+    /// Materials that emit light: their radiance is added where rays meet their front.
+    Emission,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 41] = [
+    pub const ALL: [Feature; 43] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -115,6 +120,8 @@ impl Feature {
         Feature::AovDepth,
         Feature::AovPosition,
         Feature::AovPrimitive,
+        Feature::Path,
+        Feature::Emission,
     ];
 
     /// The first-hit output layers.
@@ -170,6 +177,8 @@ impl Feature {
             Feature::AovDepth => "aov_depth",
             Feature::AovPosition => "aov_position",
             Feature::AovPrimitive => "aov_primitive",
+            Feature::Path => "path",
+            Feature::Emission => "emission",
         }
     }
 
@@ -239,14 +248,15 @@ impl Features {
     /// Every capability, with the tree format of `scene`: the full shader for a scene.
     /// Output layers are the render's choice, not capabilities, and stay out.
     pub fn full_for(scene: Features) -> Features {
+        let modes = [Feature::WideBvh, Feature::Path];
         let all = Feature::AOVS
             .into_iter()
-            .fold(Features::all().without(Feature::WideBvh), Features::without);
-        if scene.contains(Feature::WideBvh) {
-            all.with(Feature::WideBvh)
-        } else {
-            all
-        }
+            .chain(modes)
+            .fold(Features::all(), Features::without);
+        modes
+            .into_iter()
+            .filter(|&f| scene.contains(f))
+            .fold(all, Features::with)
     }
 
     pub fn without(mut self, f: Feature) -> Features {

@@ -4,9 +4,9 @@ use super::features::{Feature, Features};
 use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
-    Bump, BvhKind, Camera, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, Light,
-    LightSelection, RenderSettings, SamplerKind, Scene, Shape, ShapeKind, Texture, TextureFilter,
-    TextureKind,
+    Bump, BvhKind, Camera, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, IntegratorKind,
+    Light, LightSelection, RenderSettings, SamplerKind, Scene, Shape, ShapeKind, Texture,
+    TextureFilter, TextureKind,
 };
 use bytemuck::Zeroable;
 use glam::{DAffine3, DMat3, DVec3, Vec3};
@@ -298,6 +298,9 @@ pub fn scene_features(scene: &Scene) -> Features {
         .iter()
         .filter(|l| !matches!(l, Light::Ambient { .. }))
         .count();
+    if scene.render.integrator == IntegratorKind::Path {
+        f.insert(Feature::Path);
+    }
     if scene.render.light_selection == LightSelection::Contribution && shadowed_lights > 1 {
         f.insert(Feature::LightSelection);
     }
@@ -328,6 +331,9 @@ pub fn scene_features(scene: &Scene) -> Features {
         }
         if m.reflectivity.max_element() > 0.0 {
             f.insert(Feature::Reflection);
+        }
+        if m.emission.max_element() > 0.0 {
+            f.insert(Feature::Emission);
         }
         if m.transmits() {
             f.insert(Feature::Transparency);
@@ -597,6 +603,8 @@ pub fn flatten(scene: &Scene) -> GpuScene {
                 .as_ref()
                 .map_or(NONE, |t| push_texture(image_texture(t))),
             anisotropy: m.anisotropy.unwrap_or([0.0, 0.0]),
+            emission: m.emission.to_array(),
+            _pad: 0.0,
         })
         .collect();
     let noise_permutation = if features.contains(Feature::Noise) {

@@ -220,6 +220,9 @@ pub struct GpuMaterial {
     pub specular_map: u32, // 100
     /// Ward roughness along and across the tangent; 0 keeps the Phong lobe.
     pub anisotropy: [f32; 2], // 104
+    /// Radiance emitted from both sides.
+    pub emission: [f32; 3], // 112
+    pub _pad: f32,              // 124
 }
 
 /// `Texture` in textures.wgsl: a procedural pattern or an image (see `scene::Texture`).

@@ -9,11 +9,11 @@ use super::device::Gpu;
 use super::dispatch::DispatchReport;
 use super::session::Session;
 use crate::error::{Error, Result};
-use crate::gpu::Features;
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::sampling_features;
+use crate::gpu::{Feature, Features};
 use crate::hash::StableHasher;
-use crate::scene::{MAX_IMAGE_SIDE, SamplerKind, check_image_side};
+use crate::scene::{IntegratorKind, MAX_IMAGE_SIDE, SamplerKind, check_image_side};
 use crate::scene::{RenderSettings, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -104,6 +104,11 @@ impl RenderOptions {
                 self.settings.filter,
             ))
         };
+        // The integrator is the render's (a --integrator may replace the scene's).
+        let shader = match self.settings.integrator {
+            IntegratorKind::Path => shader.with(Feature::Path),
+            IntegratorKind::Whitted => shader.without(Feature::Path),
+        };
         shader.union(aov::features(&self.aovs))
     }
 
@@ -173,7 +178,11 @@ impl RenderOptions {
             s.adaptive_min_spp,
             s.adaptive_threshold,
             s.ray_stack_limit
-        );
+        ) + match s.integrator {
+            // Appended only for path tracing, so Whitted checkpoints keep their keys.
+            IntegratorKind::Path => "|integrator path",
+            IntegratorKind::Whitted => "",
+        };
         let mut scene_hash = StableHasher::new();
         scene_hash.write(&scene.content_hash.to_le_bytes());
         scene_hash.write_field(format!("{:?}", scene.camera).as_bytes());
@@ -255,7 +264,12 @@ impl RenderOptions {
                 self.settings.width, self.settings.height
             )));
         }
-        crate::scene::check_bounces("max depth", self.settings.max_depth).map_err(Error::Usage)?;
+        crate::scene::check_bounces(
+            "max depth",
+            self.settings.max_depth,
+            self.settings.integrator,
+        )
+        .map_err(Error::Usage)?;
         if self.settings.sampler == SamplerKind::Grid {
             crate::scene::check_grid_spp(self.settings.spp).map_err(Error::Usage)?;
         }

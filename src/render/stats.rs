@@ -110,6 +110,8 @@ pub struct RenderStats {
     pub spp: u32,
     pub sampler: &'static str,
     pub filter: &'static str,
+    /// "whitted" or "path".
+    pub integrator: &'static str,
     /// The seed of this render (of this frame, with `--frames`).
     pub seed: u32,
     /// Reflection/refraction bounces.
@@ -181,6 +183,7 @@ impl RenderStats {
             spp: options.settings.spp,
             sampler: options.settings.sampler.name(),
             filter: options.settings.filter.name(),
+            integrator: options.settings.integrator.name(),
             seed: options.settings.seed,
             max_depth: options.settings.max_depth,
             mean_spp: image.mean_spp(),
@@ -376,6 +379,7 @@ mod tests {
                 "first_nan_pixel",
                 "gpu_scene_bytes",
                 "height",
+                "integrator",
                 "max_depth",
                 "mean_spp",
                 "mrays_per_s",

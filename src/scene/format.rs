@@ -118,6 +118,19 @@ pub struct RenderDesc {
     pub light_selection: Option<LightSelection>,
     /// The acceleration structure the shader walks.
     pub bvh: Option<BvhKind>,
+    /// How light is carried: the lecture's Whitted rays (default) or path tracing.
+    pub integrator: Option<IntegratorKind>,
+}
+
+/// How the renderer carries light from the lights to the camera.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IntegratorKind {
+    /// The lecture's model: direct Phong light plus mirror and transparency rays.
+    Whitted,
+    /// Unidirectional path tracing: light bounces between every surface, the background
+    /// lights the scene, and the materials' lobes conserve energy.
+    Path,
 }
 
 /// The tree the shader traverses: both are built from the same binned-SAH binary tree.
@@ -228,6 +241,8 @@ pub struct MaterialDesc {
     pub specular_map: Option<Spanned<TextureDesc>>,
     /// Ward anisotropic specular roughness [along the tangent, across it].
     pub anisotropy: Option<Spanned<Vec2Desc>>,
+    /// Radiance the surface emits, from both sides (linear RGB).
+    pub emission: Option<Spanned<Vec3Desc>>,
 }
 
 /// `[materials.NAME.bump]`: the shading normal tilted by the gradient of fBm noise.
@@ -447,3 +462,4 @@ named_enum!(SamplerKind, "center" => SamplerKind::Center, "grid" => SamplerKind:
 named_enum!(FilterKind, "box" => FilterKind::Box, "tent" => FilterKind::Tent,
     "gaussian" => FilterKind::Gaussian);
 named_enum!(BvhKind, "binary" => BvhKind::Binary, "wide" => BvhKind::Wide);
+named_enum!(IntegratorKind, "whitted" => IntegratorKind::Whitted, "path" => IntegratorKind::Path);

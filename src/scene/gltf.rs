@@ -253,7 +253,8 @@ fn rgba8(data: gltf::image::Data) -> Result<MipLevel, String> {
 /// specular = mix(0.04, base, metallic), shininess 2/α² − 2 for α = roughness² (the
 /// Phong exponent of the Beckmann lobe of that width: Walter et al., "Microfacet Models
 /// for Refraction through Rough Surfaces", EGSR 2007), a metal's mirror reflection its
-/// base colour, and the base alpha where the material blends.
+/// base colour, the base alpha where the material blends, and the emissive factor times
+/// `KHR_materials_emissive_strength` as its emission.
 fn material(m: &gltf::Material) -> Material {
     let pbr = m.pbr_metallic_roughness();
     let [r, g, b, a] = pbr.base_color_factor();
@@ -272,6 +273,8 @@ fn material(m: &gltf::Material) -> Material {
             gltf::material::AlphaMode::Blend => a.clamp(0.0, 1.0),
             _ => 1.0,
         },
+        emission: Vec3::from(m.emissive_factor()).max(Vec3::ZERO)
+            * m.emissive_strength().unwrap_or(1.0).clamp(0.0, 1e6),
         ..Material::default()
     }
 }

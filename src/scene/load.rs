@@ -2,9 +2,9 @@
 
 use super::format::{
     AnimationDesc, BumpDesc, BvhKind, CameraDesc, ColorSpaceDesc, FadeKind, FilterKind,
-    FresnelKind, LightDesc, LightKind, LightSampling, LightSelection, MaterialDesc, ObjectDesc,
-    ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, TextureDesc, TextureFilter,
-    TextureKind, Vec2Desc, Vec3Desc,
+    FresnelKind, IntegratorKind, LightDesc, LightKind, LightSampling, LightSelection, MaterialDesc,
+    ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, TextureDesc,
+    TextureFilter, TextureKind, Vec2Desc, Vec3Desc,
 };
 use super::image::{ColorSpace, Image};
 use super::mesh::load_mesh;
@@ -21,9 +21,13 @@ use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
-/// Most reflection/refraction bounces (`render.max_depth`, `--max-depth`) the renderer
-/// accepts: the depth of the deepest ray tree.
+/// Most reflection/refraction bounces (`render.max_depth`, `--max-depth`) the Whitted
+/// integrator accepts: the depth of the deepest ray tree.
 pub const MAX_BOUNCES: u32 = 16;
+
+/// Most bounces of a path (the path integrator keeps no ray tree, so only the time a long
+/// path takes bounds it; Russian roulette ends most paths long before).
+pub const MAX_PATH_BOUNCES: u32 = 1024;
 
 /// Shadow rays per shadow test where a light does not say. Measured on
 /// scenes/soft_shadows_r1.toml against 1 and 20 (bench/peers/equal_error.py's ladder, sobol):
@@ -158,11 +162,22 @@ pub fn check_image_side(name: &str, side: u32, max_side: u32) -> std::result::Re
 
 /// The one check of a bounce count, for the scene file's `render.max_depth`, `--max-depth`
 /// and [`RenderOptions`](crate::render::RenderOptions); `name` says which in the message.
-pub fn check_bounces(name: &str, depth: u32) -> std::result::Result<(), String> {
-    if depth <= MAX_BOUNCES {
+pub fn check_bounces(
+    name: &str,
+    depth: u32,
+    integrator: IntegratorKind,
+) -> std::result::Result<(), String> {
+    let most = match integrator {
+        IntegratorKind::Whitted => MAX_BOUNCES,
+        IntegratorKind::Path => MAX_PATH_BOUNCES,
+    };
+    if depth <= most {
         Ok(())
     } else {
-        Err(format!("{name}: expected 0..={MAX_BOUNCES}, got {depth}"))
+        Err(format!(
+            "{name}: expected 0..={most} with the {} integrator, got {depth}",
+            integrator.name()
+        ))
     }
 }
 
@@ -343,6 +358,15 @@ impl Ctx<'_> {
         for (name, desc) in &file.materials {
             material_ids.insert(name.clone(), materials.len() as u32);
             materials.push(self.material(desc.get_ref(), name, render.max_depth)?);
+            if let (IntegratorKind::Path, Some(a)) = (render.integrator, &desc.get_ref().anisotropy)
+            {
+                return Err(self.error(
+                    a.span(),
+                    format!(
+                        "materials.{name}.anisotropy: the path integrator has no Ward lobe yet; remove `anisotropy` or use integrator = \"whitted\""
+                    ),
+                ));
+            }
         }
 
         let mut camera = camera;
@@ -708,8 +732,12 @@ impl Ctx<'_> {
         let max_depth = match &r.max_depth {
             None => 3,
             Some(d) => {
-                check_bounces("render.max_depth", *d.get_ref())
-                    .map_err(|message| self.error(d.span(), message))?;
+                check_bounces(
+                    "render.max_depth",
+                    *d.get_ref(),
+                    r.integrator.unwrap_or(IntegratorKind::Whitted),
+                )
+                .map_err(|message| self.error(d.span(), message))?;
                 *d.get_ref()
             }
         };
@@ -720,6 +748,7 @@ impl Ctx<'_> {
             max_depth,
             light_selection: r.light_selection.unwrap_or(LightSelection::All),
             bvh: r.bvh.unwrap_or(DEFAULT_BVH),
+            integrator: r.integrator.unwrap_or(IntegratorKind::Whitted),
             min_weight: self.number_or(
                 &r.min_weight,
                 "render.min_weight",
@@ -825,6 +854,7 @@ impl Ctx<'_> {
                 None => None,
                 Some(t) => Some(self.texture(t, &what("specular_map"), false)?),
             },
+            emission: self.colour_or(&m.emission, &what("emission"), d.emission)?,
             anisotropy: match &m.anisotropy {
                 None => None,
                 Some(a) => {

@@ -9,13 +9,14 @@ mod mesh;
 pub mod ply;
 
 pub use format::{
-    BvhKind, FadeKind, FilterKind, FresnelKind, LightSelection, SamplerKind, TextureFilter,
-    TextureKind,
+    BvhKind, FadeKind, FilterKind, FresnelKind, IntegratorKind, LightSelection, SamplerKind,
+    TextureFilter, TextureKind,
 };
 pub use image::{ColorSpace, Image};
 pub use load::{
-    DEFAULT_BVH, MAX_BOUNCES, MAX_IMAGE_SIDE, MAX_MAGNITUDE, MAX_SAMPLE_VALUE, MAX_SHADOW_RAYS,
-    MAX_TEXTURE_FREQUENCY, check_bounces, check_grid_spp, check_image_side, load, parse_str,
+    DEFAULT_BVH, MAX_BOUNCES, MAX_IMAGE_SIDE, MAX_MAGNITUDE, MAX_PATH_BOUNCES, MAX_SAMPLE_VALUE,
+    MAX_SHADOW_RAYS, MAX_TEXTURE_FREQUENCY, check_bounces, check_grid_spp, check_image_side, load,
+    parse_str,
 };
 
 use glam::{DAffine3, DVec3, Vec3};
@@ -74,6 +75,8 @@ pub struct RenderSettings {
     pub light_selection: LightSelection,
     /// The tree the shader walks.
     pub bvh: BvhKind,
+    /// Whitted rays or path tracing.
+    pub integrator: IntegratorKind,
     /// Pending secondary rays the shader keeps at once, fewer than its stack holds (None:
     /// all it holds). Only to test what a full stack does; not in the scene file.
     pub ray_stack_limit: Option<u32>,
@@ -112,6 +115,8 @@ pub struct Material {
     /// Ward anisotropic specular roughness (αx along the surface tangent, αy across),
     /// replacing the Phong lobe; None keeps Phong.
     pub anisotropy: Option<[f32; 2]>,
+    /// Radiance emitted from both sides (so a mesh's winding does not matter).
+    pub emission: Vec3,
 }
 
 /// Bumps (amplitude > 0) or dents (< 0): the shading normal n becomes
@@ -210,6 +215,7 @@ impl Default for Material {
             normal_map: None,
             specular_map: None,
             anisotropy: None,
+            emission: Vec3::ZERO,
         }
     }
 }

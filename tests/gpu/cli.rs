@@ -51,10 +51,10 @@ fn render_writes_png_exr_and_stats() {
         ] {
             assert!(json.get(key).is_some(), "stats lack {key}");
         }
-        // The whole set is RenderStats' (its unit test lists the 34 keys).
+        // The whole set is RenderStats' (its unit test lists the 36 keys).
         assert_eq!(
             json.as_object().map(serde_json::Map::len),
-            Some(34),
+            Some(36),
             "{json:#}"
         );
         assert_eq!(json["rays_by_kind"]["camera"], 48 * 32 * 2);

@@ -13,6 +13,7 @@ mod gpu_check;
 mod images;
 mod instances;
 mod meaning;
+mod path;
 // The window exists only in builds with the `preview` feature (the default).
 #[cfg(feature = "preview")]
 mod preview;
@@ -90,6 +91,7 @@ pub fn single_pixel() -> RenderSettings {
         background: glam::Vec3::ZERO,
         light_selection: prism::scene::LightSelection::All,
         bvh: prism::scene::BvhKind::Binary,
+        integrator: prism::scene::IntegratorKind::Whitted,
     }
 }
 

@@ -1,0 +1,370 @@
+//! The path integrator against closed forms: furnaces (pbrt-v4's test idea), an emitting
+//! enclosure whose radiance is e/(1 − a) by the rendering equation, emission seen by both
+//! integrators, and the direct light of a diffuse surface equal to Whitted's.
+
+use crate::gpu;
+use prism::Prepared;
+use prism::render::{Accumulation, RenderOptions};
+
+fn render(scene: &str, size: u32, spp: u32) -> Accumulation {
+    let gpu = gpu().expect("checked by the caller");
+    let dir = crate::common::repo_path("scenes");
+    let scene = prism::scene::parse_str(scene, &dir.join("path-test.toml"), &dir).unwrap();
+    let prepared = Prepared::new(scene);
+    let mut options = RenderOptions::from_scene(&prepared.scene);
+    options.settings.width = size;
+    options.settings.height = size;
+    options.settings.spp = spp;
+    prepared.render(gpu, &options, &mut |_, _| {}).unwrap()
+}
+
+/// The camera looks at the origin from +z at distance 4.
+const CAMERA: &str = r#"
+    [camera]
+    position = [0, 0, 4]
+    look_at = [0, 0, 0]
+    fov_deg = 40
+"#;
+
+fn furnace(materials: &str, objects: &str, max_depth: u32) -> String {
+    format!(
+        "{CAMERA}\n[render]\nintegrator = \"path\"\nbackground = [1, 1, 1]\nmax_depth = {max_depth}\n{materials}\n{objects}"
+    )
+}
+
+#[test]
+fn white_furnace_conserves_energy_through_diffuse_mirror_and_glass() {
+    if gpu().is_none() {
+        return;
+    }
+    // Surfaces whose lobes sum to albedo 1 (diffuse with mirror, diffuse with glass, a
+    // mirror, glass) in a uniform environment of radiance 1: every path carries
+    // throughput 1 until it leaves, so every pixel is 1.
+    let scene = furnace(
+        r#"
+        [materials.white]
+        diffuse = [0.6, 0.6, 0.6]
+        reflectivity = [0.4, 0.4, 0.4]
+        specular = [0, 0, 0]
+        [materials.half_glass]
+        diffuse = [1, 1, 1]
+        alpha = 0.5
+        ior = 1.3
+        fresnel = "schlick"
+        [materials.mirror]
+        diffuse = [0, 0, 0]
+        reflectivity = [1, 1, 1]
+        [materials.glass]
+        diffuse = [0, 0, 0]
+        alpha = 0
+        ior = 1.5
+        fresnel = "exact"
+        "#,
+        r#"
+        [[objects]]
+        type = "sphere"
+        center = [-0.9, 0, 0]
+        radius = 0.5
+        material = "white"
+        [[objects]]
+        type = "sphere"
+        center = [0, 0.4, -0.3]
+        radius = 0.5
+        material = "mirror"
+        [[objects]]
+        type = "sphere"
+        center = [0.8, -0.2, 0.3]
+        radius = 0.5
+        material = "glass"
+        [[objects]]
+        type = "sphere"
+        center = [0, -0.6, 0.6]
+        radius = 0.35
+        material = "half_glass"
+        "#,
+        64,
+    );
+    let acc = render(&scene, 32, 8);
+    let mean = acc.mean();
+    for (i, p) in mean.iter().enumerate() {
+        for c in p {
+            assert!((c - 1.0).abs() < 1e-3, "pixel {i}: {p:?}");
+        }
+    }
+    assert_eq!(acc.rays.nan_samples, 0);
+    // The spheres cover about 28 % of the image, and each path that meets one bounces.
+    assert!(
+        acc.rays.secondary > acc.rays.camera / 4,
+        "{} secondary rays for {} camera rays",
+        acc.rays.secondary,
+        acc.rays.camera
+    );
+}
+
+#[test]
+fn a_diffuse_sphere_of_albedo_a_in_a_furnace_is_a() {
+    if gpu().is_none() {
+        return;
+    }
+    // A convex object never sees itself: one bounce, then the environment.
+    let scene = furnace(
+        r#"
+        [materials.grey]
+        diffuse = [0.5, 0.25, 0.75]
+        "#,
+        r#"
+        [[objects]]
+        type = "sphere"
+        center = [0, 0, 0]
+        radius = 1
+        material = "grey"
+        "#,
+        8,
+    );
+    let acc = render(&scene, 24, 4);
+    let mean = acc.mean();
+    let centre = mean[12 * 24 + 12];
+    for (c, want) in centre.iter().zip([0.5, 0.25, 0.75]) {
+        assert!((c - want).abs() < 1e-6, "centre {centre:?}");
+    }
+    // The corner sees the environment.
+    assert_eq!(mean[0], [1.0, 1.0, 1.0]);
+}
+
+#[test]
+fn an_emitting_enclosure_of_albedo_a_is_e_over_one_minus_a() {
+    if gpu().is_none() {
+        return;
+    }
+    // Inside a closed sphere that emits e and reflects a: L = e + a·L, so L = e/(1 − a),
+    // reached only through many bounces and Russian roulette.
+    let (e, a) = (0.3, 0.7);
+    let scene = format!(
+        r#"
+        [camera]
+        position = [0, 0, 0.2]
+        look_at = [0, 0, -1]
+        fov_deg = 70
+        [render]
+        integrator = "path"
+        max_depth = 200
+        [materials.wall]
+        diffuse = [{a}, {a}, {a}]
+        emission = [{e}, {e}, {e}]
+        [[objects]]
+        type = "sphere"
+        center = [0, 0, 0]
+        radius = 1
+        material = "wall"
+        "#
+    );
+    let acc = render(&scene, 24, 64);
+    // The image's mean against the closed form, with the samples' own standard error.
+    let (mut n, mut sum, mut sq) = (0.0f64, 0.0f64, 0.0f64);
+    for (s, q) in acc.sum.iter().zip(&acc.sum_sq) {
+        n += s[3] as f64;
+        sum += s[0] as f64;
+        sq += q[0] as f64;
+    }
+    let mean = sum / n;
+    let standard_error = ((sq / n - mean * mean) / n).sqrt();
+    let want = e / (1.0 - a);
+    assert!(
+        (mean - want).abs() < 4.0 * standard_error,
+        "mean {mean}, closed form {want}, standard error {standard_error}"
+    );
+    assert!(standard_error < 0.01, "{standard_error}");
+    assert_eq!(acc.rays.nan_samples, 0);
+}
+
+/// A grey plane under a point light, seen straight down.
+fn lit_plane(integrator: &str, extra: &str) -> String {
+    format!(
+        r#"
+        [camera]
+        position = [0, 4, 0]
+        look_at = [0, 0, 0]
+        up = [0, 0, -1]
+        fov_deg = 60
+        [render]
+        integrator = "{integrator}"
+        max_depth = 0
+        {extra}
+        [materials.grey]
+        diffuse = [0.5, 0.25, 0.125]
+        ambient = [0, 0, 0]
+        [[objects]]
+        type = "plane"
+        material = "grey"
+        [[lights]]
+        type = "point"
+        position = [1, 3, 0.5]
+        intensity = 2
+        "#
+    )
+}
+
+#[test]
+fn a_diffuse_surfaces_direct_light_is_the_whitted_integrators() {
+    if gpu().is_none() {
+        return;
+    }
+    let whitted = render(&lit_plane("whitted", ""), 16, 4).mean();
+    let path = render(&lit_plane("path", ""), 16, 4).mean();
+    for (w, p) in whitted.iter().zip(&path) {
+        for (a, b) in w.iter().zip(p) {
+            assert!(
+                (a - b).abs() <= 1e-5 * a.max(1e-3),
+                "whitted {w:?}, path {p:?}"
+            );
+        }
+    }
+    assert!(whitted[8 * 16 + 8][0] > 0.1);
+}
+
+#[test]
+fn both_integrators_show_emission_as_it_is() {
+    if gpu().is_none() {
+        return;
+    }
+    for integrator in ["whitted", "path"] {
+        let scene = format!(
+            r#"{CAMERA}
+            [render]
+            integrator = "{integrator}"
+            [materials.glow]
+            diffuse = [0, 0, 0]
+            ambient = [0, 0, 0]
+            emission = [0.2, 4, 0.6]
+            [[objects]]
+            type = "sphere"
+            center = [0, 0, 0]
+            radius = 1
+            material = "glow"
+            "#
+        );
+        let mean = render(&scene, 16, 2).mean();
+        assert_eq!(mean[8 * 16 + 8], [0.2, 4.0, 0.6], "{integrator}");
+        assert_eq!(mean[0], [0.0, 0.0, 0.0], "{integrator}");
+    }
+}
+
+#[test]
+fn the_normalised_phong_lobe_reflects_everything_at_normal_incidence() {
+    if gpu().is_none() {
+        return;
+    }
+    // ∫ ks (n + 2)/(2π) cos^n α cos θ dω = ks when the mirror direction is the normal: the
+    // sphere's centre, seen head on, is 1 in a furnace of radiance 1.
+    let scene = furnace(
+        r#"
+        [materials.gloss]
+        diffuse = [0, 0, 0]
+        specular = [1, 1, 1]
+        shininess = 50
+        "#,
+        r#"
+        [[objects]]
+        type = "sphere"
+        center = [0, 0, 0]
+        radius = 1.2
+        material = "gloss"
+        "#,
+        8,
+    );
+    let acc = render(&scene, 31, 256);
+    let centre = acc.mean()[15 * 31 + 15];
+    for c in centre {
+        assert!((c - 1.0).abs() < 3e-3, "centre {centre:?}");
+    }
+}
+
+#[test]
+fn specular_scenes_render_alike_in_both_integrators() {
+    if gpu().is_none() {
+        return;
+    }
+    // Glass and a mirror before emitting walls and no lights: the Whitted tree splits each
+    // ray by Fresnel exactly, the path picks one branch with that probability, so the
+    // path's per-pixel means scatter around the Whitted image within their noise.
+    let scene = |integrator: &str| {
+        format!(
+            r#"{CAMERA}
+            [render]
+            integrator = "{integrator}"
+            max_depth = 10
+            [materials.glass]
+            diffuse = [0, 0, 0]
+            ambient = [0, 0, 0]
+            alpha = 0
+            ior = 1.5
+            fresnel = "exact"
+            [materials.mirror]
+            diffuse = [0, 0, 0]
+            ambient = [0, 0, 0]
+            reflectivity = [0.9, 0.8, 0.7]
+            [materials.red]
+            diffuse = [0, 0, 0]
+            ambient = [0, 0, 0]
+            emission = [1, 0.1, 0.1]
+            [materials.blue]
+            diffuse = [0, 0, 0]
+            ambient = [0, 0, 0]
+            emission = [0.1, 0.2, 2]
+            [[objects]]
+            type = "sphere"
+            center = [-0.5, 0, 0]
+            radius = 0.7
+            material = "glass"
+            [[objects]]
+            type = "sphere"
+            center = [0.8, 0.3, -0.6]
+            radius = 0.5
+            material = "mirror"
+            [[objects]]
+            type = "box"
+            translate = [-1.5, 0, -2.25]
+            scale = [1.5, 3, 0.25]
+            material = "red"
+            [[objects]]
+            type = "box"
+            translate = [1.5, 0, -2.25]
+            scale = [1.5, 3, 0.25]
+            material = "blue"
+            [[objects]]
+            type = "box"
+            translate = [0, -1.75, 1.5]
+            scale = [3, 0.25, 4.5]
+            material = "blue"
+            "#
+        )
+    };
+    let spp = 64;
+    let whitted = render(&scene("whitted"), 24, spp).mean();
+    let path = render(&scene("path"), 24, spp);
+    let mean = path.mean();
+    let (mut outliers, mut tested) = (0, 0);
+    for (i, (p, w)) in mean.iter().zip(&whitted).enumerate() {
+        for c in 0..3 {
+            let n = path.sum[i][3] as f64;
+            let m = p[c] as f64;
+            let var = (path.sum_sq[i][c] as f64 / n - m * m).max(0.0);
+            let standard_error = (var / n).sqrt().max(1e-4);
+            let z = (m - w[c] as f64).abs() / standard_error;
+            tested += 1;
+            if z > 4.5 {
+                outliers += 1;
+            }
+        }
+    }
+    // Replicated sampling is not independent, so allow a handful past 4.5 σ.
+    assert!(
+        outliers <= tested / 200,
+        "{outliers} of {tested} pixel channels past 4.5 σ"
+    );
+    let differs = mean.iter().zip(&whitted).filter(|(p, w)| p != w).count();
+    assert!(
+        differs > 50,
+        "the two integrators drew the same image: {differs}"
+    );
+}
