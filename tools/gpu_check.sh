@@ -19,7 +19,8 @@
 # then OUT/summary.json and OUT/summary.md (tools/gpu_summary.py). --quick runs every step
 # small (for lavapipe and CI: a handful of GPU tests, 64² benchmarks, the bunny only).
 # Exit status: 0 when every step passed, 1 when one failed or timed out (the others still
-# run and the summary says which), 2 for bad arguments.
+# run and the summary says which), 2 for bad arguments. GPU_CHECK_SCALE=K multiplies every
+# timeout and the deadline by K (a whole number), for a machine busy with other work.
 set -uo pipefail
 
 quick=0
@@ -36,15 +37,17 @@ mkdir -p "$out" || exit 2
 out=$(cd "$out" && pwd)
 cd "$(dirname "$0")/.." || exit 2
 
+scale=${GPU_CHECK_SCALE:-1}
+case $scale in '' | *[!0-9]* | 0) echo "GPU_CHECK_SCALE must be a whole number >= 1" >&2; exit 2 ;; esac
 if [ $quick = 1 ]; then total=120; else total=480; fi
-deadline=$(($(date +%s) + total))
+deadline=$(($(date +%s) + total * scale))
 : >"$out/steps.tsv"
 failed=0
 
 # run_step NAME SECONDS CMD...: runs CMD with its output in OUT/NAME.log, stopped after
 # SECONDS or at the overall deadline, whichever comes first.
 run_step() {
-  local name=$1 limit=$2
+  local name=$1 limit=$(($2 * scale))
   shift 2
   local left=$((deadline - $(date +%s)))
   if [ "$left" -lt "$limit" ]; then limit=$left; fi

@@ -13,12 +13,14 @@ fn quick_check(out: &std::path::Path, prism: &str, gpu_tests: &str) -> std::proc
         .arg(out)
         .env("PRISM", prism)
         .env("PRISM_GPU_TESTS", gpu_tests)
+        // The other tests share the machine: timeouts 5× the quick check's own.
+        .env("GPU_CHECK_SCALE", "5")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .process_group(0)
         .spawn()
         .expect("run tools/gpu_check.sh");
-    wait_output_within(child, 150)
+    wait_output_within(child, 660)
 }
 
 fn summary(out: &std::path::Path) -> serde_json::Value {

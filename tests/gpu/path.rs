@@ -368,3 +368,82 @@ fn specular_scenes_render_alike_in_both_integrators() {
         "the two integrators drew the same image: {differs}"
     );
 }
+
+/// ∫ ks (s + 2)/(2π) max(R·L, 0)^s max(N·L, 0) dω over the sphere of directions, for the
+/// mirror direction R of the view at `cos_view` to N: the normalised Phong lobe's
+/// directional albedo, by midpoint quadrature in f64 around R (independent of the shader).
+fn phong_albedo(shininess: f64, cos_view: f64) -> f64 {
+    use glam::DVec3;
+    let n = DVec3::Z;
+    let v = DVec3::new((1.0 - cos_view * cos_view).max(0.0).sqrt(), 0.0, cos_view);
+    let r = 2.0 * n.dot(v) * n - v;
+    // A frame around r.
+    let t = r.cross(DVec3::Y).normalize();
+    let b = r.cross(t);
+    let (steps_a, steps_p) = (2000, 400);
+    // cos^s α is negligible past the angle where it falls below 1e-12.
+    let alpha_max = (1e-12f64.powf(1.0 / shininess))
+        .acos()
+        .min(std::f64::consts::FRAC_PI_2);
+    let (da, dp) = (
+        alpha_max / steps_a as f64,
+        2.0 * std::f64::consts::PI / steps_p as f64,
+    );
+    let mut sum = 0.0;
+    for i in 0..steps_a {
+        let a = (i as f64 + 0.5) * da;
+        for j in 0..steps_p {
+            let p = (j as f64 + 0.5) * dp;
+            let l = a.cos() * r + a.sin() * (p.cos() * t + p.sin() * b);
+            sum += a.cos().powf(shininess) * n.dot(l).max(0.0) * a.sin() * da * dp;
+        }
+    }
+    (shininess + 2.0) / (2.0 * std::f64::consts::PI) * sum
+}
+
+#[test]
+fn the_glossy_lobes_directional_albedo_matches_quadrature_at_every_angle() {
+    if gpu().is_none() {
+        return;
+    }
+    // In a furnace of radiance 1 a convex glossy sphere shows, along each pixel's centre
+    // ray, its lobe's albedo at that angle of view: lobe sampling and weights together.
+    let shininess = 20.0;
+    let text = format!(
+        "{}\n[materials.gloss]\ndiffuse = [0, 0, 0]\nspecular = [1, 1, 1]\nshininess = {shininess}\n[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1.4\nmaterial = \"gloss\"\n",
+        furnace("", "", 4).replace("[render]", "[render]\nsampler = \"center\"")
+    );
+    let dir = crate::common::repo_path("scenes");
+    let scene = prism::scene::parse_str(&text, &dir.join("path-test.toml"), &dir).unwrap();
+    let size = 33;
+    let acc = render(&text, size, 1024);
+    let y = size / 2;
+    let mut checked = 0;
+    for x in (y..size).step_by(2) {
+        let (o, d) = crate::pixel_centre_ray(&scene, size, x, y);
+        // The ray against the sphere of radius 1.4 at the origin, in f64.
+        let b = o.dot(d);
+        let disc = b * b - (o.length_squared() - 1.4 * 1.4);
+        if disc <= 0.0 {
+            continue;
+        }
+        let p = o + (-b - disc.sqrt()) * d;
+        let cos_view = p.normalize().dot(-d);
+        if cos_view < 0.15 {
+            continue;
+        }
+        let want = phong_albedo(shininess, cos_view);
+        let i = (y * size + x) as usize;
+        let n = acc.sum[i][3] as f64;
+        let m = acc.sum[i][0] as f64 / n;
+        let standard_error = ((acc.sum_sq[i][0] as f64 / n - m * m).max(0.0) / n).sqrt();
+        assert!(
+            (m - want).abs() < 4.0 * standard_error + 1e-3,
+            "pixel {x}: cos θ {cos_view:.3}, rendered {m:.4} ± {standard_error:.4}, quadrature {want:.4}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 6, "{checked} pixels checked");
+    // The lobe loses energy below the horizon at grazing view: the test covers that too.
+    assert!(phong_albedo(shininess, 0.2) < 0.95 && phong_albedo(shininess, 1.0) > 0.999);
+}
