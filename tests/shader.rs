@@ -68,6 +68,29 @@ fn minimal_scene_shader_leaves_out_unused_code() {
 }
 
 #[test]
+fn each_integrator_compiles_only_its_own_code() {
+    let scene = Features::default()
+        .with(Feature::Spheres)
+        .with(Feature::PointLights)
+        .with(Feature::Reflection)
+        .with(Feature::Transparency);
+    let whitted = assemble(scene, Kernel::Render);
+    let path = assemble(scene.with(Feature::Path), Kernel::Render);
+    assert!(whitted.contains("fn push_branch(") && !whitted.contains("fn scatter("));
+    assert!(path.contains("fn scatter(") && !path.contains("fn push_branch("));
+    // Ambient light is Whitted's alone; emission only where a material emits.
+    assert!(whitted.contains("scene_info.ambient") && !path.contains("scene_info.ambient"));
+    assert!(!path.contains("m.emission;"));
+    assert!(
+        assemble(
+            scene.with(Feature::Path).with(Feature::Emission),
+            Kernel::Render
+        )
+        .contains("m.emission;")
+    );
+}
+
+#[test]
 fn only_the_output_layers_asked_for_are_compiled_in() {
     let scene = Features::default()
         .with(Feature::Spheres)
