@@ -1,0 +1,151 @@
+#!/usr/bin/env python3
+"""prism's path integrator against Mitsuba 3's `path` on a twin of the Cornell box.
+
+The twin is scenes/cornell_box.toml with its soft spot light replaced by a point light a
+little lower (Mitsuba's point light is the same delta light), so both renderers solve the same
+equation: diffuse walls and blocks (the same [-1, 1]³ cubes under scale, rotate about y,
+translate), a pinhole camera, the box pixel filter. prism's point light of intensity I
+with attenuation [0, 0, 1] gives irradiance π·I/d² (docs/scene-format.md), Mitsuba's of
+intensity J gives J/d², so J = π·I. Mitsuba counts path vertices, prism bounces, so
+Mitsuba's max_depth is prism's + 2.
+
+Each renderer's per-pixel mean and its variance of the mean come from K independent
+renders (other seeds; prism through its Python module, `pip install .`). A
+Z-test per pixel channel (z = Δ / √(var₁ + var₂), as Mitsuba's own render tests do)
+then says whether the images agree within both renderers' noise. The variances are
+estimated from K runs, so z has heavier tails than a normal variable: the fraction past
+|z| = 3 that agreement gives is simulated with Gaussian data and the same K.
+
+Needs `pip install mitsuba` (its LLVM backend wants libLLVM ≥ 16 on AVX-512 CPUs:
+`apt-get install libllvm19`) and a built prism.
+
+    python3 bench/peers/mitsuba_path.py [--prism target/release/prism] [--size 96]
+        [--prism-spp 128] [--mitsuba-spp 128] [--runs 8] [--max-depth 6]
+"""
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+INTENSITY = 20.0
+# Lower than the scene's spot light: a point light just under the ceiling would light it
+# with a near-singular 1/d² and make both renderers' noise needlessly large.
+LIGHT = (2.78, 4.5, 2.8)
+
+# (translate, rotate about y in degrees, scale, material) of every cube: the scene file's.
+CUBES = [
+    ((2.78, -0.05, 2.796), 0, (2.83, 0.05, 2.85), "white"),
+    ((2.78, 5.538, 2.796), 0, (2.83, 0.05, 2.85), "white"),
+    ((2.78, 2.744, 5.642), 0, (2.83, 2.8, 0.05), "white"),
+    ((5.61, 2.744, 2.796), 0, (0.05, 2.8, 2.85), "red"),
+    ((-0.05, 2.744, 2.796), 0, (0.05, 2.8, 2.85), "green"),
+    ((1.86, 0.825, 1.69), -17, (0.825, 0.825, 0.825), "white"),
+    ((3.68, 1.65, 3.51), 17, (0.825, 1.65, 0.825), "white"),
+]
+COLOURS = {"white": (0.73, 0.73, 0.73), "red": (0.63, 0.065, 0.05), "green": (0.14, 0.45, 0.091)}
+CAMERA = dict(origin=(2.78, 2.73, -8.0), target=(2.78, 2.73, 0.0), up=(0, 1, 0), fov=39.3)
+
+
+def prism_scene(max_depth):
+    lines = [
+        "[camera]",
+        f"position = {list(CAMERA['origin'])}",
+        f"look_at = {list(CAMERA['target'])}",
+        f"up = {list(CAMERA['up'])}",
+        f"fov_deg = {CAMERA['fov']}",
+        "[render]",
+        'integrator = "path"',
+        'sampler = "random"',
+        f"max_depth = {max_depth}",
+    ]
+    for name, c in COLOURS.items():
+        lines += [f"[materials.{name}]", f"diffuse = {list(c)}", "ambient = [0, 0, 0]"]
+    for t, ry, s, m in CUBES:
+        lines += ["[[objects]]", 'type = "box"', f"rotate = [0, {ry}, 0]", f"translate = {list(t)}",
+                  f"scale = {list(s)}", f'material = "{m}"']
+    lines += ["[[lights]]", 'type = "point"', f"position = {list(LIGHT)}", f"intensity = {INTENSITY}",
+              "attenuation = [0, 0, 1]"]
+    return "\n".join(lines) + "\n"
+
+
+def mitsuba_scene(mi, size, spp, max_depth, seed):
+    T = mi.ScalarTransform4f
+    scene = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": max_depth + 2},
+        "sensor": {
+            "type": "perspective",
+            "fov": CAMERA["fov"],
+            "fov_axis": "y",
+            "to_world": T().look_at(origin=CAMERA["origin"], target=CAMERA["target"], up=CAMERA["up"]),
+            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+            "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
+                     "pixel_format": "rgb"},
+        },
+        "light": {"type": "point", "position": LIGHT,
+                  "intensity": {"type": "rgb", "value": [math.pi * INTENSITY] * 3}},
+    }
+    for i, (t, ry, s, m) in enumerate(CUBES):
+        scene[f"cube{i}"] = {
+            "type": "cube",
+            "to_world": T().translate(t) @ T().rotate(axis=[0, 1, 0], angle=ry) @ T().scale(s),
+            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(COLOURS[m])}},
+        }
+    return scene
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--size", type=int, default=96)
+    ap.add_argument("--prism-spp", type=int, default=128)
+    ap.add_argument("--mitsuba-spp", type=int, default=128)
+    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--max-depth", type=int, default=6)
+    args = ap.parse_args()
+    try:
+        import mitsuba as mi
+    except ImportError:
+        sys.exit("needs Mitsuba 3: pip install mitsuba (and apt-get install libllvm19 on AVX-512 CPUs)")
+    mi.set_variant("llvm_ad_rgb")
+    import prism
+
+    def mean_and_variance(images):
+        images = np.stack(images)
+        return images.mean(axis=0), images.var(axis=0, ddof=1) / len(images)
+
+    scene = prism.loads(prism_scene(args.max_depth))
+    start = time.time()
+    p_mean, p_var = mean_and_variance(
+        [scene.render(spp=args.prism_spp, seed=k + 1, width=args.size, height=args.size)[0]
+         for k in range(args.runs)])
+    prism_seconds = time.time() - start
+    start = time.time()
+    m_mean, m_var = mean_and_variance(
+        [np.array(mi.render(mi.load_dict(mitsuba_scene(mi, args.size, args.mitsuba_spp, args.max_depth, k + 1))))
+         for k in range(args.runs)])
+    mitsuba_seconds = time.time() - start
+
+    z = (p_mean - m_mean) / np.sqrt(np.maximum(p_var + m_var, 1e-12))
+    past3 = float(np.mean(np.abs(z) > 3))
+    # The same statistic for two renderers that agree: Gaussian runs of equal variance.
+    rng = np.random.default_rng(0)
+    a, b = rng.standard_normal((2, args.runs, 200_000))
+    z_agree = (a.mean(0) - b.mean(0)) / np.sqrt((a.var(0, ddof=1) + b.var(0, ddof=1)) / args.runs)
+    expected = float(np.mean(np.abs(z_agree) > 3))
+    rel = float(np.abs(p_mean.mean() - m_mean.mean()) / m_mean.mean())
+    print(f"prism {args.runs}×{args.prism_spp} spp: {prism_seconds:.1f} s; Mitsuba {args.runs}×{args.mitsuba_spp} spp: "
+          f"{mitsuba_seconds:.1f} s ({args.size}², max_depth {args.max_depth} bounces)")
+    print(f"image means: prism {p_mean.mean():.5f}, Mitsuba {m_mean.mean():.5f} (relative difference {rel:.2e})")
+    print(f"pixel channels past |z| = 3: {100 * past3:.2f} % ({100 * expected:.2f} % where the images agree); "
+          f"median |z| {float(np.median(np.abs(z))):.3f} ({float(np.median(np.abs(z_agree))):.3f} for agreement)")
+    if past3 > 2 * expected + 0.001:
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
