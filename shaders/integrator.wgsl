@@ -137,7 +137,7 @@ fn unshadowed_light(light: Light, origin: vec3f, ns: vec3f, ng: vec3f, v: vec3f,
     }
 //#endif
 //#if path
-    let reflectance = path_reflectance(m, ns, l, v);
+    let reflectance = path_reflectance(m, ns, l, v, tangent);
 //#else
     let reflectance = phong_reflectance(m, ns, l, v, tangent);
 //#endif

@@ -11,7 +11,9 @@
 // - Lambert, kd/π;
 // - the normalised modified Phong lobe ks (n + 2)/(2π) max(R·V, 0)^n (Lafortune and
 //   Willems, "Using the modified Phong reflectance model for physically based
-//   rendering", 1994), sampled by its cosine power around the mirror direction;
+//   rendering", 1994), sampled by its cosine power around the mirror direction, or for an
+//   anisotropic material Ward's lobe in its bounded-albedo form (materials/ward.wgsl),
+//   sampled by Walter's half-vector inversion ("Notes on the Ward BRDF", PCG-05-06, 2005);
 // - a perfect mirror of weight `reflectivity`;
 // - and, for the transparent share 1 − alpha, a dielectric: Fresnel reflection and Snell
 //   refraction through the media stack, filtered by `transmission`, Beer-Lambert inside.
@@ -38,21 +40,53 @@ fn path_lobes(m: Material) -> Lobes {
     return Lobes(m.diffuse * k, m.specular * k, m.reflectivity * k);
 }
 
-// The non-delta lobes' f(l, v) for unit l and v on the side of n.
-fn path_bsdf(lobes: Lobes, shininess: f32, n: vec3f, l: vec3f, v: vec3f) -> vec3f {
-    var f = lobes.diffuse * INV_PI;
+// What a light of unit irradiance π at normal incidence reflects towards v: π·f·(n·l) of
+// the non-delta lobes, the path integrator's counterpart of phong_reflectance (n·l > 0
+// checked by the caller); t is the surface tangent Ward's lobe is oriented by.
+fn path_reflectance(m: Material, n: vec3f, l: vec3f, v: vec3f, t: vec3f) -> vec3f {
+    let lobes = path_lobes(m);
+    let n_dot_l = dot(n, l);
+    var glossy = 0.0;
+//#if anisotropic
+    if m.anisotropy.x > 0.0 {
+        // ward_lobe is already π·f·(n·l).
+        return lobes.diffuse * n_dot_l + lobes.glossy * ward_lobe(m.anisotropy, n, t, l, v);
+    }
+//#endif
     let rv = dot(reflect(-l, n), v);
     if rv > 0.0 {
-        f += lobes.glossy * ((shininess + 2.0) * INV_TWO_PI * pow(rv, shininess));
+        glossy = 0.5 * (m.shininess + 2.0) * pow(rv, m.shininess) * n_dot_l;
     }
-    return f;
+    return lobes.diffuse * n_dot_l + lobes.glossy * glossy;
 }
 
-// What a light of unit irradiance π at normal incidence reflects towards v: π·f·(n·l), the
-// path integrator's counterpart of phong_reflectance (n·l > 0 checked by the caller).
-fn path_reflectance(m: Material, n: vec3f, l: vec3f, v: vec3f) -> vec3f {
-    return PI * path_bsdf(path_lobes(m), m.shininess, n, l, v) * dot(n, l);
+//#if anisotropic
+// A direction for Ward's lobe seen from v about n (tangent t): the half vector h drawn with
+// density E/(π αx αy (h·n)³), l = v mirrored about h, and f·(n·l)/pdf = ks (n·l)/((h·v)(h·n))
+// (Walter 2005; the bounded-albedo normalisation of ward.wgsl cancels to this). Returns the
+// direction and that weight over ks (0 below the surface).
+fn sample_ward(alpha: vec2f, n: vec3f, tangent: vec3f, v: vec3f, u: vec2f) -> vec4f {
+    var t = tangent - dot(tangent, n) * n;
+    t = select(normalize(cross(n, vec3f(0.0, 0.0, 1.0) + n.yzx)), normalize(t), dot(t, t) > 1e-12);
+    let b = cross(n, t);
+    let angle = 2.0 * PI * u.y;
+    // atan((αy/αx)·tan 2πu) in the quadrant of 2πu.
+    let phi = atan2(alpha.y * sin(angle), alpha.x * cos(angle));
+    let c = cos(phi) / alpha.x;
+    let s = sin(phi) / alpha.y;
+    let tan2 = -log(max(1.0 - u.x, 1e-30)) / (c * c + s * s);
+    let cos_h = 1.0 / sqrt(1.0 + tan2);
+    let sin_h = sqrt(max(1.0 - cos_h * cos_h, 0.0));
+    let h = sin_h * cos(phi) * t + sin_h * sin(phi) * b + cos_h * n;
+    let hv = dot(h, v);
+    let l = 2.0 * hv * h - v;
+    let n_dot_l = dot(n, l);
+    if hv <= 0.0 || n_dot_l <= 0.0 {
+        return vec4f(l, 0.0);
+    }
+    return vec4f(l, n_dot_l / (hv * cos_h));
 }
+//#endif
 
 // An orthonormal basis whose third axis is the unit vector n (Duff et al., JCGT 6(1) 2017).
 fn basis_around(n: vec3f) -> mat3x3f {
@@ -85,7 +119,7 @@ struct Scatter {
 // Picks one lobe with probability proportional to its mean weight and samples it:
 // `choice` picks (and its remainder picks reflection or refraction in a dielectric),
 // `u` places the direction. ng and ns face the side d came from.
-fn scatter(m: Material, d: vec3f, ng: vec3f, ns: vec3f, media: Media, material: u32, choice: f32, u: vec2f) -> Scatter {
+fn scatter(m: Material, d: vec3f, ng: vec3f, ns: vec3f, tangent: vec3f, media: Media, material: u32, choice: f32, u: vec2f) -> Scatter {
     var out = Scatter(d, vec3f(0.0), false, false);
     let lobes = path_lobes(m);
     let p_diffuse = dot(lobes.diffuse, vec3f(1.0 / 3.0));
@@ -104,6 +138,14 @@ fn scatter(m: Material, d: vec3f, ng: vec3f, ns: vec3f, media: Media, material: 
         out.direction = cosine_power_direction(ns, 1.0, u);
         out.weight = lobes.diffuse * (total / p_diffuse);
     } else if x < p_diffuse + p_glossy {
+//#if anisotropic
+        if m.anisotropy.x > 0.0 {
+            let ward = sample_ward(m.anisotropy, ns, tangent, -d, u);
+            out.direction = ward.xyz;
+            out.weight = lobes.glossy * (ward.w * (total / p_glossy));
+            return kept_above(out, ng);
+        }
+//#endif
         // cos^n around the mirror direction: f·cos/pdf = ks (n + 2)/(n + 1) (n·l).
         let r = reflect(d, ns);
         out.direction = cosine_power_direction(r, m.shininess, u);
@@ -145,7 +187,12 @@ fn scatter(m: Material, d: vec3f, ng: vec3f, ns: vec3f, media: Media, material: 
         }
 //#endif
     }
-    // A direction on the wrong side of the geometric surface carries nothing.
+    return kept_above(out, ng);
+}
+
+// A direction on the wrong side of the geometric surface carries nothing.
+fn kept_above(scattered: Scatter, ng: vec3f) -> Scatter {
+    var out = scattered;
     let side = dot(out.direction, ng);
     if (out.through && side >= 0.0) || (!out.through && side <= 0.0) {
         out.weight = vec3f(0.0);
@@ -203,7 +250,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
         if dot(ns, d) >= 0.0 {
             ns = ng;
         }
-        let next = scatter(m, d, ng, ns, media, s.material, choice.x, u);
+        let next = scatter(m, d, ng, ns, s.tangent, media, s.material, choice.x, u);
         throughput *= next.weight;
         if max3(throughput) <= 0.0 {
             break;

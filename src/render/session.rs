@@ -19,7 +19,7 @@ use crate::gpu::layout::{
     COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
     GpuCounters, GpuDispatch,
 };
-use crate::scene::{Camera, IntegratorKind, RenderSettings, SamplerKind, Scene};
+use crate::scene::{Camera, RenderSettings, SamplerKind, Scene};
 use crate::shader::Kernel;
 use bytemuck::Zeroable;
 use std::collections::VecDeque;
@@ -150,7 +150,6 @@ impl<'g> Session<'g> {
         estimate: bool,
     ) -> Result<Session<'g>> {
         let (w, h) = (options.settings.width, options.settings.height);
-        check_integrator(scene, &options.settings)?;
         let shader_features = options.shader_features(gpu_scene);
         let workgroup = options.workgroup.unwrap_or(gpu.tuning.render_workgroup);
         let pipeline = gpu.pipeline_sized(shader_features, Kernel::Render, workgroup)?;
@@ -701,19 +700,6 @@ fn initial_counters(resume: Option<&Checkpoint>) -> GpuCounters {
         c.max_weight_sum = r.max_weight_sum.to_bits();
     }
     c
-}
-
-/// Refuses what the render's integrator cannot draw (the loader refuses it in a scene
-/// file; this catches `--integrator path` on a scene written for Whitted).
-fn check_integrator(scene: &Scene, settings: &RenderSettings) -> Result<()> {
-    if settings.integrator == IntegratorKind::Path
-        && scene.materials.iter().any(|m| m.anisotropy.is_some())
-    {
-        return Err(Error::Usage(
-            "the path integrator has no Ward lobe yet, and the scene has an anisotropic material; render it with the whitted integrator".into(),
-        ));
-    }
-    Ok(())
 }
 
 /// A dispatch about to be submitted: its parameters, workgroup counts and pixel-samples.

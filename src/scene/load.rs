@@ -358,15 +358,6 @@ impl Ctx<'_> {
         for (name, desc) in &file.materials {
             material_ids.insert(name.clone(), materials.len() as u32);
             materials.push(self.material(desc.get_ref(), name, render.max_depth)?);
-            if let (IntegratorKind::Path, Some(a)) = (render.integrator, &desc.get_ref().anisotropy)
-            {
-                return Err(self.error(
-                    a.span(),
-                    format!(
-                        "materials.{name}.anisotropy: the path integrator has no Ward lobe yet; remove `anisotropy` or use integrator = \"whitted\""
-                    ),
-                ));
-            }
         }
 
         let mut camera = camera;
