@@ -222,16 +222,8 @@ impl<'g> App<'g> {
     /// the same films, cleared, with the new camera.
     fn restart(&mut self) -> anyhow::Result<()> {
         self.prepared.scene.camera = self.camera.clone();
-        let (w, h) = (self.options.width, self.options.height);
         if self.films.made_for != (self.settings.sampler, self.settings.max_depth) {
-            self.films = Films::new(
-                self.gpu,
-                &self.prepared,
-                &self.settings,
-                w,
-                h,
-                self.options.target_frame_seconds,
-            )?;
+            self.films = self.new_films()?;
             self.bind_films();
         }
         let start = Instant::now();
@@ -363,18 +355,22 @@ impl<'g> App<'g> {
         }
     }
 
-    /// Re-flattens the scene after a settings change that alters its lights.
-    fn rebuild(&mut self) -> anyhow::Result<()> {
-        self.prepared = Prepared::new(with_settings(&self.loaded, &self.settings));
-        let (w, h) = (self.options.width, self.options.height);
-        self.films = Films::new(
+    /// Films for the current scene and settings at the window's size.
+    fn new_films(&self) -> anyhow::Result<Films<'g>> {
+        Films::new(
             self.gpu,
             &self.prepared,
             &self.settings,
-            w,
-            h,
+            self.options.width,
+            self.options.height,
             self.options.target_frame_seconds,
-        )?;
+        )
+    }
+
+    /// Re-flattens the scene after a settings change that alters its lights.
+    fn rebuild(&mut self) -> anyhow::Result<()> {
+        self.prepared = Prepared::new(with_settings(&self.loaded, &self.settings));
+        self.films = self.new_films()?;
         self.bind_films();
         self.restart()
     }

@@ -325,9 +325,9 @@ impl<'g> Session<'g> {
         let mut dispatches = 0u32;
         let mut done = 0u64;
         loop {
-            if in_flight.len() == 2 || (in_flight.len() == 1 && !self.clock.is_measured()) {
-                // Before any dispatch is measured, the next waits for the first's time.
-                let d = in_flight.pop_front().expect("in flight");
+            // Before any dispatch is measured, the next waits for the first's time.
+            let waits = in_flight.len() == 2 || !self.clock.is_measured();
+            if let Some(d) = in_flight.pop_front_if(|_| waits) {
                 done += d.work;
                 self.complete(d, &mut last_completion)?;
                 after(done);

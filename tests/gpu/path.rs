@@ -18,6 +18,22 @@ fn render(scene: &str, size: u32, spp: u32) -> Accumulation {
     prepared.render(gpu, &options, &mut |_, _| {}).unwrap()
 }
 
+/// Pixel `i`'s mean in channel `c` and the standard error of that mean, from its sums.
+fn mean_and_error(acc: &Accumulation, i: usize, c: usize) -> (f64, f64) {
+    let n = acc.sum[i][3] as f64;
+    let m = acc.sum[i][c] as f64 / n;
+    let var = (acc.sum_sq[i][c] as f64 / n - m * m).max(0.0);
+    (m, (var / n).sqrt())
+}
+
+/// The unit normal where the ray (o, unit d) first meets the sphere of `radius` about the
+/// origin, in f64.
+fn sphere_normal(o: glam::DVec3, d: glam::DVec3, radius: f64) -> Option<glam::DVec3> {
+    let b = o.dot(d);
+    let disc = b * b - (o.length_squared() - radius * radius);
+    (disc > 0.0).then(|| (o + (-b - disc.sqrt()) * d).normalize())
+}
+
 /// The camera looks at the origin from +z at distance 4.
 const CAMERA: &str = r#"
     [camera]
@@ -360,13 +376,10 @@ fn specular_scenes_render_alike_in_both_integrators() {
     let path = render(&scene("path"), 24, spp);
     let mean = path.mean();
     let (mut outliers, mut tested) = (0, 0);
-    for (i, (p, w)) in mean.iter().zip(&whitted).enumerate() {
-        for c in 0..3 {
-            let n = path.sum[i][3] as f64;
-            let m = p[c] as f64;
-            let var = (path.sum_sq[i][c] as f64 / n - m * m).max(0.0);
-            let standard_error = (var / n).sqrt().max(1e-4);
-            let z = (m - w[c] as f64).abs() / standard_error;
+    for (i, w) in whitted.iter().enumerate() {
+        for (c, &exact) in w.iter().enumerate() {
+            let (m, standard_error) = mean_and_error(&path, i, c);
+            let z = (m - exact as f64).abs() / standard_error.max(1e-4);
             tested += 1;
             if z > 4.5 {
                 outliers += 1;
@@ -437,22 +450,15 @@ fn the_glossy_lobes_directional_albedo_matches_quadrature_at_every_angle() {
     let mut checked = 0;
     for x in (y..size).step_by(2) {
         let (o, d) = crate::pixel_centre_ray(&scene, size, x, y);
-        // The ray against the sphere of radius 1.4 at the origin, in f64.
-        let b = o.dot(d);
-        let disc = b * b - (o.length_squared() - 1.4 * 1.4);
-        if disc <= 0.0 {
+        let Some(n) = sphere_normal(o, d, 1.4) else {
             continue;
-        }
-        let p = o + (-b - disc.sqrt()) * d;
-        let cos_view = p.normalize().dot(-d);
+        };
+        let cos_view = n.dot(-d);
         if cos_view < 0.15 {
             continue;
         }
         let want = phong_albedo(shininess, cos_view);
-        let i = (y * size + x) as usize;
-        let n = acc.sum[i][3] as f64;
-        let m = acc.sum[i][0] as f64 / n;
-        let standard_error = ((acc.sum_sq[i][0] as f64 / n - m * m).max(0.0) / n).sqrt();
+        let (m, standard_error) = mean_and_error(&acc, (y * size + x) as usize, 0);
         assert!(
             (m - want).abs() < 4.0 * standard_error + 1e-3,
             "pixel {x}: cos θ {cos_view:.3}, rendered {m:.4} ± {standard_error:.4}, quadrature {want:.4}"
@@ -517,22 +523,16 @@ fn wards_lobe_in_the_path_integrator_matches_quadrature_across_the_sphere() {
         .chain((mid + 1..size).step_by(3).map(|y| (mid, y)));
     for (x, y) in pixels {
         let (o, d) = crate::pixel_centre_ray(&scene, size, x, y);
-        let b = o.dot(d);
-        let disc = b * b - (o.length_squared() - 1.4 * 1.4);
-        if disc <= 0.0 {
+        let Some(n) = sphere_normal(o, d, 1.4) else {
             continue;
-        }
-        let n = (o + (-b - disc.sqrt()) * d).normalize();
+        };
         if n.dot(-d) < 0.2 {
             continue;
         }
         // Around the y axis: horizontal and perpendicular to n (its sign does not matter).
         let t = glam::DVec3::new(-n.z, 0.0, n.x).normalize();
         let want = ward_albedo(alpha, n, t, -d);
-        let i = (y * size + x) as usize;
-        let count = acc.sum[i][3] as f64;
-        let m = acc.sum[i][0] as f64 / count;
-        let standard_error = ((acc.sum_sq[i][0] as f64 / count - m * m).max(0.0) / count).sqrt();
+        let (m, standard_error) = mean_and_error(&acc, (y * size + x) as usize, 0);
         assert!(
             (m - want).abs() < 4.0 * standard_error + 2e-3,
             "pixel ({x}, {y}): rendered {m:.4} ± {standard_error:.4}, quadrature {want:.4}"
