@@ -5,6 +5,10 @@
 // Largest finite f32; WGSL has no reliable infinity.
 const F32_MAX: f32 = 3.402823e38;
 
+const PI: f32 = 3.14159265;
+const INV_PI: f32 = 0.31830989;
+const INV_TWO_PI: f32 = 0.15915494;
+
 struct Ray {
     origin: vec3f,
     direction: vec3f,
@@ -99,4 +103,8 @@ fn is_finite3(v: vec3f) -> bool {
 fn safe_inverse(d: vec3f) -> vec3f {
     let eps = 8.271806e-25;
     return 1.0 / select(d, select(vec3f(-eps), vec3f(eps), d >= vec3f(0.0)), abs(d) < vec3f(eps));
+}
+
+fn max3(v: vec3f) -> f32 {
+    return max(max(v.x, v.y), v.z);
 }

@@ -150,9 +150,6 @@ fn light_weight(value: vec3f) -> f32 {
 }
 //#endif
 
-fn max3(v: vec3f) -> f32 {
-    return max(max(v.x, v.y), v.z);
-}
 
 //#if !path
 //#if reflection || transparency
@@ -253,7 +250,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
         }
 //#endif
         if hit.prim == NONE {
-            color += w * scene_info.background;
+            color += w * background_radiance(r.ray.direction);
             weight_sum += max3(w);
             continue;
         }
@@ -339,7 +336,7 @@ fn radiance(ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, R
     (*counts).n[COUNT_CAMERA] += 1u;
     let hit = traverse(ray, 0.0, F32_MAX, false);
     if hit.prim == NONE {
-        return scene_info.background;
+        return background_radiance(ray.direction);
     }
     let s = shading_surface(ray, hit, camera_cone().spread * hit.t);
 //#if aov_albedo || aov_normal || aov_depth || aov_position || aov_primitive

@@ -27,6 +27,11 @@ struct SceneInfo {
     min_weight: f32,
     ray_stack_limit: u32,
     light_selection: u32,
+    environment_width: u32,
+    environment_height: u32,
+    environment_mean_weight: f32,
+    environment_rotation: vec2f,
+    path_sampling: u32,
 }
 
 // The camera and the seed: what an animation's frame or the preview's moving camera change.

@@ -87,6 +87,19 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("media.wgsl", include_str!("../shaders/media.wgsl")),
     ("lights.wgsl", include_str!("../shaders/lights.wgsl")),
+    ("shadows.wgsl", include_str!("../shaders/shadows.wgsl")),
+    (
+        "environment.wgsl",
+        include_str!("../shaders/environment.wgsl"),
+    ),
+    (
+        "materials/lobes.wgsl",
+        include_str!("../shaders/materials/lobes.wgsl"),
+    ),
+    (
+        "materials/path_bsdf.wgsl",
+        include_str!("../shaders/materials/path_bsdf.wgsl"),
+    ),
     (
         "materials/phong.wgsl",
         include_str!("../shaders/materials/phong.wgsl"),
@@ -157,6 +170,10 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
                 "counters.wgsl",
                 "materials/material.wgsl",
             ]);
+            list.push("environment.wgsl");
+            if has(Feature::PointLights) || has(Feature::Path) {
+                list.push("shadows.wgsl");
+            }
             if has(Feature::PointLights) {
                 list.push("lights.wgsl");
             }
@@ -180,7 +197,11 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
                 list.push("aovs.wgsl");
             }
             if has(Feature::Path) {
-                list.push("path.wgsl");
+                list.extend([
+                    "materials/lobes.wgsl",
+                    "materials/path_bsdf.wgsl",
+                    "path.wgsl",
+                ]);
             }
             list.push("integrator.wgsl");
         }
@@ -255,7 +276,7 @@ pub fn assemble(features: Features, kernel: Kernel) -> String {
     out
 }
 
-/// A probe module: the sampling and numerics files plus `body`, which defines
+/// A probe module: the sampling, numerics and material files plus `body`, which defines
 /// `fn probe(i: u32) -> vec4f`; the entry point `probe_main` stores `probe(i)` for every i.
 /// Tests use it to hold single shader functions to their CPU formulas.
 pub fn assemble_probe(features: Features, body: &str) -> String {
@@ -267,6 +288,11 @@ pub fn assemble_probe(features: Features, body: &str) -> String {
         "sobol.wgsl",
         "samplers.wgsl",
         "materials/dielectric.wgsl",
+        "materials/material.wgsl",
+        "media.wgsl",
+        "materials/ward.wgsl",
+        "materials/lobes.wgsl",
+        "materials/path_bsdf.wgsl",
     ] {
         out.push_str(&format!("\n// ---- {name} ----\n"));
         out.push_str(&preprocess(source(name), name, features));

@@ -157,6 +157,11 @@ fn expected() -> Vec<Expected> {
                 min_weight,
                 ray_stack_limit,
                 light_selection,
+                environment_width,
+                environment_height,
+                environment_mean_weight,
+                environment_rotation,
+                path_sampling,
             ]
         ),
         fields!(

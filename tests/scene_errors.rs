@@ -455,6 +455,70 @@ const CASES: &[Case] = &[
         files: &[("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")],
         expect: &["bad.obj: not a valid OBJ file"],
     },
+    Case {
+        name: "environment beside a background",
+        scene: "[render]\nbackground = [1, 1, 1]\n[environment]\ncolor = [1, 1, 1]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:14",
+            "render.background: the scene has an [environment]",
+        ],
+    },
+    Case {
+        name: "environment colour and image",
+        scene: "[environment]\ncolor = [1, 1, 1]\nimage = \"sky.hdr\"\n",
+        files: &[],
+        expect: &["scene.toml:3:9", "give a colour or an image, not both"],
+    },
+    Case {
+        name: "empty environment",
+        scene: "[environment]\nintensity = 2\n",
+        files: &[],
+        expect: &["scene.toml:1:1", "expected `color = [r, g, b]` or `image"],
+    },
+    Case {
+        name: "environment image missing",
+        scene: "[environment]\nimage = \"nowhere.exr\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:9",
+            "environment.image: cannot read",
+            "nowhere.exr",
+        ],
+    },
+    Case {
+        name: "environment image not an image",
+        scene: "[environment]\nimage = \"sky.exr\"\n",
+        files: &[("sky.exr", "plain text")],
+        expect: &[
+            "scene.toml:2:9",
+            "sky.exr: not an EXR or Radiance HDR image",
+        ],
+    },
+    Case {
+        name: "environment negative intensity",
+        scene: "[environment]\ncolor = [1, 1, 1]\nintensity = -1\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:13",
+            "environment.intensity: expected a number ≥ 0",
+        ],
+    },
+    Case {
+        name: "turning a constant environment",
+        scene: "[environment]\ncolor = [1, 1, 1]\nrotation_deg = 30\n",
+        files: &[],
+        expect: &["environment.rotation_deg: a constant colour looks the same turned"],
+    },
+    Case {
+        name: "path sampling without the path integrator",
+        scene: "[render]\npath_sampling = \"light\"\n",
+        files: &[],
+        expect: &[
+            "scene.toml:2:17",
+            "render.path_sampling: only the path integrator",
+        ],
+    },
 ];
 
 fn case_dir(name: &str) -> PathBuf {

@@ -91,6 +91,31 @@ fn each_integrator_compiles_only_its_own_code() {
 }
 
 #[test]
+fn only_scenes_with_an_environment_image_compile_its_code() {
+    let scene = Features::default()
+        .with(Feature::Spheres)
+        .with(Feature::Path);
+    let plain = assemble(scene, Kernel::Render);
+    let lit = assemble(scene.with(Feature::EnvironmentMap), Kernel::Render);
+    let whitted = assemble(
+        scene.without(Feature::Path).with(Feature::EnvironmentMap),
+        Kernel::Render,
+    );
+    for code in [
+        "fn sample_environment(",
+        "fn environment_light(",
+        "ENVIRONMENT_BINDING)",
+    ] {
+        assert!(!plain.contains(code), "{code} without an environment image");
+    }
+    assert!(lit.contains("fn environment_light(") && lit.contains("fn scatter_pdf("));
+    // Whitted rays see the image but it lights nothing there: no shadow rays to it.
+    assert!(
+        whitted.contains("fn environment_radiance(") && !whitted.contains("fn environment_light(")
+    );
+}
+
+#[test]
 fn only_the_output_layers_asked_for_are_compiled_in() {
     let scene = Features::default()
         .with(Feature::Spheres)

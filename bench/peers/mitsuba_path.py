@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""prism's path integrator against Mitsuba 3's `path` on a twin of the Cornell box.
+"""prism's path integrator against Mitsuba 3's `path` on twin scenes: the Cornell box
+(`--scene cornell`, the default) and a sky (`--scene sky`).
 
 The twin is scenes/cornell_box.toml with its soft spot light replaced by a point light a
 little lower (Mitsuba's point light is the same delta light), so both renderers solve the same
@@ -8,6 +9,12 @@ translate), a pinhole camera, the box pixel filter. prism's point light of inten
 with attenuation [0, 0, 1] gives irradiance π·I/d² (docs/scene-format.md), Mitsuba's of
 intensity J gives J/d², so J = π·I. Mitsuba counts path vertices, prism bounces, so
 Mitsuba's max_depth is prism's + 2.
+
+The sky twin is a diffuse sphere and a diffuse slab under scenes/assets/sky.hdr, turned
+about +y, seen by the camera above the horizon: prism's [environment] image against
+Mitsuba's `envmap` of the same file (the same lat-long convention, to_world a rotation
+about y), so the check covers the image's lookup, its turn, and its importance sampling
+with MIS, which both renderers use.
 
 Each renderer's per-pixel mean and its variance of the mean come from K independent
 renders (other seeds; prism through its Python module, `pip install .`). A
@@ -19,7 +26,7 @@ estimated from K runs, so z has heavier tails than a normal variable: the fracti
 Needs `pip install mitsuba` (its LLVM backend wants libLLVM ≥ 16 on AVX-512 CPUs:
 `apt-get install libllvm19`) and a built prism.
 
-    python3 bench/peers/mitsuba_path.py [--prism target/release/prism] [--size 96]
+    python3 bench/peers/mitsuba_path.py [--scene cornell|sky] [--size 96]
         [--prism-spp 128] [--mitsuba-spp 128] [--runs 8] [--max-depth 6]
 """
 
@@ -73,6 +80,59 @@ def prism_scene(max_depth):
     return "\n".join(lines) + "\n"
 
 
+SKY = ROOT / "scenes" / "assets" / "sky.hdr"
+SKY_ROTATION = 150.0
+SKY_CAMERA = dict(origin=(0.0, 1.6, 5.0), target=(0.0, 0.7, 0.0), up=(0, 1, 0), fov=45.0)
+# (centre, radius, colour) of the sphere; (translate, scale, colour) of the slab.
+SKY_SPHERE = ((0.0, 0.8, 0.0), 0.8, (0.7, 0.45, 0.3))
+SKY_SLAB = ((0.0, -0.05, 0.0), (4.0, 0.05, 4.0), (0.6, 0.6, 0.6))
+
+
+def prism_sky_scene(max_depth):
+    (c, r, sphere_colour), (t, s, slab_colour) = SKY_SPHERE, SKY_SLAB
+    return "\n".join([
+        "[camera]",
+        f"position = {list(SKY_CAMERA['origin'])}",
+        f"look_at = {list(SKY_CAMERA['target'])}",
+        f"up = {list(SKY_CAMERA['up'])}",
+        f"fov_deg = {SKY_CAMERA['fov']}",
+        "[render]",
+        'integrator = "path"',
+        'sampler = "random"',
+        f"max_depth = {max_depth}",
+        "[environment]",
+        f'image = "{SKY}"',
+        f"rotation_deg = {SKY_ROTATION}",
+        "[materials.ball]", f"diffuse = {list(sphere_colour)}",
+        "[materials.slab]", f"diffuse = {list(slab_colour)}",
+        "[[objects]]", 'type = "sphere"', f"center = {list(c)}", f"radius = {r}", 'material = "ball"',
+        "[[objects]]", 'type = "box"', f"translate = {list(t)}", f"scale = {list(s)}", 'material = "slab"',
+    ]) + "\n"
+
+
+def mitsuba_sky_scene(mi, size, spp, max_depth, seed):
+    T = mi.ScalarTransform4f
+    (c, r, sphere_colour), (t, s, slab_colour) = SKY_SPHERE, SKY_SLAB
+    diffuse = lambda rgb: {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(rgb)}}
+    return {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": max_depth + 2},
+        "sensor": {
+            "type": "perspective",
+            "fov": SKY_CAMERA["fov"],
+            "fov_axis": "y",
+            "to_world": T().look_at(origin=SKY_CAMERA["origin"], target=SKY_CAMERA["target"], up=SKY_CAMERA["up"]),
+            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+            "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
+                     "pixel_format": "rgb"},
+        },
+        "sky": {"type": "envmap", "filename": str(SKY),
+                "to_world": T().rotate(axis=[0, 1, 0], angle=SKY_ROTATION)},
+        "ball": {"type": "sphere", "center": c, "radius": r, "bsdf": diffuse(sphere_colour)},
+        "slab": {"type": "cube", "to_world": T().translate(t) @ T().scale(s), "bsdf": diffuse(slab_colour)},
+    }
+
+
 def mitsuba_scene(mi, size, spp, max_depth, seed):
     T = mi.ScalarTransform4f
     scene = {
@@ -101,6 +161,7 @@ def mitsuba_scene(mi, size, spp, max_depth, seed):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", choices=["cornell", "sky"], default="cornell")
     ap.add_argument("--size", type=int, default=96)
     ap.add_argument("--prism-spp", type=int, default=128)
     ap.add_argument("--mitsuba-spp", type=int, default=128)
@@ -118,7 +179,9 @@ def main():
         images = np.stack(images)
         return images.mean(axis=0), images.var(axis=0, ddof=1) / len(images)
 
-    scene = prism.loads(prism_scene(args.max_depth))
+    sky = args.scene == "sky"
+    scene = prism.loads((prism_sky_scene if sky else prism_scene)(args.max_depth))
+    twin = mitsuba_sky_scene if sky else mitsuba_scene
     start = time.time()
     p_mean, p_var = mean_and_variance(
         [scene.render(spp=args.prism_spp, seed=k + 1, width=args.size, height=args.size)[0]
@@ -126,7 +189,7 @@ def main():
     prism_seconds = time.time() - start
     start = time.time()
     m_mean, m_var = mean_and_variance(
-        [np.array(mi.render(mi.load_dict(mitsuba_scene(mi, args.size, args.mitsuba_spp, args.max_depth, k + 1))))
+        [np.array(mi.render(mi.load_dict(twin(mi, args.size, args.mitsuba_spp, args.max_depth, k + 1))))
          for k in range(args.runs)])
     mitsuba_seconds = time.time() - start
 

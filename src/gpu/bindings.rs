@@ -133,6 +133,10 @@ pub const TRIANGLE_UVS: Binding = binding(SCENE_GROUP, "TRIANGLE_UVS", 10, TRACI
 pub const INSTANCES: Binding = binding(SCENE_GROUP, "INSTANCES", 11, TRACING_KERNELS, |f| {
     f.contains(Feature::Instances)
 });
+/// The environment image and its sampling tables (shaders/environment.wgsl).
+pub const ENVIRONMENT: Binding = binding(SCENE_GROUP, "ENVIRONMENT", 12, RENDER, |f| {
+    f.contains(Feature::EnvironmentMap)
+});
 
 /// The table.
 pub const ALL: &[&Binding] = &[
@@ -168,6 +172,7 @@ pub const ALL: &[&Binding] = &[
     &TEXELS,
     &TRIANGLE_UVS,
     &INSTANCES,
+    &ENVIRONMENT,
 ];
 
 /// The bindings of `group` that `kernel`'s shader for `features` uses.

@@ -74,11 +74,14 @@ pub enum Feature {
     Path,
     /// Materials that emit light: their radiance is added where rays meet their front.
     Emission,
+    /// An equirectangular environment image (shaders/environment.wgsl): seen by rays that
+    /// leave the scene, and in the path integrator sampled by its luminance.
+    EnvironmentMap,
 }
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 43] = [
+    pub const ALL: [Feature; 44] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
@@ -122,6 +125,7 @@ impl Feature {
         Feature::AovPrimitive,
         Feature::Path,
         Feature::Emission,
+        Feature::EnvironmentMap,
     ];
 
     /// The first-hit output layers.
@@ -179,6 +183,7 @@ impl Feature {
             Feature::AovPrimitive => "aov_primitive",
             Feature::Path => "path",
             Feature::Emission => "emission",
+            Feature::EnvironmentMap => "environment_map",
         }
     }
 
@@ -186,9 +191,7 @@ impl Feature {
     pub fn requires(self) -> Option<Feature> {
         match self {
             Feature::VertexNormals | Feature::Instances => Some(Feature::Triangles),
-            Feature::SoftShadows | Feature::SpotLights | Feature::TransmissiveShadows => {
-                Some(Feature::PointLights)
-            }
+            Feature::SoftShadows | Feature::SpotLights => Some(Feature::PointLights),
             Feature::Refraction | Feature::Absorption => Some(Feature::Transparency),
             Feature::SolidAngleLights => Some(Feature::SoftShadows),
             Feature::LightSelection => Some(Feature::PointLights),

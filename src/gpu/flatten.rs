@@ -5,8 +5,8 @@ use super::layout::*;
 use crate::bvh::{self, Aabb, Bvh, BvhStats};
 use crate::scene::{
     Bump, BvhKind, Camera, ColorSpace, FadeKind, FilterKind, FresnelKind, Image, IntegratorKind,
-    Light, LightSelection, RenderSettings, SamplerKind, Scene, Shape, ShapeKind, Texture,
-    TextureFilter, TextureKind,
+    Light, LightSelection, PathSampling, RenderSettings, SamplerKind, Scene, Shape, ShapeKind,
+    Texture, TextureFilter, TextureKind,
 };
 use bytemuck::Zeroable;
 use glam::{DAffine3, DMat3, DVec3, Vec3};
@@ -39,6 +39,10 @@ pub struct GpuScene {
     pub noise_permutation: Vec<u32>,
     /// Every image's mip chain, RGBA8 packed in a u32 (red in the low byte).
     pub texels: Vec<u32>,
+    /// The environment image and its sampling tables ([`environment_tables`]), or empty.
+    pub environment: Vec<f32>,
+    /// The mean of the environment's sampling weights (0 without one, or for a black one).
+    pub environment_mean_weight: f32,
     pub features: Features,
     pub bvh_stats: BvhStats,
     /// Primitives in the top-level BVH: bounded shapes, the triangles of meshes placed once,
@@ -62,6 +66,7 @@ impl GpuScene {
             + std::mem::size_of_val(self.triangle_normals.as_slice())
             + std::mem::size_of_val(self.triangle_uvs.as_slice())
             + std::mem::size_of_val(self.texels.as_slice())
+            + std::mem::size_of_val(self.environment.as_slice())
             + std::mem::size_of_val(self.shapes.as_slice())
             + std::mem::size_of_val(self.instances.as_slice())
             + std::mem::size_of_val(self.materials.as_slice())
@@ -301,6 +306,9 @@ pub fn scene_features(scene: &Scene) -> Features {
     if scene.render.integrator == IntegratorKind::Path {
         f.insert(Feature::Path);
     }
+    if scene.environment.is_some() {
+        f.insert(Feature::EnvironmentMap);
+    }
     if scene.render.light_selection == LightSelection::Contribution && shadowed_lights > 1 {
         f.insert(Feature::LightSelection);
     }
@@ -346,7 +354,10 @@ pub fn scene_features(scene: &Scene) -> Features {
             if m.absorption.max_element() > 0.0 {
                 f.insert(Feature::Absorption);
             }
-            if m.transmissive_shadows && f.contains(Feature::PointLights) {
+            // Wherever shadow rays are cast: to the lights, or to an environment image.
+            let shadow_rays = f.contains(Feature::PointLights)
+                || (f.contains(Feature::Path) && f.contains(Feature::EnvironmentMap));
+            if m.transmissive_shadows && shadow_rays {
                 f.insert(Feature::TransmissiveShadows);
             }
         }
@@ -613,8 +624,14 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         Vec::new()
     };
     let lights = scene.lights.iter().filter_map(gpu_light).collect();
+    let (environment, environment_mean_weight) = scene
+        .environment
+        .as_ref()
+        .map_or((Vec::new(), 0.0), environment_tables);
 
     GpuScene {
+        environment,
+        environment_mean_weight,
         nodes,
         wide_nodes,
         prim_refs,
@@ -633,6 +650,69 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         bvh_stats: bvh.stats,
         bvh_primitives: boxes.len(),
     }
+}
+
+/// The environment's buffer and the mean of its sampling weights. The buffer holds, one
+/// after another: the radiance (3 floats a texel, rows from the top); each texel's sampling
+/// weight; the marginal CDF over rows (height + 1 entries, from 0 to 1); and each row's
+/// conditional CDF over its columns (width + 1 entries each). Directions are drawn texel by
+/// texel in proportion to the weight (a 2D piecewise-constant distribution, pbrt-v4's
+/// `PiecewiseConstant2D`), and the shader's pdf is weight / mean weight per unit of (u, v).
+///
+/// A texel's weight is the brightest channel mean among it and its eight neighbours, times
+/// sin θ at its row's centre. The bilinear lookup anywhere in a texel blends texel centres
+/// of that 3×3 block, so the weight bounds the radiance a draw can find there: a sun one
+/// texel wide does not bleed into neighbours that are drawn as rarely as the sky around
+/// them (which made every such draw a firefly). A row (or an image) of weight 0 gets a
+/// uniform CDF, never drawn from, so the tables stay finite.
+pub fn environment_tables(env: &crate::scene::Environment) -> (Vec<f32>, f32) {
+    let (w, h) = (env.width as usize, env.height as usize);
+    let mean_channel = |i: usize, j: usize| -> f64 {
+        let [r, g, b] = env.radiance[j * w + i];
+        (r as f64 + g as f64 + b as f64) / 3.0
+    };
+    let weight = |i: usize, j: usize| -> f64 {
+        let mut brightest: f64 = 0.0;
+        for dj in [-1i64, 0, 1] {
+            let row = (j as i64 + dj).clamp(0, h as i64 - 1) as usize;
+            for di in [-1i64, 0, 1] {
+                let column = (i as i64 + di).rem_euclid(w as i64) as usize;
+                brightest = brightest.max(mean_channel(column, row));
+            }
+        }
+        brightest * (std::f64::consts::PI * (j as f64 + 0.5) / h as f64).sin()
+    };
+    // A CDF of `values` from 0 to 1; uniform where they sum to 0.
+    let cdf = |values: &[f64]| -> Vec<f32> {
+        let total: f64 = values.iter().sum();
+        let mut out = Vec::with_capacity(values.len() + 1);
+        let mut running = 0.0;
+        out.push(0.0);
+        for (k, v) in values.iter().enumerate() {
+            running += v;
+            out.push(if total > 0.0 {
+                (running / total) as f32
+            } else {
+                ((k + 1) as f64 / values.len() as f64) as f32
+            });
+        }
+        // Rounding must not leave the last entry short of 1 (a draw past it).
+        *out.last_mut().expect("non-empty") = 1.0;
+        out
+    };
+    let weights: Vec<f64> = (0..h)
+        .flat_map(|j| (0..w).map(move |i| (i, j)))
+        .map(|(i, j)| weight(i, j))
+        .collect();
+    let mut buffer: Vec<f32> = env.radiance.iter().flatten().copied().collect();
+    buffer.extend(weights.iter().map(|&x| x as f32));
+    let row_sums: Vec<f64> = weights.chunks(w).map(|row| row.iter().sum()).collect();
+    buffer.extend(cdf(&row_sums));
+    for row in weights.chunks(w) {
+        buffer.extend(cdf(row));
+    }
+    let mean = row_sums.iter().sum::<f64>() / (w * h) as f64;
+    (buffer, mean as f32)
 }
 
 /// Every image's levels, one after another, and where each image starts.
@@ -824,7 +904,24 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, settings: &RenderSettings) -> G
             .ray_stack_limit
             .map_or(RAY_STACK_SIZE, |l| l.clamp(1, RAY_STACK_SIZE)),
         light_selection: (settings.light_selection == LightSelection::Contribution) as u32,
-        _pad2: [0; 3],
+        environment_width: scene.environment.as_ref().map_or(0, |e| e.width),
+        environment_height: scene.environment.as_ref().map_or(0, |e| e.height),
+        environment_mean_weight: gpu.environment_mean_weight,
+        environment_rotation: {
+            let turn = scene
+                .environment
+                .as_ref()
+                .map_or(0.0, |e| e.rotation_deg)
+                .to_radians();
+            [turn.cos(), turn.sin()]
+        },
+        path_sampling: match settings.path_sampling {
+            PathSampling::Mis => PathSamplingCode::Mis,
+            PathSampling::Light => PathSamplingCode::Light,
+            PathSampling::Bsdf => PathSamplingCode::Bsdf,
+        }
+        .code(),
+        _pad2: 0,
     }
 }
 
@@ -844,5 +941,61 @@ pub fn frame_info(camera: &Camera, settings: &RenderSettings) -> GpuFrameInfo {
         seed: settings.seed,
         camera_medium: camera.medium.unwrap_or(NONE),
         _pad: [0; 2],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Environment;
+
+    #[test]
+    fn environment_tables_are_cdfs_of_the_brightest_neighbour_times_sin_theta() {
+        // 4 columns, 2 rows; the top row's third texel and the whole bottom row black.
+        let radiance = vec![
+            [1.0, 1.0, 1.0],
+            [2.0, 2.0, 2.0],
+            [0.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+        ];
+        let env = Environment {
+            path: "t.exr".into(),
+            width: 4,
+            height: 2,
+            radiance: radiance.clone(),
+            rotation_deg: 0.0,
+        };
+        let (buffer, mean) = environment_tables(&env);
+        let (texels, rest) = buffer.split_at(3 * 8);
+        assert_eq!(texels, radiance.as_flattened());
+        let (weights, rest) = rest.split_at(8);
+        let (marginal, conditional) = rest.split_at(3);
+        // Channel means 1, 2, 0, 1 in row 0 and nothing in row 1; each weight the brightest
+        // of its 3×3 block (columns wrap, rows clamp) times sin(π/4), both rows' centre.
+        let s = (std::f64::consts::PI / 4.0).sin() as f32;
+        assert_eq!(
+            weights,
+            &[
+                2.0 * s,
+                2.0 * s,
+                2.0 * s,
+                1.0 * s,
+                2.0 * s,
+                2.0 * s,
+                2.0 * s,
+                1.0 * s
+            ]
+        );
+        assert_eq!(marginal, &[0.0, 0.5, 1.0]);
+        assert_eq!(
+            &conditional[..5],
+            &[0.0, 2.0 / 7.0, 4.0 / 7.0, 6.0 / 7.0, 1.0]
+        );
+        assert_eq!(conditional[..5], conditional[5..]);
+        assert!((mean - 14.0 * s / 8.0).abs() < 1e-6, "{mean}");
     }
 }

@@ -335,7 +335,17 @@ pub struct GpuSceneInfo {
     pub ray_stack_limit: u32, // 92
     /// 1: each shaded point shadow-tests one light chosen by contribution; 0: every light.
     pub light_selection: u32, // 96
-    pub _pad2: [u32; 3], // 100
+    /// Environment image size in texels (0: none; misses see `background`).
+    pub environment_width: u32, // 100
+    pub environment_height: u32, // 104
+    /// The mean of the image's sampling weights (texel luminance × sin θ of its row): a
+    /// texel is chosen with probability weight / (mean · texels).
+    pub environment_mean_weight: f32, // 108
+    /// cos and sin of the image's turn about +y.
+    pub environment_rotation: [f32; 2], // 112
+    /// [`PathSamplingCode`]: how the path integrator finds emitters and the environment.
+    pub path_sampling: u32, // 120
+    pub _pad2: u32, // 124
 }
 
 /// `FrameInfo` in scene.wgsl: what changes from one frame to the next within a session
@@ -579,6 +589,11 @@ shader_codes! {
     ImageFilterCode "IMAGE_FILTER" { Nearest = 0 "NEAREST", Bilinear = 1 "BILINEAR", Trilinear = 2 "TRILINEAR" }
 }
 
+shader_codes! {
+    /// `GpuSceneInfo::path_sampling`.
+    PathSamplingCode "PATH_SAMPLING" { Mis = 0 "MIS", Light = 1 "LIGHT", Bsdf = 2 "BSDF" }
+}
+
 /// Every code enum's WGSL constants, for the shader header.
 pub fn code_constants() -> Vec<(&'static str, u32)> {
     fn all<T: Copy>(table: &[(T, &'static str)], code: fn(T) -> u32) -> Vec<(&'static str, u32)> {
@@ -591,6 +606,7 @@ pub fn code_constants() -> Vec<(&'static str, u32)> {
         all(FresnelCode::ALL, FresnelCode::code),
         all(TextureCode::ALL, TextureCode::code),
         all(ImageFilterCode::ALL, ImageFilterCode::code),
+        all(PathSamplingCode::ALL, PathSamplingCode::code),
     ]
     .concat()
 }

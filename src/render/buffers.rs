@@ -23,6 +23,7 @@ pub struct SceneBuffers {
     texels: Option<wgpu::Buffer>,
     triangle_uvs: Option<wgpu::Buffer>,
     instances: Option<wgpu::Buffer>,
+    environment: Option<wgpu::Buffer>,
 }
 
 /// A storage buffer of `data`, refused with the figures when the device cannot bind it.
@@ -37,6 +38,7 @@ pub fn storage<T: bytemuck::Pod>(
     if bytes.len() as u64 > limit {
         let advice = match label {
             "image texels" => "lower the textures' max_size (or use smaller images)",
+            "environment" => "use a smaller environment image",
             "triangles" | "triangle normals" | "triangle uvs" | "bvh nodes" | "wide bvh nodes"
             | "primitive refs" => "use smaller meshes",
             "rays" => "trace fewer rays per call",
@@ -137,6 +139,12 @@ impl SceneBuffers {
                     &scene.texels,
                     (bindings::TEXELS.used)(shader),
                 )?,
+                environment: optional(
+                    gpu,
+                    "environment",
+                    &scene.environment,
+                    (bindings::ENVIRONMENT.used)(shader),
+                )?,
                 materials: required(optional(gpu, "materials", &scene.materials, true)?),
                 lights: optional(
                     gpu,
@@ -196,6 +204,7 @@ impl SceneBuffers {
                 (&TEXELS, self.texels.as_ref()),
                 (&TRIANGLE_UVS, self.triangle_uvs.as_ref()),
                 (&INSTANCES, self.instances.as_ref()),
+                (&ENVIRONMENT, self.environment.as_ref()),
             ],
         )
     }

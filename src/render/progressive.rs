@@ -13,7 +13,7 @@ use crate::gpu::GpuScene;
 use crate::gpu::flatten::sampling_features;
 use crate::gpu::{Feature, Features};
 use crate::hash::StableHasher;
-use crate::scene::{IntegratorKind, MAX_IMAGE_SIDE, SamplerKind, check_image_side};
+use crate::scene::{IntegratorKind, MAX_IMAGE_SIDE, PathSampling, SamplerKind, check_image_side};
 use crate::scene::{RenderSettings, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -182,6 +182,10 @@ impl RenderOptions {
             // Appended only for path tracing, so Whitted checkpoints keep their keys.
             IntegratorKind::Path => "|integrator path",
             IntegratorKind::Whitted => "",
+        } + match s.path_sampling {
+            PathSampling::Mis => "",
+            PathSampling::Light => "|path sampling light",
+            PathSampling::Bsdf => "|path sampling bsdf",
         };
         let mut scene_hash = StableHasher::new();
         scene_hash.write(&scene.content_hash.to_le_bytes());

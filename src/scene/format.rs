@@ -53,6 +53,20 @@ pub struct SceneFile {
     #[serde(default)]
     pub lights: Vec<Spanned<LightDesc>>,
     pub animation: Option<AnimationDesc>,
+    pub environment: Option<Spanned<EnvironmentDesc>>,
+}
+
+/// `[environment]`: the radiance arriving from every direction no surface blocks: a
+/// constant colour or an equirectangular HDR image, scaled and turned about +y.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentDesc {
+    pub color: Option<Spanned<Vec3Desc>>,
+    /// An equirectangular (latitude-longitude) `.exr` or `.hdr` image, relative to the scene.
+    pub image: Option<Spanned<String>>,
+    pub intensity: Option<Spanned<f64>>,
+    /// Degrees about +y, counter-clockwise seen from above.
+    pub rotation_deg: Option<Spanned<f64>>,
 }
 
 /// `[animation]`: frames and a camera path through keyframes.
@@ -120,6 +134,23 @@ pub struct RenderDesc {
     pub bvh: Option<BvhKind>,
     /// How light is carried: the lecture's Whitted rays (default) or path tracing.
     pub integrator: Option<IntegratorKind>,
+    /// Path integrator: how light from emitters and the environment is found.
+    pub path_sampling: Option<Spanned<PathSampling>>,
+}
+
+/// How the path integrator finds light it could reach both ways: by a shadow ray to a
+/// sampled point of an emitter or the environment (next-event estimation) or by the
+/// material's sampled direction happening to meet it. Delta lights (points, spots, the
+/// lecture's sphere lights) are always found by shadow rays and mirrors by their direction.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PathSampling {
+    /// Both, weighted by Veach's power heuristic (the default).
+    Mis,
+    /// Shadow rays only (a check: the same image, noisier on glossy surfaces).
+    Light,
+    /// Material directions only (a check: the same image, noisier under small emitters).
+    Bsdf,
 }
 
 /// How the renderer carries light from the lights to the camera.

@@ -1,15 +1,15 @@
 //! Scene file → validated [`Scene`]: applies defaults, checks ranges, resolves asset paths.
 
 use super::format::{
-    AnimationDesc, BumpDesc, BvhKind, CameraDesc, ColorSpaceDesc, FadeKind, FilterKind,
-    FresnelKind, IntegratorKind, LightDesc, LightKind, LightSampling, LightSelection, MaterialDesc,
-    ObjectDesc, ObjectKind, RenderDesc, SamplerKind, ScaleDesc, SceneFile, TextureDesc,
-    TextureFilter, TextureKind, Vec2Desc, Vec3Desc,
+    AnimationDesc, BumpDesc, BvhKind, CameraDesc, ColorSpaceDesc, EnvironmentDesc, FadeKind,
+    FilterKind, FresnelKind, IntegratorKind, LightDesc, LightKind, LightSampling, LightSelection,
+    MaterialDesc, ObjectDesc, ObjectKind, PathSampling, RenderDesc, SamplerKind, ScaleDesc,
+    SceneFile, TextureDesc, TextureFilter, TextureKind, Vec2Desc, Vec3Desc,
 };
 use super::image::{ColorSpace, Image};
 use super::mesh::load_mesh;
 use super::{
-    Animation, Bump, Camera, ImageSampling, Light, Material, MeshInstance, NormalMap,
+    Animation, Bump, Camera, Environment, ImageSampling, Light, Material, MeshInstance, NormalMap,
     RenderSettings, Scene, Shape, ShapeKind, Spot, Texture,
 };
 use crate::error::{Error, Result};
@@ -351,7 +351,11 @@ impl Ctx<'_> {
 
     fn scene(&self, file: &SceneFile, base_dir: &Path) -> Result<Scene> {
         let camera = self.camera(&file.camera)?;
-        let render = self.render(&file.render, &file.camera)?;
+        let mut render = self.render(&file.render, &file.camera)?;
+        let environment = match &file.environment {
+            None => None,
+            Some(e) => self.environment(e, &file.render, &mut render)?,
+        };
 
         let mut materials = vec![Material::default()];
         let mut material_ids = HashMap::new();
@@ -533,6 +537,7 @@ impl Ctx<'_> {
             images: self.images.take(),
             dropped_triangles,
             animation,
+            environment,
             render_origin: origin,
             content_hash: self.content.borrow().finish(),
         })
@@ -740,6 +745,15 @@ impl Ctx<'_> {
             light_selection: r.light_selection.unwrap_or(LightSelection::All),
             bvh: r.bvh.unwrap_or(DEFAULT_BVH),
             integrator: r.integrator.unwrap_or(IntegratorKind::Whitted),
+            path_sampling: match &r.path_sampling {
+                Some(p) if r.integrator != Some(IntegratorKind::Path) => {
+                    return Err(self.error(
+                        p.span(),
+                        "render.path_sampling: only the path integrator samples emitters; add render.integrator = \"path\"",
+                    ));
+                }
+                p => p.as_ref().map_or(PathSampling::Mis, |p| *p.get_ref()),
+            },
             min_weight: self.number_or(
                 &r.min_weight,
                 "render.min_weight",
@@ -761,6 +775,80 @@ impl Ctx<'_> {
             )? as f32,
             adaptive_min_spp,
         })
+    }
+
+    /// `[environment]`: a constant colour becomes `render.background` (which it replaces,
+    /// so the two together are refused); an image is decoded and checked texel by texel.
+    fn environment(
+        &self,
+        e: &Spanned<EnvironmentDesc>,
+        r: &RenderDesc,
+        render: &mut RenderSettings,
+    ) -> Result<Option<Environment>> {
+        let desc = e.get_ref();
+        if let Some(b) = &r.background {
+            return Err(self.error(
+                b.span(),
+                "render.background: the scene has an [environment], which sets what rays that hit nothing see; keep one of the two",
+            ));
+        }
+        let intensity = self.number_or(
+            &desc.intensity,
+            "environment.intensity",
+            1.0,
+            |x| x >= 0.0,
+            "a number ≥ 0",
+        )?;
+        let rotation_deg = match &desc.rotation_deg {
+            None => 0.0,
+            Some(v) => self.finite(v, "environment.rotation_deg")?,
+        };
+        match (&desc.color, &desc.image) {
+            (Some(_), Some(image)) => Err(self.error(
+                image.span(),
+                "environment.image: the environment already has a `color`; give a colour or an image, not both",
+            )),
+            (None, None) => Err(self.error(
+                e.span(),
+                "[environment]: expected `color = [r, g, b]` or `image = \"file.exr\"` (or .hdr)",
+            )),
+            (Some(color), None) => {
+                if desc.rotation_deg.is_some() {
+                    return Err(self.error(
+                        e.span(),
+                        "environment.rotation_deg: a constant colour looks the same turned; rotation is for an image",
+                    ));
+                }
+                let c = self.colour_or(&desc.color, "environment.color", Vec3::ZERO)?;
+                render.background = (c.as_dvec3() * intensity).as_vec3();
+                if render.background.max_element() as f64 > MAX_SAMPLE_VALUE {
+                    return Err(self.error(
+                        color.span(),
+                        format!("environment.color: times the intensity it is past {MAX_SAMPLE_VALUE:e}, the brightest value a sample may carry"),
+                    ));
+                }
+                Ok(None)
+            }
+            (None, Some(file)) => {
+                let path = self.base_dir.join(file.get_ref());
+                let bytes = std::fs::read(&path).map_err(|err| {
+                    self.error(
+                        file.span(),
+                        format!("environment.image: cannot read {}: {err}", path.display()),
+                    )
+                })?;
+                self.content.borrow_mut().write_field(&bytes);
+                let decoded =
+                    Environment::decode(&path, &bytes, intensity as f32, rotation_deg as f32)
+                        .map_err(|message| {
+                            self.error(
+                                file.span(),
+                                format!("environment.image: {}: {message}", path.display()),
+                            )
+                        })?;
+                Ok(Some(decoded))
+            }
+        }
     }
 
     fn material(&self, m: &MaterialDesc, name: &str, max_depth: u32) -> Result<Material> {

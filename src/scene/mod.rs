@@ -1,6 +1,7 @@
 //! The validated scene: what the renderer needs, with every default applied and every value
 //! checked. Nothing here knows about the GPU; `gpu::flatten` turns it into buffers.
 
+pub mod environment;
 pub mod format;
 mod gltf;
 pub mod image;
@@ -8,9 +9,10 @@ mod load;
 mod mesh;
 pub mod ply;
 
+pub use environment::Environment;
 pub use format::{
-    BvhKind, FadeKind, FilterKind, FresnelKind, IntegratorKind, LightSelection, SamplerKind,
-    TextureFilter, TextureKind,
+    BvhKind, FadeKind, FilterKind, FresnelKind, IntegratorKind, LightSelection, PathSampling,
+    SamplerKind, TextureFilter, TextureKind,
 };
 pub use image::{ColorSpace, Image};
 pub use load::{
@@ -77,6 +79,9 @@ pub struct RenderSettings {
     pub bvh: BvhKind,
     /// Whitted rays or path tracing.
     pub integrator: IntegratorKind,
+    /// Path tracing: shadow rays, material directions or both (MIS) for emitters and the
+    /// environment image.
+    pub path_sampling: PathSampling,
     /// Pending secondary rays the shader keeps at once, fewer than its stack holds (None:
     /// all it holds). Only to test what a full stack does; not in the scene file.
     pub ray_stack_limit: Option<u32>,
@@ -385,6 +390,9 @@ pub struct Scene {
     pub dropped_triangles: usize,
     /// Frames and camera keyframes, when the scene is animated.
     pub animation: Option<Animation>,
+    /// An environment image (`[environment] image`); a constant environment is
+    /// `render.background`.
+    pub environment: Option<Environment>,
     /// Where the render-space origin lies in the scene file's world space: the camera.
     /// Every position in a `Scene` (shapes, meshes, lights, camera, keyframes) is relative
     /// to it, so f32 keeps its precision where the camera looks however far from the

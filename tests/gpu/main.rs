@@ -5,9 +5,11 @@
 mod common;
 
 mod aovs;
+mod bsdf;
 mod cli;
 mod convergence;
 mod dispatch;
+mod environment;
 mod golden;
 mod gpu_check;
 mod images;
@@ -92,6 +94,7 @@ pub fn single_pixel() -> RenderSettings {
         light_selection: prism::scene::LightSelection::All,
         bvh: prism::scene::BvhKind::Binary,
         integrator: prism::scene::IntegratorKind::Whitted,
+        path_sampling: prism::scene::PathSampling::Mis,
     }
 }
 
