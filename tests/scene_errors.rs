@@ -591,3 +591,34 @@ fn every_scene_in_scenes_folder_loads() {
     }
     assert!(n >= 2);
 }
+
+#[test]
+fn the_no_lights_warning_knows_what_else_lights_a_path_traced_scene() {
+    let dir = case_dir("lit without lights");
+    image::Rgb32FImage::from_pixel(4, 2, image::Rgb([1.0, 1.0, 1.0]))
+        .save(dir.join("sky.exr"))
+        .unwrap();
+    let warnings = |render: &str, environment: &str| {
+        let text = format!("[render]\n{render}\n{environment}\n[[objects]]\ntype = \"sphere\"\n");
+        prism::scene::parse_str(&text, &dir.join("scene.toml"), &dir)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .warnings
+            .join("; ")
+    };
+    let sky = "[environment]\nimage = \"sky.exr\"";
+    assert!(
+        warnings("", sky).contains("no lights"),
+        "Whitted: the image lights nothing"
+    );
+    assert_eq!(warnings("integrator = \"path\"", sky), "");
+    assert_eq!(
+        warnings("integrator = \"path\"\nbackground = [1, 1, 1]", ""),
+        ""
+    );
+    assert!(warnings("integrator = \"path\"", "").contains("no lights"));
+    assert!(
+        warnings("integrator = \"path\"\nmax_depth = 0", sky).contains("render.max_depth = 0"),
+        "at depth 0 the image lights nothing"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -10,11 +10,13 @@ with attenuation [0, 0, 1] gives irradiance π·I/d² (docs/scene-format.md), Mi
 intensity J gives J/d², so J = π·I. Mitsuba counts path vertices, prism bounces, so
 Mitsuba's max_depth is prism's + 2.
 
-The sky twin is a diffuse sphere and a diffuse slab under scenes/assets/sky.hdr, turned
+The sky twin is a diffuse sphere and a diffuse slab under tools/make_sky.py's sky, turned
 about +y, seen by the camera above the horizon: prism's [environment] image against
 Mitsuba's `envmap` of the same file (the same lat-long convention, to_world a rotation
 about y), so the check covers the image's lookup, its turn, and its importance sampling
-with MIS, which both renderers use.
+with MIS, which both renderers use. The image (like prism's constant background) lights
+paths of at most max_depth + 1 segments, a point light max_depth + 2, so Mitsuba's
+max_depth is prism's + 1 here.
 
 Each renderer's per-pixel mean and its variance of the mean come from K independent
 renders (other seeds; prism through its Python module, `pip install .`). A
@@ -32,6 +34,7 @@ Needs `pip install mitsuba` (its LLVM backend wants libLLVM ≥ 16 on AVX-512 CP
 
 import argparse
 import math
+import tempfile
 import sys
 import time
 from pathlib import Path
@@ -80,12 +83,34 @@ def prism_scene(max_depth):
     return "\n".join(lines) + "\n"
 
 
-SKY = ROOT / "scenes" / "assets" / "sky.hdr"
+# tools/make_sky.py's sky, written as a float EXR (write_sky) rather than read from
+# scenes/assets/sky.hdr: RGBE decoders differ (the image crate decodes m·2^(e−136), Mitsuba
+# (m + 0.5)·2^(e−136)), which alone moved the sky seen by the camera by 0.2 %.
+SKY = Path(tempfile.gettempdir()) / "prism-mitsuba-sky.exr"
+MITSUBA_SKY = Path(tempfile.gettempdir()) / "prism-mitsuba-sky-rows.exr"
 SKY_ROTATION = 150.0
 SKY_CAMERA = dict(origin=(0.0, 1.6, 5.0), target=(0.0, 0.7, 0.0), up=(0, 1, 0), fov=45.0)
 # (centre, radius, colour) of the sphere; (translate, scale, colour) of the slab.
 SKY_SPHERE = ((0.0, 0.8, 0.0), 0.8, (0.7, 0.45, 0.3))
 SKY_SLAB = ((0.0, -0.05, 0.0), (4.0, 0.05, 4.0), (0.6, 0.6, 0.6))
+
+
+def write_sky(mi):
+    sys.path.insert(0, str(ROOT / "tools"))
+    import make_sky
+
+    sky = make_sky.sky()
+    mi.Bitmap(sky, pixel_format=mi.Bitmap.PixelFormat.RGB).write(str(SKY))
+    # Mitsuba's envmap places row j of an H-row image at θ = π·j/(H − 1) (measured: rows
+    # from pole to pole), prism at θ = π·(j + ½)/H, texel centres (columns agree). Rows
+    # 0, ½, 1, ..., H − 1 of prism's image, 2H + 1 of them, put Mitsuba's row breakpoints
+    # exactly on prism's, so both blend the same radiance function.
+    half = 0.5 * (sky[:-1] + sky[1:])
+    rows = [sky[0]]
+    for j in range(sky.shape[0]):
+        rows.append(sky[j])
+        rows.append(half[j] if j + 1 < sky.shape[0] else sky[-1])
+    mi.Bitmap(np.stack(rows).astype(np.float32), pixel_format=mi.Bitmap.PixelFormat.RGB).write(str(MITSUBA_SKY))
 
 
 def prism_sky_scene(max_depth):
@@ -116,7 +141,9 @@ def mitsuba_sky_scene(mi, size, spp, max_depth, seed):
     diffuse = lambda rgb: {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(rgb)}}
     return {
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": max_depth + 2},
+        # The image, like render.background, is found by bounced rays and by shadow rays
+        # cast only where a path may bounce on: paths of at most max_depth + 1 segments.
+        "integrator": {"type": "path", "max_depth": max_depth + 1},
         "sensor": {
             "type": "perspective",
             "fov": SKY_CAMERA["fov"],
@@ -126,7 +153,7 @@ def mitsuba_sky_scene(mi, size, spp, max_depth, seed):
             "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
                      "pixel_format": "rgb"},
         },
-        "sky": {"type": "envmap", "filename": str(SKY),
+        "sky": {"type": "envmap", "filename": str(MITSUBA_SKY),
                 "to_world": T().rotate(axis=[0, 1, 0], angle=SKY_ROTATION)},
         "ball": {"type": "sphere", "center": c, "radius": r, "bsdf": diffuse(sphere_colour)},
         "slab": {"type": "cube", "to_world": T().translate(t) @ T().scale(s), "bsdf": diffuse(slab_colour)},
@@ -180,6 +207,8 @@ def main():
         return images.mean(axis=0), images.var(axis=0, ddof=1) / len(images)
 
     sky = args.scene == "sky"
+    if sky:
+        write_sky(mi)
     scene = prism.loads((prism_sky_scene if sky else prism_scene)(args.max_depth))
     twin = mitsuba_sky_scene if sky else mitsuba_scene
     start = time.time()

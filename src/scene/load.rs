@@ -519,10 +519,25 @@ impl Ctx<'_> {
         if file.objects.is_empty() {
             warnings.push("the scene has no objects: the image is the background".into());
         } else if lights.is_empty() {
-            warnings.push(
-                "the scene has no lights: every surface renders black (only the background shows)"
-                    .into(),
-            );
+            // Under path tracing the background, an environment image and emitting
+            // materials light the scene too, but only where a path bounces.
+            let path = render.integrator == IntegratorKind::Path;
+            let lit_otherwise = environment.is_some()
+                || render.background.max_element() > 0.0
+                || materials.iter().any(|m| m.emission.max_element() > 0.0);
+            if !path || !lit_otherwise {
+                warnings.push(
+                    "the scene has no lights: every surface renders black (only the background shows)"
+                        .into(),
+                );
+            } else if render.max_depth == 0
+                && !materials.iter().any(|m| m.emission.max_element() > 0.0)
+            {
+                warnings.push(
+                    "render.max_depth = 0: the background and environment light surfaces only through bounces, so every surface renders black"
+                        .into(),
+                );
+            }
         }
         Ok(Scene {
             warnings,
