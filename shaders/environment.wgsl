@@ -2,10 +2,10 @@
 // image ([environment] image; GpuScene::environment holds it with its sampling tables).
 // Texel (i, j) of a width × height image covers φ ∈ 2π·[i, i+1)/width from −z towards +x
 // and θ ∈ π·[j, j+1)/height from +y, after the image's turn about +y. Radiance is read
-// bilinearly between texel centres (wrapping in φ, clamped at the poles), as Mitsuba's
-// envmap does; directions are drawn texel by texel in proportion to each texel's weight
-// (its 3×3 block's brightest radiance times sin θ: gpu::flatten::environment_tables), and
-// the pdf is that piecewise-constant density exactly.
+// bilinearly between texel centres (wrapping in φ, clamped at the poles); directions are
+// drawn texel by texel in proportion to each texel's weight (its 3×3 block's brightest
+// radiance times sin θ: gpu::flatten::environment_tables), and the pdf is that
+// piecewise-constant density exactly.
 
 //#if environment_map
 @group(SCENE_GROUP) @binding(ENVIRONMENT_BINDING) var<storage, read> environment: array<f32>;

@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 pub const MAX_ENVIRONMENT_TEXELS: usize = 8192 * 4096;
 
 /// Texel (column i, row j) covers φ ∈ 2π·[i, i+1)/width and θ ∈ π·[j, j+1)/height, where θ
-/// is the angle from +y and φ the angle from −z towards +x (Mitsuba 3's `envmap`
-/// convention), after the image is turned by `rotation_deg` about +y. Radiance is read
-/// bilinearly between texel centres, wrapping in φ and clamped at the poles.
+/// is the angle from +y and φ the angle from −z towards +x (Mitsuba 3's `envmap` directions,
+/// though its rows run pole to pole), after the image is turned by `rotation_deg` about +y.
+/// Radiance is read bilinearly between texel centres, wrapping in φ and clamped at the poles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Environment {
     pub path: PathBuf,

@@ -5,7 +5,7 @@
 //! with shadow-ray-only and material-only sampling on glossy and diffuse surfaces.
 
 use crate::common::{repo_path, scratch_dir};
-use crate::{gpu, pixel_centre_ray};
+use crate::{gpu, mean_and_error, pixel_centre_ray};
 use glam::DVec3;
 use prism::Prepared;
 use prism::render::{Accumulation, RenderOptions};
@@ -330,12 +330,4 @@ fn mis_light_only_and_material_only_sampling_converge_to_one_image() {
             "{mode} against mis: {past} of {count} pixel channels past |z| = 3"
         );
     }
-}
-
-/// Pixel `i`'s mean in channel `c` and the standard error of that mean, from its sums.
-fn mean_and_error(acc: &Accumulation, i: usize, c: usize) -> (f64, f64) {
-    let n = acc.sum[i][3] as f64;
-    let m = acc.sum[i][c] as f64 / n;
-    let var = (acc.sum_sq[i][c] as f64 / n - m * m).max(0.0);
-    (m, (var / n).sqrt())
 }

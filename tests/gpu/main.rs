@@ -98,6 +98,14 @@ pub fn single_pixel() -> RenderSettings {
     }
 }
 
+/// Pixel `i`'s mean in channel `c` and the standard error of that mean, from its sums.
+pub fn mean_and_error(acc: &prism::render::Accumulation, i: usize, c: usize) -> (f64, f64) {
+    let n = acc.sum[i][3] as f64;
+    let m = acc.sum[i][c] as f64 / n;
+    let var = (acc.sum_sq[i][c] as f64 / n - m * m).max(0.0);
+    (m, (var / n).sqrt())
+}
+
 /// The world-space ray (origin, unit direction) through the centre of pixel (x, y) of a
 /// square `size`×`size` render of `scene`'s pinhole camera, in f64: the ray `render_exact`
 /// samples there, for tests to follow on the CPU.

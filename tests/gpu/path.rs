@@ -2,7 +2,7 @@
 //! enclosure whose radiance is e/(1 − a) by the rendering equation, emission seen by both
 //! integrators, and the direct light of a diffuse surface equal to Whitted's.
 
-use crate::gpu;
+use crate::{gpu, mean_and_error};
 use prism::Prepared;
 use prism::render::{Accumulation, RenderOptions};
 
@@ -16,14 +16,6 @@ fn render(scene: &str, size: u32, spp: u32) -> Accumulation {
     options.settings.height = size;
     options.settings.spp = spp;
     prepared.render(gpu, &options, &mut |_, _| {}).unwrap()
-}
-
-/// Pixel `i`'s mean in channel `c` and the standard error of that mean, from its sums.
-fn mean_and_error(acc: &Accumulation, i: usize, c: usize) -> (f64, f64) {
-    let n = acc.sum[i][3] as f64;
-    let m = acc.sum[i][c] as f64 / n;
-    let var = (acc.sum_sq[i][c] as f64 / n - m * m).max(0.0);
-    (m, (var / n).sqrt())
 }
 
 /// The unit normal where the ray (o, unit d) first meets the sphere of `radius` about the
