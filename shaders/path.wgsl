@@ -80,6 +80,52 @@ fn environment_light(s: Surface, m: Material, v: vec3f, ng: vec3f, ns: vec3f, st
 }
 //#endif
 
+//#if emission
+// Next-event estimation of the emitting surfaces: one emitter chosen by power, a point
+// of it drawn (a sphere by its cone, a triangle by area), its emission times f·cos/pdf if
+// a shadow ray reaches it, weighed against the material's own sampling by MIS. Takes two
+// dimension pairs (drawn even when unused) where the scene has emitters in the list.
+fn emitter_light(s: Surface, m: Material, v: vec3f, ng: vec3f, ns: vec3f, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
+    let choice = next_2d(state);
+    let u = next_2d(state);
+    if scene_info.path_sampling == PATH_SAMPLING_BSDF {
+        return vec3f(0.0);
+    }
+    let e = emitters[choose_emitter(choice.x)];
+    let origin = offset_ray_origin(s.p, s.error, ng);
+    let es = sample_emitter(e, origin, u);
+    let l = es.direction;
+    if es.pdf <= 0.0 || dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
+        return vec3f(0.0);
+    }
+    let light_pdf = e.probability * es.pdf;
+    let f_cos = path_reflectance(m, ns, l, v, s.tangent) * INV_PI;
+    let w = light_technique_weight(light_pdf, scatter_pdf(m, ns, v, l, s.tangent));
+    if max3(f_cos) <= 0.0 || w <= 0.0 {
+        return vec3f(0.0);
+    }
+    (*counts).n[COUNT_SHADOW] += 1u;
+    let seen = shadow_transmittance(origin, l, es.distance);
+    return materials[e.material].emission * f_cos * seen * (w / light_pdf);
+}
+
+// The weight of emission a ray found: 1 for the camera ray, after a mirror or refraction,
+// or on a surface not in the emitter list; otherwise MIS against the shadow ray that could
+// have drawn the same point from where the ray started.
+fn found_emission_weight(ray: Ray, hit: Hit, last_pdf: f32) -> f32 {
+    if last_pdf <= 0.0 || scene_info.emitter_count == 0u || hit.instance != NONE {
+        return 1.0;
+    }
+    let i = emitter_of(hit.prim);
+    if i == NONE {
+        return 1.0;
+    }
+    let e = emitters[i];
+    let light_pdf = e.probability * emitter_pdf(e, ray.origin, ray.direction, hit.t);
+    return scatter_technique_weight(last_pdf, light_pdf);
+}
+//#endif
+
 fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
     var ray = camera;
     var throughput = vec3f(1.0);
@@ -129,7 +175,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
 //#endif
         let d = ray.direction;
 //#if emission
-        color += throughput * m.emission;
+        color += throughput * m.emission * found_emission_weight(ray, hit, last_pdf);
 //#endif
         let front = dot(s.ng, d) < 0.0;
         let ng = select(-s.ng, s.ng, front);
@@ -146,13 +192,19 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
             color += throughput * environment_light(s, m, -d, ng, ns, state, counts);
         }
 //#endif
+//#if emission
+        // Likewise for emitting surfaces: found by a shadow ray here or the next ray.
+        if scene_info.emitter_count > 0u && depth < scene_info.max_depth {
+            color += throughput * emitter_light(s, m, -d, ng, ns, state, counts);
+        }
+//#endif
         if depth >= scene_info.max_depth {
             break;
         }
         let choice = next_2d(state);
         let u = next_2d(state);
         let next = scatter(m, d, ng, ns, s.tangent, media, s.material, choice.x, u);
-//#if environment_map
+//#if environment_map || emission
         last_pdf = select(scatter_pdf(m, ns, -d, next.direction, s.tangent), 0.0, next.specular);
 //#endif
         throughput *= next.weight;

@@ -32,6 +32,7 @@ struct SceneInfo {
     environment_mean_weight: f32,
     environment_rotation: vec2f,
     path_sampling: u32,
+    emitter_count: u32,
 }
 
 // The camera and the seed: what an animation's frame or the preview's moving camera change.

@@ -88,6 +88,7 @@ const SOURCES: &[(&str, &str)] = &[
     ("media.wgsl", include_str!("../shaders/media.wgsl")),
     ("lights.wgsl", include_str!("../shaders/lights.wgsl")),
     ("shadows.wgsl", include_str!("../shaders/shadows.wgsl")),
+    ("emitters.wgsl", include_str!("../shaders/emitters.wgsl")),
     (
         "environment.wgsl",
         include_str!("../shaders/environment.wgsl"),
@@ -197,11 +198,11 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
                 list.push("aovs.wgsl");
             }
             if has(Feature::Path) {
-                list.extend([
-                    "materials/lobes.wgsl",
-                    "materials/path_bsdf.wgsl",
-                    "path.wgsl",
-                ]);
+                list.extend(["materials/lobes.wgsl", "materials/path_bsdf.wgsl"]);
+                if has(Feature::Emission) {
+                    list.push("emitters.wgsl");
+                }
+                list.push("path.wgsl");
             }
             list.push("integrator.wgsl");
         }

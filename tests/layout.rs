@@ -115,6 +115,11 @@ fn expected() -> Vec<Expected> {
             ]
         ),
         fields!(
+            GpuEmitter,
+            "Emitter",
+            [key, probability, cdf, size, center, material]
+        ),
+        fields!(
             GpuLight,
             "Light",
             [
@@ -162,6 +167,7 @@ fn expected() -> Vec<Expected> {
                 environment_mean_weight,
                 environment_rotation,
                 path_sampling,
+                emitter_count,
             ]
         ),
         fields!(

@@ -138,6 +138,11 @@ pub const ENVIRONMENT: Binding = binding(SCENE_GROUP, "ENVIRONMENT", 12, RENDER,
     f.contains(Feature::EnvironmentMap)
 });
 
+/// The emitters the path integrator samples (shaders/emitters.wgsl).
+pub const EMITTERS: Binding = binding(SCENE_GROUP, "EMITTERS", 13, RENDER, |f| {
+    f.contains(Feature::Path) && f.contains(Feature::Emission)
+});
+
 /// The table.
 pub const ALL: &[&Binding] = &[
     &SCENE_INFO,
@@ -173,6 +178,7 @@ pub const ALL: &[&Binding] = &[
     &TRIANGLE_UVS,
     &INSTANCES,
     &ENVIRONMENT,
+    &EMITTERS,
 ];
 
 /// The bindings of `group` that `kernel`'s shader for `features` uses.

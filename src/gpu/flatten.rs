@@ -43,6 +43,8 @@ pub struct GpuScene {
     pub environment: Vec<f32>,
     /// The mean of the environment's sampling weights (0 without one, or for a black one).
     pub environment_mean_weight: f32,
+    /// Emitting spheres and triangles for the path integrator's shadow rays ([`emitters`]).
+    pub emitters: Vec<GpuEmitter>,
     pub features: Features,
     pub bvh_stats: BvhStats,
     /// Primitives in the top-level BVH: bounded shapes, the triangles of meshes placed once,
@@ -67,6 +69,7 @@ impl GpuScene {
             + std::mem::size_of_val(self.triangle_uvs.as_slice())
             + std::mem::size_of_val(self.texels.as_slice())
             + std::mem::size_of_val(self.environment.as_slice())
+            + std::mem::size_of_val(self.emitters.as_slice())
             + std::mem::size_of_val(self.shapes.as_slice())
             + std::mem::size_of_val(self.instances.as_slice())
             + std::mem::size_of_val(self.materials.as_slice())
@@ -572,7 +575,7 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         textures.len() as u32 - 1
     };
     let image_texture = |t: &Texture| gpu_texture(t, scene, &image_offsets);
-    let materials = scene
+    let materials: Vec<GpuMaterial> = scene
         .materials
         .iter()
         .map(|m| GpuMaterial {
@@ -629,9 +632,20 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         .as_ref()
         .map_or((Vec::new(), 0.0), environment_tables);
 
+    let emitters = if features.contains(Feature::Path) {
+        emitters(
+            &bounded,
+            &triangles[..scene.meshes.iter().map(|m| m.triangles.len()).sum()],
+            &materials,
+        )
+    } else {
+        Vec::new()
+    };
+
     GpuScene {
         environment,
         environment_mean_weight,
+        emitters,
         nodes,
         wide_nodes,
         prim_refs,
@@ -650,6 +664,88 @@ pub fn flatten(scene: &Scene) -> GpuScene {
         bvh_stats: bvh.stats,
         bvh_primitives: boxes.len(),
     }
+}
+
+/// The emitters the path integrator samples by shadow rays: spheres (of equal axes; a
+/// stretched one is left to bounced rays) and the triangles of meshes placed once, whose
+/// material emits, each chosen with probability in proportion to its power (area times
+/// mean emitted radiance), sorted by their primitive refs. Triangles of instanced meshes
+/// are left to bounced rays: a hit through an instance does not say which placement's
+/// triangle it is in the list's terms.
+pub fn emitters(
+    bounded: &[(usize, &Shape)],
+    placed_triangles: &[GpuTriangle],
+    materials: &[GpuMaterial],
+) -> Vec<GpuEmitter> {
+    let radiance = |material: u32| {
+        let e = materials[material as usize].emission;
+        (e[0] as f64 + e[1] as f64 + e[2] as f64) / 3.0
+    };
+    let mut out: Vec<(GpuEmitter, f64)> = Vec::new();
+    for (k, (_, shape)) in bounded.iter().enumerate() {
+        if shape.kind != ShapeKind::Sphere || radiance(shape.material) <= 0.0 {
+            continue;
+        }
+        let m = shape.render_from_object.matrix3;
+        let (a, b, c) = (m.x_axis, m.y_axis, m.z_axis);
+        let r = a.length();
+        let round = (b.length() - r).abs() <= 1e-6 * r
+            && (c.length() - r).abs() <= 1e-6 * r
+            && a.dot(b).abs() <= 1e-6 * r * r
+            && a.dot(c).abs() <= 1e-6 * r * r
+            && b.dot(c).abs() <= 1e-6 * r * r;
+        if !round {
+            continue;
+        }
+        let centre = shape.render_from_object.translation + shape.translation_error;
+        let power = 4.0 * std::f64::consts::PI * r * r * radiance(shape.material);
+        out.push((
+            GpuEmitter {
+                key: SHAPE_REF_BIT | k as u32,
+                probability: 0.0,
+                cdf: 0.0,
+                size: r as f32,
+                center: centre.as_vec3().to_array(),
+                material: shape.material,
+            },
+            power,
+        ));
+    }
+    for (i, t) in placed_triangles.iter().enumerate() {
+        if radiance(t.material) <= 0.0 {
+            continue;
+        }
+        let [p0, p1, p2] = [t.p0, t.p1, t.p2].map(|p| Vec3::from_array(p).as_dvec3());
+        let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+        out.push((
+            GpuEmitter {
+                key: i as u32,
+                probability: 0.0,
+                cdf: 0.0,
+                size: area as f32,
+                center: [0.0; 3],
+                material: t.material,
+            },
+            area * radiance(t.material),
+        ));
+    }
+    out.sort_by_key(|(e, _)| e.key);
+    let total: f64 = out.iter().map(|(_, p)| p).sum();
+    let mut running = 0.0;
+    let count = out.len();
+    out.into_iter()
+        .enumerate()
+        .map(|(i, (mut e, power))| {
+            running += power;
+            e.probability = (power / total) as f32;
+            e.cdf = if i + 1 == count {
+                1.0
+            } else {
+                (running / total) as f32
+            };
+            e
+        })
+        .collect()
 }
 
 /// The environment's buffer and the mean of its sampling weights. The buffer holds, one
@@ -921,7 +1017,7 @@ pub fn scene_info(scene: &Scene, gpu: &GpuScene, settings: &RenderSettings) -> G
             PathSampling::Bsdf => PathSamplingCode::Bsdf,
         }
         .code(),
-        _pad2: 0,
+        emitter_count: gpu.emitters.len() as u32,
     }
 }
 

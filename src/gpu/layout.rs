@@ -266,6 +266,24 @@ pub const RAY_STACK_SIZE: u32 = 12;
 /// Media a ray can be nested in at once (glass in water in ...).
 pub const MEDIA_DEPTH: u32 = 4;
 
+/// `Emitter` in emitters.wgsl: an emitting sphere or triangle the path integrator samples
+/// by shadow rays, in the order of `key` (so a hit finds its record by binary search).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct GpuEmitter {
+    /// The hit's primitive ref: a triangle index, or `SHAPE_REF_BIT` | shape index.
+    pub key: u32, // 0
+    /// The probability of choosing it: its share of all emitters' power.
+    pub probability: f32, // 4
+    /// The sum of the probabilities up to and including it (the last is 1).
+    pub cdf: f32, // 8
+    /// A sphere's radius, or a triangle's area.
+    pub size: f32, // 12
+    /// A sphere's centre (render space); unused for a triangle.
+    pub center: [f32; 3], // 16
+    pub material: u32, // 28
+}
+
 /// `Light` in lights.wgsl: point, sphere and spot lights in one record.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
@@ -345,7 +363,8 @@ pub struct GpuSceneInfo {
     pub environment_rotation: [f32; 2], // 112
     /// [`PathSamplingCode`]: how the path integrator finds emitters and the environment.
     pub path_sampling: u32, // 120
-    pub _pad2: u32, // 124
+    /// Emitting spheres and triangles the path integrator samples (`GpuScene::emitters`).
+    pub emitter_count: u32, // 124
 }
 
 /// `FrameInfo` in scene.wgsl: what changes from one frame to the next within a session

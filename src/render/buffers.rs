@@ -24,6 +24,7 @@ pub struct SceneBuffers {
     triangle_uvs: Option<wgpu::Buffer>,
     instances: Option<wgpu::Buffer>,
     environment: Option<wgpu::Buffer>,
+    emitters: Option<wgpu::Buffer>,
 }
 
 /// A storage buffer of `data`, refused with the figures when the device cannot bind it.
@@ -145,6 +146,12 @@ impl SceneBuffers {
                     &scene.environment,
                     (bindings::ENVIRONMENT.used)(shader),
                 )?,
+                emitters: optional(
+                    gpu,
+                    "emitters",
+                    &scene.emitters,
+                    (bindings::EMITTERS.used)(shader),
+                )?,
                 materials: required(optional(gpu, "materials", &scene.materials, true)?),
                 lights: optional(
                     gpu,
@@ -205,6 +212,7 @@ impl SceneBuffers {
                 (&TRIANGLE_UVS, self.triangle_uvs.as_ref()),
                 (&INSTANCES, self.instances.as_ref()),
                 (&ENVIRONMENT, self.environment.as_ref()),
+                (&EMITTERS, self.emitters.as_ref()),
             ],
         )
     }

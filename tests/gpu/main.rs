@@ -9,6 +9,7 @@ mod bsdf;
 mod cli;
 mod convergence;
 mod dispatch;
+mod emitters;
 mod environment;
 mod golden;
 mod gpu_check;

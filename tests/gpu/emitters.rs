@@ -1,0 +1,207 @@
+//! Emitting surfaces sampled by shadow rays in the path integrator: the light a small
+//! emitting sphere and an emitting square (two mesh triangles) cast on a diffuse floor
+//! against an f64 quadrature of their irradiance, under every `render.path_sampling`
+//! mode; and MIS agreeing pixel by pixel with shadow-ray-only and material-only sampling
+//! on a scene with a small and a large emitter and glossy and diffuse surfaces.
+
+use crate::common::{repo_path, scratch_dir};
+use crate::{gpu, mean_and_error};
+use prism::Prepared;
+use prism::render::{Accumulation, RenderOptions};
+use std::f64::consts::PI;
+
+/// A square panel of two triangles at height `y`, x in [x0, x1], z in [z0, z1], as an OBJ
+/// in the test's scratch folder.
+fn panel(name: &str, y: f64, [x0, x1, z0, z1]: [f64; 4]) -> std::path::PathBuf {
+    let path = scratch_dir("emitters", name).join("panel.obj");
+    std::fs::write(
+        &path,
+        format!(
+            "v {x0} {y} {z0}\nv {x1} {y} {z0}\nv {x1} {y} {z1}\nv {x0} {y} {z1}\nf 1 2 3\nf 1 3 4\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn render(text: &str) -> Accumulation {
+    let gpu = gpu().expect("checked by the caller");
+    let dir = repo_path("scenes");
+    let scene = prism::scene::parse_str(text, &dir.join("emitters-test.toml"), &dir)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let prepared = Prepared::new(scene);
+    let options = RenderOptions::from_scene(&prepared.scene);
+    prepared.render(gpu, &options, &mut |_, _| {}).unwrap()
+}
+
+#[test]
+fn a_floor_under_a_sphere_and_a_panel_reflects_their_irradiance_in_every_mode() {
+    if gpu().is_none() {
+        return;
+    }
+    // The floor point at the origin, seen through a 0.2° camera (its footprint changes the
+    // irradiance by ~1e-4). Above it a sphere of radius 0.2 at height 1 and radiance L_s:
+    // irradiance π L_s (r/h)², the sphere wholly above the horizon. Beside that, a square
+    // panel at height 1.5, x ∈ [0.5, 1.5], z ∈ [-0.5, 0.5], radiance L_p: irradiance
+    // L_p ∫ h²/d⁴ dA by the midpoint rule. The two do not overlap as seen from the point.
+    let (ls, lp, albedo) = (30.0, 2.0, 0.5);
+    let (r, h) = (0.2, 1.0);
+    let (ph, rect) = (1.5, [0.5, 1.5, -0.5, 0.5]);
+    let file = panel("irradiance", ph, rect);
+    let n = 2000;
+    let (dx, dz) = (
+        (rect[1] - rect[0]) / n as f64,
+        (rect[3] - rect[2]) / n as f64,
+    );
+    let mut panel_irradiance = 0.0;
+    for i in 0..n {
+        for k in 0..n {
+            let x = rect[0] + (i as f64 + 0.5) * dx;
+            let z = rect[2] + (k as f64 + 0.5) * dz;
+            let d2 = x * x + z * z + ph * ph;
+            panel_irradiance += ph * ph / (d2 * d2) * dx * dz;
+        }
+    }
+    let irradiance = PI * ls * (r / h) * (r / h) + lp * panel_irradiance;
+    let want = albedo / PI * irradiance;
+    for mode in ["mis", "light", "bsdf"] {
+        let acc = render(&format!(
+            r#"
+            [camera]
+            position = [-3, 0.8, 0.3]
+            look_at = [0, 0, 0]
+            fov_deg = 0.2
+            width = 8
+            height = 8
+            [render]
+            integrator = "path"
+            path_sampling = "{mode}"
+            max_depth = 1
+            spp = 8192
+            [materials.floor]
+            diffuse = [{albedo}, {albedo}, {albedo}]
+            [materials.bulb]
+            diffuse = [0, 0, 0]
+            emission = [{ls}, {ls}, {ls}]
+            [materials.panel]
+            diffuse = [0, 0, 0]
+            emission = [{lp}, {lp}, {lp}]
+            [[objects]]
+            type = "plane"
+            material = "floor"
+            [[objects]]
+            type = "sphere"
+            center = [0, {h}, 0]
+            radius = {r}
+            material = "bulb"
+            [[objects]]
+            type = "mesh"
+            file = "{}"
+            material = "panel"
+            "#,
+            file.display()
+        ));
+        let pixels = acc.sum.len();
+        let (mut mean, mut var) = (0.0, 0.0);
+        for i in 0..pixels {
+            let (m, e) = mean_and_error(&acc, i, 1);
+            mean += m / pixels as f64;
+            var += e * e / (pixels * pixels) as f64;
+        }
+        let error = var.sqrt();
+        let z = (mean - want) / error;
+        eprintln!("{mode}: {mean} against {want}, z = {z:.2}, standard error {error:.2e}");
+        assert!(
+            error < 0.01 * want,
+            "{mode}: standard error {error} of {want}"
+        );
+        assert!(z.abs() < 4.0, "{mode}: {mean} against {want} (z = {z:.2})");
+    }
+}
+
+#[test]
+fn mis_light_only_and_material_only_sampling_of_emitters_converge_to_one_image() {
+    if gpu().is_none() {
+        return;
+    }
+    // A small bright sphere (a bulb) and a large dim panel over a floor, a glossy sphere
+    // and a diffuse one; two bounces. Each one-technique image against MIS's, per pixel
+    // and channel. The camera looks down, keeping the floor near the emitters: towards
+    // the horizon, a bounced ray meets them so rarely that material-only sampling sees
+    // none in most pixels, and a mean of rare hits is too skewed for a Z-test.
+    let file = panel("mis", 2.0, [-1.0, 1.0, -1.0, 1.0]);
+    let scene = |mode: &str| {
+        format!(
+            r#"
+            [camera]
+            position = [0, 1.6, 2.0]
+            look_at = [0, 0, 0]
+            fov_deg = 40
+            width = 20
+            height = 20
+            [render]
+            integrator = "path"
+            path_sampling = "{mode}"
+            max_depth = 2
+            spp = 4096
+            [materials.floor]
+            diffuse = [0.6, 0.6, 0.6]
+            [materials.glossy]
+            diffuse = [0.1, 0.05, 0.02]
+            specular = [0.7, 0.7, 0.7]
+            shininess = 30
+            [materials.matte]
+            diffuse = [0.2, 0.5, 0.7]
+            [materials.bulb]
+            diffuse = [0, 0, 0]
+            emission = [40, 36, 30]
+            [materials.panel]
+            diffuse = [0, 0, 0]
+            emission = [1.5, 1.6, 2.0]
+            [[objects]]
+            type = "plane"
+            material = "floor"
+            [[objects]]
+            type = "sphere"
+            center = [-0.6, 0.5, 0]
+            radius = 0.5
+            material = "glossy"
+            [[objects]]
+            type = "sphere"
+            center = [0.5, 0.3, 0.8]
+            radius = 0.3
+            material = "matte"
+            [[objects]]
+            type = "sphere"
+            center = [0.8, 1.0, 0.0]
+            radius = 0.12
+            material = "bulb"
+            [[objects]]
+            type = "mesh"
+            file = "{}"
+            material = "panel"
+            "#,
+            file.display()
+        )
+    };
+    let mis = render(&scene("mis"));
+    for mode in ["light", "bsdf"] {
+        let other = render(&scene(mode));
+        let (mut past, mut count) = (0, 0);
+        for i in 0..mis.sum.len() {
+            for c in 0..3 {
+                let (m1, e1) = mean_and_error(&mis, i, c);
+                let (m2, e2) = mean_and_error(&other, i, c);
+                count += 1;
+                if (m1 - m2).abs() > 3.0 * e1.hypot(e2).max(1e-6) {
+                    past += 1;
+                }
+            }
+        }
+        eprintln!("{mode} against mis: {past} of {count} pixel channels past |z| = 3");
+        assert!(
+            (past as f64) < 0.015 * count as f64,
+            "{mode} against mis: {past} of {count} pixel channels past |z| = 3"
+        );
+    }
+}
