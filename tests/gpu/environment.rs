@@ -5,7 +5,7 @@
 //! with shadow-ray-only and material-only sampling on glossy and diffuse surfaces.
 
 use crate::common::{repo_path, scratch_dir};
-use crate::{gpu, mean_and_error, pixel_centre_ray};
+use crate::{gpu, mean_and_error, pixel_centre_ray, pixel_channels_past_z3};
 use glam::DVec3;
 use prism::Prepared;
 use prism::render::{Accumulation, RenderOptions};
@@ -313,17 +313,7 @@ fn mis_light_only_and_material_only_sampling_converge_to_one_image() {
     let mis = render(scene("mis"));
     for mode in ["light", "bsdf"] {
         let other = render(scene(mode));
-        let (mut past, mut count) = (0, 0);
-        for i in 0..mis.sum.len() {
-            for c in 0..3 {
-                let (m1, e1) = mean_and_error(&mis, i, c);
-                let (m2, e2) = mean_and_error(&other, i, c);
-                count += 1;
-                if (m1 - m2).abs() > 3.0 * e1.hypot(e2).max(1e-6) {
-                    past += 1;
-                }
-            }
-        }
+        let (past, count) = pixel_channels_past_z3(&mis, &other);
         let rate = past as f64 / count as f64;
         assert!(
             rate < 0.015,

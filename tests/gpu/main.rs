@@ -107,6 +107,25 @@ pub fn mean_and_error(acc: &prism::render::Accumulation, i: usize, c: usize) -> 
     (m, (var / n).sqrt())
 }
 
+/// How many of the pixel channels of two renders of one image differ by more than three
+/// standard errors of the difference, and how many there are (a per-pixel Z-test).
+pub fn pixel_channels_past_z3(
+    a: &prism::render::Accumulation,
+    b: &prism::render::Accumulation,
+) -> (usize, usize) {
+    let mut past = 0;
+    for i in 0..a.sum.len() {
+        for c in 0..3 {
+            let (m1, e1) = mean_and_error(a, i, c);
+            let (m2, e2) = mean_and_error(b, i, c);
+            if (m1 - m2).abs() > 3.0 * e1.hypot(e2).max(1e-6) {
+                past += 1;
+            }
+        }
+    }
+    (past, 3 * a.sum.len())
+}
+
 /// The world-space ray (origin, unit direction) through the centre of pixel (x, y) of a
 /// square `size`×`size` render of `scene`'s pinhole camera, in f64: the ray `render_exact`
 /// samples there, for tests to follow on the CPU.
