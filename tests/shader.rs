@@ -80,13 +80,13 @@ fn each_integrator_compiles_only_its_own_code() {
     assert!(path.contains("fn scatter(") && !path.contains("fn push_branch("));
     // Ambient light is Whitted's alone; emission only where a material emits.
     assert!(whitted.contains("scene_info.ambient") && !path.contains("scene_info.ambient"));
-    assert!(!path.contains("m.emission;"));
+    assert!(!path.contains("m.emission"));
     assert!(
         assemble(
             scene.with(Feature::Path).with(Feature::Emission),
             Kernel::Render
         )
-        .contains("m.emission;")
+        .contains("m.emission * found_emission_weight(")
     );
 }
 
