@@ -1,7 +1,9 @@
 // Emitting surfaces the path integrator samples by shadow rays (GpuEmitter on the host):
-// spheres of a material with `emission`, drawn by the cone of directions they subtend,
-// and the triangles of meshes placed once, drawn uniformly by area; one chosen per
-// shaded point with probability in proportion to its power. A hit on a surface in the
+// spheres of a material with `emission`, drawn by the cone of directions they subtend;
+// quads, drawn uniformly in the solid angle they subtend (a spherical rectangle) or, seen
+// too small for that in f32, by area; and the triangles of meshes placed once, drawn
+// uniformly by area. One is chosen per shaded point with probability in proportion to
+// its power. A hit on a surface in the
 // list finds its record by binary search, to weigh the bounced ray that found it against
 // this technique (multiple importance sampling, path.wgsl).
 
@@ -11,10 +13,17 @@ struct Emitter {
     probability: f32,
     // The probabilities summed up to and including this one.
     cdf: f32,
-    // A sphere's radius, or a triangle's area.
+    // A sphere's radius, or a quad's or triangle's area.
     size: f32,
-    center: vec3f,
+    // A sphere's centre or a quad's corner.
+    point: vec3f,
     material: u32,
+    // A quad's perpendicular edges from its corner.
+    edge_u: vec3f,
+    // EMITTER_SPHERE, EMITTER_QUAD or EMITTER_TRIANGLE.
+    kind: u32,
+    edge_v: vec3f,
+    pad: u32,
 }
 
 @group(SCENE_GROUP) @binding(EMITTERS_BINDING) var<storage, read> emitters: array<Emitter>;
@@ -73,8 +82,13 @@ struct EmitterSample {
 
 fn sample_emitter(e: Emitter, origin: vec3f, u: vec2f) -> EmitterSample {
     var out = EmitterSample(vec3f(0.0, 0.0, 1.0), 0.0, 0.0);
-    if (e.key & SHAPE_REF_BIT) != 0u {
-        let to_center = e.center - origin;
+//#if quads
+    if e.kind == EMITTER_QUAD {
+        return sample_quad(e, origin, u);
+    }
+//#endif
+    if e.kind == EMITTER_SPHERE {
+        let to_center = e.point - origin;
         let d = length(to_center);
         let cone = sphere_cone(e.size, d);
         if cone <= 0.0 {
@@ -108,22 +122,145 @@ fn sample_emitter(e: Emitter, origin: vec3f, u: vec2f) -> EmitterSample {
 }
 
 //#if triangles
-// Area sampling's density per steradian: d²/(area·|cos|) at the point seen along l.
 fn triangle_solid_angle_pdf(e: Emitter, tri: Triangle, l: vec3f, d2: f32) -> f32 {
-    let n = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
-    let cos_l = abs(dot(n, l));
+    return area_pdf(e.size, cross(tri.p1 - tri.p0, tri.p2 - tri.p0), l, d2);
+}
+//#endif
+
+// Area sampling's density per steradian: d²/(area·|cos|) at the point seen along l at
+// squared distance d2, on a surface of this area and normal (any length).
+fn area_pdf(area: f32, normal: vec3f, l: vec3f, d2: f32) -> f32 {
+    let cos_l = abs(dot(normalize(normal), l));
     if cos_l <= 1e-7 {
         return 0.0;
     }
-    return d2 / (e.size * cos_l);
+    return d2 / (area * cos_l);
+}
+
+//#if quads
+// Below this solid angle (sr) a quad is drawn by area. The spherical rectangle's solid
+// angle is four angles near π/2 summed less 2π, and its draw inverts sines of angles near
+// π: both lose digits in f32 as the rectangle shrinks (about 1e-6 sr absolute; pbrt-v4
+// switches at 3e-4 in f32 too).
+const MIN_SPHERICAL_RECTANGLE: f32 = 1e-3;
+
+// The angle between two unit vectors, by atan2 of sine and cosine: acos of the cosine
+// alone loses digits near 0 and π (and lavapipe's acos is good to only ~1e-4 rad).
+fn angle_between(a: vec3f, b: vec3f) -> f32 {
+    return atan2(length(cross(a, b)), dot(a, b));
+}
+
+// A quad seen from `origin` as a spherical rectangle (Ureña, Fajardo and King, "An
+// Area-Preserving Parametrization for Spherical Rectangles", EGSR 2013, section 3): the
+// frame of its edges with z away from the origin's side, the quad's bounds in it, and
+// the constants its draw needs.
+struct SphericalRectangle {
+    x: vec3f,
+    y: vec3f,
+    z: vec3f,
+    // The quad spans [x0, x1] × [y0, y1] at depth z0 < 0 in the frame about `origin`.
+    x0: f32,
+    x1: f32,
+    y0: f32,
+    y1: f32,
+    z0: f32,
+    b0: f32,
+    b1: f32,
+    k: f32,
+    solid_angle: f32,
+}
+
+fn spherical_rectangle(e: Emitter, origin: vec3f) -> SphericalRectangle {
+    var r: SphericalRectangle;
+    let width = length(e.edge_u);
+    let height = length(e.edge_v);
+    r.x = e.edge_u / width;
+    r.y = e.edge_v / height;
+    r.z = cross(r.x, r.y);
+    let d = e.point - origin;
+    r.z0 = dot(d, r.z);
+    if r.z0 > 0.0 {
+        r.z = -r.z;
+        r.z0 = -r.z0;
+    }
+    r.x0 = dot(d, r.x);
+    r.y0 = dot(d, r.y);
+    r.x1 = r.x0 + width;
+    r.y1 = r.y0 + height;
+    // In the plane of the quad (or nearly) it subtends nothing.
+    if r.z0 > -1e-7 * max(width, height) {
+        r.solid_angle = 0.0;
+        return r;
+    }
+    // The normals of the planes through the origin and each edge (the paper's n0..n3,
+    // their cross products written out), and the rectangle's interior angles.
+    let n0 = normalize(vec3f(0.0, r.z0, -r.y0));
+    let n1 = normalize(vec3f(-r.z0, 0.0, r.x1));
+    let n2 = normalize(vec3f(0.0, -r.z0, r.y1));
+    let n3 = normalize(vec3f(r.z0, 0.0, -r.x0));
+    let g0 = angle_between(-n0, n1);
+    let g1 = angle_between(-n1, n2);
+    let g2 = angle_between(-n2, n3);
+    let g3 = angle_between(-n3, n0);
+    r.b0 = n0.z;
+    r.b1 = n2.z;
+    r.k = 2.0 * PI - g2 - g3;
+    r.solid_angle = max(g0 + g1 - r.k, 0.0);
+    return r;
+}
+
+// A direction uniform in the solid angle of the quad (the paper's section 4), or by area
+// where that is too small for f32; the distance is just short of the quad.
+fn sample_quad(e: Emitter, origin: vec3f, u: vec2f) -> EmitterSample {
+    var out = EmitterSample(vec3f(0.0, 0.0, 1.0), 0.0, 0.0);
+    let r = spherical_rectangle(e, origin);
+    var to_point: vec3f;
+    if r.solid_angle >= MIN_SPHERICAL_RECTANGLE {
+        // u.x picks the column x by the solid angle to its left, u.y the height along it.
+        let au = u.x * r.solid_angle + r.k;
+        let sin_au = sin(au);
+        var cu = 0.0;
+        if abs(sin_au) > 1e-7 {
+            let fu = (cos(au) * r.b0 - r.b1) / sin_au;
+            cu = clamp(select(-1.0, 1.0, fu > 0.0) / sqrt(fu * fu + r.b0 * r.b0), -1.0, 1.0);
+        }
+        let xu = clamp(-(cu * r.z0) / max(sqrt(1.0 - cu * cu), 1e-7), r.x0, r.x1);
+        let dist = sqrt(xu * xu + r.z0 * r.z0);
+        let h0 = r.y0 / sqrt(dist * dist + r.y0 * r.y0);
+        let h1 = r.y1 / sqrt(dist * dist + r.y1 * r.y1);
+        let hv = h0 + u.y * (h1 - h0);
+        let hv2 = hv * hv;
+        let yv = select(r.y1, hv * dist / sqrt(1.0 - hv2), hv2 < 1.0 - 1e-6);
+        to_point = xu * r.x + yv * r.y + r.z0 * r.z;
+        out.pdf = 1.0 / r.solid_angle;
+    } else {
+        to_point = e.point + u.x * e.edge_u + u.y * e.edge_v - origin;
+    }
+    let d2 = dot(to_point, to_point);
+    let d = sqrt(d2);
+    out.direction = to_point / d;
+    out.distance = d * 0.9999;
+    if r.solid_angle < MIN_SPHERICAL_RECTANGLE {
+        out.pdf = area_pdf(e.size, cross(e.edge_u, e.edge_v), out.direction, d2);
+    }
+    return out;
 }
 //#endif
 
 // The density per steradian with which sample_emitter draws the point a ray from `origin`
 // along unit l meets at distance t on emitter e (the choice of e left out).
 fn emitter_pdf(e: Emitter, origin: vec3f, l: vec3f, t: f32) -> f32 {
-    if (e.key & SHAPE_REF_BIT) != 0u {
-        let cone = sphere_cone(e.size, length(e.center - origin));
+//#if quads
+    if e.kind == EMITTER_QUAD {
+        let r = spherical_rectangle(e, origin);
+        if r.solid_angle >= MIN_SPHERICAL_RECTANGLE {
+            return 1.0 / r.solid_angle;
+        }
+        return area_pdf(e.size, cross(e.edge_u, e.edge_v), l, t * t);
+    }
+//#endif
+    if e.kind == EMITTER_SPHERE {
+        let cone = sphere_cone(e.size, length(e.point - origin));
         return select(0.0, 1.0 / (2.0 * PI * cone), cone > 0.0);
     }
 //#if triangles

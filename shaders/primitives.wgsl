@@ -75,7 +75,7 @@ fn intersect_planes(ray: Ray, t_min: f32, hit: ptr<function, Hit>, any_hit: bool
 fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<function, Hit>, any_hit: bool) -> bool {
     var found = false;
     if (prim & SHAPE_REF_BIT) != 0u {
-//#if spheres || boxes || tori
+//#if spheres || boxes || quads || tori
         found = intersect_shape(prim & ~SHAPE_REF_BIT, ray, t_min, hit);
 //#endif
     } else {
@@ -96,7 +96,7 @@ fn intersect_ref(prim: u32, ray: Ray, pre: PreparedRay, t_min: f32, hit: ptr<fun
 
 fn surface_at(ray: Ray, hit: Hit) -> Surface {
     var s: Surface;
-//#if spheres || boxes || planes || tori
+//#if spheres || boxes || planes || quads || tori
     if (hit.prim & SHAPE_REF_BIT) != 0u {
         s = shape_surface(hit.prim & ~SHAPE_REF_BIT, ray, hit.t);
     }
@@ -119,7 +119,7 @@ fn surface_at(ray: Ray, hit: Hit) -> Surface {
 // after every shape, in mesh order (an instance's triangles count once, as its mesh's).
 fn primitive_id(hit: Hit) -> u32 {
     if (hit.prim & SHAPE_REF_BIT) != 0u {
-//#if spheres || boxes || planes || tori
+//#if spheres || boxes || planes || quads || tori
         return shapes[hit.prim & ~SHAPE_REF_BIT].id;
 //#else
         return NONE;

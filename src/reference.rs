@@ -131,6 +131,7 @@ impl Oracle {
                 ShapeKind::Sphere => sphere(ol, dl, t_min, t_max)?,
                 ShapeKind::Box => unit_box(ol, dl, t_min, t_max)?,
                 ShapeKind::Plane => plane(ol, dl, t_min, t_max)?,
+                ShapeKind::Quad => quad(ol, dl, t_min, t_max)?,
                 ShapeKind::Torus { minor_radius } => {
                     torus(ol, dl, minor_radius as f64, t_min, t_max)?
                 }
@@ -284,6 +285,12 @@ fn unit_box(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> 
 fn plane(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
     let t = -o.y / d.y;
     in_range(t, t_min, t_max).then_some((t, DVec3::Y))
+}
+
+fn quad(o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, DVec3)> {
+    let (t, n) = plane(o, d, t_min, t_max)?;
+    let p = o + t * d;
+    (p.x.abs() <= 1.0 && p.z.abs() <= 1.0).then_some((t, n))
 }
 
 /// Exact distance to the torus of major radius 1 and minor radius `r` about the y axis.

@@ -51,6 +51,10 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../shaders/shapes/box.wgsl"),
     ),
     (
+        "shapes/quad.wgsl",
+        include_str!("../shaders/shapes/quad.wgsl"),
+    ),
+    (
         "shapes/plane.wgsl",
         include_str!("../shaders/shapes/plane.wgsl"),
     ),
@@ -145,6 +149,7 @@ fn files(features: Features, kernel: Kernel) -> Vec<&'static str> {
         ("shapes/sphere.wgsl", has(Feature::Spheres)),
         ("shapes/box.wgsl", has(Feature::Boxes)),
         ("shapes/plane.wgsl", has(Feature::Planes)),
+        ("shapes/quad.wgsl", has(Feature::Quads)),
         ("shapes/torus.wgsl", has(Feature::Tori)),
         ("shapes/shape.wgsl", shapes),
         ("shapes/triangle.wgsl", has(Feature::Triangles)),

@@ -117,7 +117,17 @@ fn expected() -> Vec<Expected> {
         fields!(
             GpuEmitter,
             "Emitter",
-            [key, probability, cdf, size, center, material]
+            [
+                key,
+                probability,
+                cdf,
+                size,
+                point,
+                material,
+                edge_u,
+                kind,
+                edge_v
+            ]
         ),
         fields!(
             GpuLight,

@@ -23,6 +23,11 @@ fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) ->
         t = intersect_unit_plane(o, d, t_min, (*hit).t);
     }
 //#endif
+//#if quads
+    if shape.kind == SHAPE_QUAD {
+        t = intersect_unit_quad(o, d, shape.anchor, shape.frame_exponent, t_min, (*hit).t);
+    }
+//#endif
 //#if tori
     if shape.kind == SHAPE_TORUS {
         t = intersect_unit_torus(o, d, shape.param, t_min, (*hit).t);
@@ -60,6 +65,11 @@ fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
 //#if planes
     if shape.kind == SHAPE_PLANE {
         u = unit_plane_surface(p_hit, shape.anchor, e);
+    }
+//#endif
+//#if quads
+    if shape.kind == SHAPE_QUAD {
+        u = unit_quad_surface(p_hit, shape.anchor, e);
     }
 //#endif
 //#if tori
@@ -126,6 +136,11 @@ fn unit_shape_dp_duv(kind: u32, q: vec3f, n: vec3f) -> array<vec3f, 2> {
 //#if planes
     if kind == SHAPE_PLANE {
         return unit_plane_dp_duv();
+    }
+//#endif
+//#if quads
+    if kind == SHAPE_QUAD {
+        return unit_quad_dp_duv();
     }
 //#endif
 //#if boxes

@@ -10,6 +10,8 @@ pub enum Feature {
     Spheres,
     Boxes,
     Planes,
+    /// Bounded squares (`type = "quad"`).
+    Quads,
     /// Tori: the quartic root finder.
     Tori,
     /// Any light other than ambient: the light loop and shadow rays.
@@ -81,12 +83,13 @@ pub enum Feature {
 
 impl Feature {
     /// Every feature, in a fixed order (bit order of [`Features`]).
-    pub const ALL: [Feature; 44] = [
+    pub const ALL: [Feature; 45] = [
         Feature::Triangles,
         Feature::VertexNormals,
         Feature::Spheres,
         Feature::Boxes,
         Feature::Planes,
+        Feature::Quads,
         Feature::Tori,
         Feature::PointLights,
         Feature::SoftShadows,
@@ -145,6 +148,7 @@ impl Feature {
             Feature::Spheres => "spheres",
             Feature::Boxes => "boxes",
             Feature::Planes => "planes",
+            Feature::Quads => "quads",
             Feature::Tori => "tori",
             Feature::PointLights => "point_lights",
             Feature::SoftShadows => "soft_shadows",
@@ -223,12 +227,13 @@ impl Features {
     }
 
     /// Any analytic shape: the shape buffer and shapes/shape.wgsl are needed. WGSL
-    /// directives spell the same test as `spheres || boxes || planes || tori`.
+    /// directives spell the same test as `spheres || boxes || planes || quads || tori`.
     pub fn has_shapes(self) -> bool {
         [
             Feature::Spheres,
             Feature::Boxes,
             Feature::Planes,
+            Feature::Quads,
             Feature::Tori,
         ]
         .into_iter()

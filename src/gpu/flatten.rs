@@ -85,6 +85,7 @@ pub fn shape_code(kind: ShapeKind) -> ShapeCode {
         ShapeKind::Sphere => ShapeCode::Sphere,
         ShapeKind::Box => ShapeCode::Box,
         ShapeKind::Plane => ShapeCode::Plane,
+        ShapeKind::Quad => ShapeCode::Quad,
         ShapeKind::Torus { .. } => ShapeCode::Torus,
     }
 }
@@ -138,6 +139,7 @@ pub fn shape_frame(shape: &Shape) -> ShapeFrame {
     let anchor = match shape.kind {
         ShapeKind::Sphere => camera.try_normalize().unwrap_or(DVec3::Y),
         ShapeKind::Box => camera.clamp(DVec3::splat(-1.0), DVec3::ONE),
+        ShapeKind::Quad => DVec3::new(camera.x.clamp(-1.0, 1.0), 0.0, camera.z.clamp(-1.0, 1.0)),
         _ => DVec3::new(camera.x, 0.0, camera.z),
     }
     .as_vec3();
@@ -157,11 +159,13 @@ pub fn shape_frame(shape: &Shape) -> ShapeFrame {
             m.z_axis[i].mul_add(a.z, -(m.z_axis[i] * a.z)),
         ])
     }));
-    let size = m
-        .x_axis
-        .length()
-        .max(m.y_axis.length())
-        .max(m.z_axis.length());
+    // A quad has no extent along y: its scale there would only coarsen the frame.
+    let height = if shape.kind == ShapeKind::Quad {
+        0.0
+    } else {
+        m.y_axis.length()
+    };
+    let size = m.x_axis.length().max(height).max(m.z_axis.length());
     // Within f32's normal range either way (the loader bounds shape sizes far inside it).
     let exponent = (size.log2().round() as i32).clamp(-120, 120);
     let render_from_frame = DAffine3::from_mat3_translation(
@@ -193,12 +197,13 @@ fn exact_sum(terms: &[f64]) -> f64 {
 /// hit.
 pub fn shape_bounds(kind: ShapeKind, render_from_object: &DAffine3) -> Aabb {
     debug_assert!(kind != ShapeKind::Plane);
-    // Object-space half extents: the unit cube, or the torus's ring and tube.
+    // Object-space half extents: the unit cube, the square, or the torus's ring and tube.
     let half = match kind {
         ShapeKind::Torus { minor_radius } => {
             let r = minor_radius as f64;
             DVec3::new(1.0 + r, r, 1.0 + r)
         }
+        ShapeKind::Quad => DVec3::new(1.0, 0.0, 1.0),
         _ => DVec3::ONE,
     };
     transformed_bounds(-half, half, render_from_object)
@@ -272,6 +277,7 @@ pub fn scene_features(scene: &Scene) -> Features {
             ShapeKind::Sphere => Feature::Spheres,
             ShapeKind::Box => Feature::Boxes,
             ShapeKind::Plane => Feature::Planes,
+            ShapeKind::Quad => Feature::Quads,
             ShapeKind::Torus { .. } => Feature::Tori,
         });
     }
@@ -683,7 +689,18 @@ pub fn emitters(
     };
     let mut out: Vec<(GpuEmitter, f64)> = Vec::new();
     for (k, (_, shape)) in bounded.iter().enumerate() {
-        if shape.kind != ShapeKind::Sphere || radiance(shape.material) <= 0.0 {
+        if radiance(shape.material) <= 0.0 {
+            continue;
+        }
+        if shape.kind == ShapeKind::Quad {
+            out.push(quad_emitter(
+                SHAPE_REF_BIT | k as u32,
+                shape,
+                radiance(shape.material),
+            ));
+            continue;
+        }
+        if shape.kind != ShapeKind::Sphere {
             continue;
         }
         let m = shape.render_from_object.matrix3;
@@ -705,8 +722,10 @@ pub fn emitters(
                 probability: 0.0,
                 cdf: 0.0,
                 size: r as f32,
-                center: centre.as_vec3().to_array(),
+                point: centre.as_vec3().to_array(),
                 material: shape.material,
+                kind: EmitterCode::Sphere as u32,
+                ..Zeroable::zeroed()
             },
             power,
         ));
@@ -723,8 +742,9 @@ pub fn emitters(
                 probability: 0.0,
                 cdf: 0.0,
                 size: area as f32,
-                center: [0.0; 3],
                 material: t.material,
+                kind: EmitterCode::Triangle as u32,
+                ..Zeroable::zeroed()
             },
             area * radiance(t.material),
         ));
@@ -746,6 +766,31 @@ pub fn emitters(
             e
         })
         .collect()
+}
+
+/// The record of an emitting quad (primitive ref `key`) and its power: its corner and edge
+/// vectors in render space. The loader's transforms (translate · rotation · scale) keep
+/// the square's edges perpendicular, which spherical-rectangle sampling needs.
+fn quad_emitter(key: u32, shape: &Shape, radiance: f64) -> (GpuEmitter, f64) {
+    let m = shape.render_from_object.matrix3;
+    let (edge_u, edge_v) = (2.0 * m.x_axis, 2.0 * m.z_axis);
+    debug_assert!(
+        edge_u.dot(edge_v).abs() <= 1e-9 * edge_u.length_squared().max(edge_v.length_squared())
+    );
+    let corner =
+        shape.render_from_object.translation + shape.translation_error - 0.5 * (edge_u + edge_v);
+    let area = edge_u.cross(edge_v).length();
+    let record = GpuEmitter {
+        key,
+        size: area as f32,
+        point: corner.as_vec3().to_array(),
+        material: shape.material,
+        edge_u: edge_u.as_vec3().to_array(),
+        kind: EmitterCode::Quad as u32,
+        edge_v: edge_v.as_vec3().to_array(),
+        ..Zeroable::zeroed()
+    };
+    (record, area * radiance)
 }
 
 /// The environment's buffer and the mean of its sampling weights. The buffer holds, one

@@ -266,7 +266,7 @@ pub const RAY_STACK_SIZE: u32 = 12;
 /// Media a ray can be nested in at once (glass in water in ...).
 pub const MEDIA_DEPTH: u32 = 4;
 
-/// `Emitter` in emitters.wgsl: an emitting sphere or triangle the path integrator samples
+/// `Emitter` in emitters.wgsl: an emitting sphere, quad or triangle the path integrator samples
 /// by shadow rays, in the order of `key` (so a hit finds its record by binary search).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
@@ -277,11 +277,17 @@ pub struct GpuEmitter {
     pub probability: f32, // 4
     /// The sum of the probabilities up to and including it (the last is 1).
     pub cdf: f32, // 8
-    /// A sphere's radius, or a triangle's area.
+    /// A sphere's radius, or a quad's or triangle's area.
     pub size: f32, // 12
-    /// A sphere's centre (render space); unused for a triangle.
-    pub center: [f32; 3], // 16
+    /// A sphere's centre or a quad's corner (render space); unused for a triangle.
+    pub point: [f32; 3], // 16
     pub material: u32, // 28
+    /// A quad's edges from `point` (render space, perpendicular); zero otherwise.
+    pub edge_u: [f32; 3], // 32
+    /// [`EmitterCode`]: how shadow rays draw it.
+    pub kind: u32, // 44
+    pub edge_v: [f32; 3], // 48
+    pub pad: u32,      // 60
 }
 
 /// `Light` in lights.wgsl: point, sphere and spot lights in one record.
@@ -563,7 +569,7 @@ macro_rules! shader_codes {
 
 shader_codes! {
     /// `GpuShape::kind`.
-    ShapeCode "SHAPE" { Sphere = 0 "SPHERE", Box = 1 "BOX", Plane = 2 "PLANE", Torus = 3 "TORUS" }
+    ShapeCode "SHAPE" { Sphere = 0 "SPHERE", Box = 1 "BOX", Plane = 2 "PLANE", Torus = 3 "TORUS", Quad = 4 "QUAD" }
 }
 
 shader_codes! {
@@ -609,6 +615,11 @@ shader_codes! {
 }
 
 shader_codes! {
+    /// `GpuEmitter::kind`.
+    EmitterCode "EMITTER" { Sphere = 0 "SPHERE", Quad = 1 "QUAD", Triangle = 2 "TRIANGLE" }
+}
+
+shader_codes! {
     /// `GpuSceneInfo::path_sampling`.
     PathSamplingCode "PATH_SAMPLING" { Mis = 0 "MIS", Light = 1 "LIGHT", Bsdf = 2 "BSDF" }
 }
@@ -626,6 +637,7 @@ pub fn code_constants() -> Vec<(&'static str, u32)> {
         all(TextureCode::ALL, TextureCode::code),
         all(ImageFilterCode::ALL, ImageFilterCode::code),
         all(PathSamplingCode::ALL, PathSamplingCode::code),
+        all(EmitterCode::ALL, EmitterCode::code),
     ]
     .concat()
 }

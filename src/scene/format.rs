@@ -392,6 +392,7 @@ pub enum ObjectKind {
     Sphere,
     Plane,
     Box,
+    Quad,
     Torus,
     Mesh,
 }

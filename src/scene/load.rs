@@ -1225,7 +1225,7 @@ impl Ctx<'_> {
         let allowed: &[&str] = match d.kind {
             ObjectKind::Sphere => &["center", "radius"],
             ObjectKind::Plane => &["point", "normal"],
-            ObjectKind::Box => &[],
+            ObjectKind::Box | ObjectKind::Quad => &[],
             ObjectKind::Torus => &["center", "major_radius", "minor_radius"],
             ObjectKind::Mesh => &["file", "smooth"],
         };
@@ -1322,6 +1322,7 @@ impl Ctx<'_> {
                 (ShapeKind::Plane, DAffine3::from_mat3_translation(m, p))
             }
             ObjectKind::Box => (ShapeKind::Box, DAffine3::IDENTITY),
+            ObjectKind::Quad => (ShapeKind::Quad, DAffine3::IDENTITY),
             ObjectKind::Torus => {
                 let c = self.vec3_or(&d.center, &format!("{what}.center"), DVec3::ZERO)?;
                 let major = self.number_or(

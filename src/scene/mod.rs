@@ -232,6 +232,8 @@ pub enum ShapeKind {
     Sphere,
     /// The cube [-1, 1]³.
     Box,
+    /// The square [-1, 1]² of the plane y = 0 (x and z), normal +y.
+    Quad,
     /// The plane y = 0, normal +y, unbounded (kept outside the BVH).
     Plane,
     /// The torus about the y axis with major radius 1 and this minor radius, in (0, 1]:

@@ -6,6 +6,7 @@
 
 use crate::common::{repo_path, scratch_dir};
 use crate::{gpu, mean_and_error, pixel_channels_past_z3};
+use glam::DVec3;
 use prism::Prepared;
 use prism::render::{Accumulation, RenderOptions};
 use std::f64::consts::PI;
@@ -119,13 +120,126 @@ fn a_floor_under_a_sphere_and_a_panel_reflects_their_irradiance_in_every_mode() 
     }
 }
 
+/// The irradiance at the origin (normal +y) from a parallelogram of radiance 1 with this
+/// corner and edges, L ∫ cos θ cos θ' / d² dA by the midpoint rule on an n × n grid.
+fn parallelogram_irradiance(corner: DVec3, edge_u: DVec3, edge_v: DVec3, n: usize) -> f64 {
+    let normal = edge_u.cross(edge_v).normalize();
+    let cell = edge_u.cross(edge_v).length() / (n * n) as f64;
+    let mut sum = 0.0;
+    for i in 0..n {
+        for k in 0..n {
+            let p = corner
+                + edge_u * ((i as f64 + 0.5) / n as f64)
+                + edge_v * ((k as f64 + 0.5) / n as f64);
+            let d2 = p.length_squared();
+            sum += p.y * normal.dot(p).abs() / (d2 * d2) * cell;
+        }
+    }
+    sum
+}
+
+/// The mean of a render of the floor point at the origin (albedo `albedo`, one bounce)
+/// lit by `objects`, with its standard error.
+fn floor_point(objects: &str, mode: &str, albedo: f64) -> (f64, f64) {
+    let acc = render(&format!(
+        r#"
+        [camera]
+        position = [-3, 0.8, 0.3]
+        look_at = [0, 0, 0]
+        fov_deg = 0.2
+        width = 8
+        height = 8
+        [render]
+        integrator = "path"
+        path_sampling = "{mode}"
+        max_depth = 1
+        spp = 8192
+        [materials.floor]
+        diffuse = [{albedo}, {albedo}, {albedo}]
+        [[objects]]
+        type = "plane"
+        material = "floor"
+        {objects}
+        "#
+    ));
+    let pixels = acc.sum.len();
+    let (mut mean, mut var) = (0.0, 0.0);
+    for i in 0..pixels {
+        let (m, e) = mean_and_error(&acc, i, 1);
+        mean += m / pixels as f64;
+        var += e * e / (pixels * pixels) as f64;
+    }
+    (mean, var.sqrt())
+}
+
+#[test]
+fn a_floor_under_quads_reflects_their_irradiance_by_solid_angle_and_by_area() {
+    if gpu().is_none() {
+        return;
+    }
+    // A tilted quad of 1 × 0.8 about 1.5 away, 0.2 sr as the floor point sees it: drawn
+    // as a spherical rectangle. A quad of 0.08 × 0.06 2.7 away, 6e-4 sr: below
+    // MIN_SPHERICAL_RECTANGLE, drawn by area. Each against the quadrature of its
+    // irradiance; material-only sampling finds the small one too rarely to be measured
+    // to 1 %, so it is checked where shadow rays are cast.
+    let albedo = 0.5;
+    let turn = 25f64.to_radians();
+    let big_u = DVec3::new(turn.cos(), turn.sin(), 0.0);
+    let big_v = DVec3::new(0.0, 0.0, 0.8);
+    let big_corner = DVec3::new(-1.0, 1.2, 0.2) - 0.5 * (big_u + big_v);
+    let small_u = DVec3::new(0.08, 0.0, 0.0);
+    let small_v = DVec3::new(0.0, 0.0, 0.06);
+    let small_corner = DVec3::new(0.8, 2.5, -0.6) - 0.5 * (small_u + small_v);
+    let (l_big, l_small) = (2.0, 400.0);
+    let cases = [
+        (
+            "large",
+            format!(
+                "[materials.light]\ndiffuse = [0, 0, 0]\nemission = [{l_big}, {l_big}, {l_big}]\n\
+                 [[objects]]\ntype = \"quad\"\ntranslate = [-1, 1.2, 0.2]\nrotate = [0, 0, 25]\n\
+                 scale = [0.5, 1, 0.4]\nmaterial = \"light\""
+            ),
+            l_big * parallelogram_irradiance(big_corner, big_u, big_v, 2000),
+            &["mis", "light", "bsdf"][..],
+        ),
+        (
+            "small",
+            format!(
+                "[materials.light]\ndiffuse = [0, 0, 0]\nemission = [{l_small}, {l_small}, {l_small}]\n\
+                 [[objects]]\ntype = \"quad\"\ntranslate = [0.8, 2.5, -0.6]\n\
+                 scale = [0.04, 1, 0.03]\nmaterial = \"light\""
+            ),
+            l_small * parallelogram_irradiance(small_corner, small_u, small_v, 200),
+            &["mis", "light"][..],
+        ),
+    ];
+    for (name, objects, irradiance, modes) in cases {
+        let want = albedo / PI * irradiance;
+        for mode in modes {
+            let (mean, error) = floor_point(&objects, mode, albedo);
+            let z = (mean - want) / error;
+            eprintln!(
+                "{name} quad, {mode}: {mean} against {want}, z = {z:.2}, standard error {error:.2e}"
+            );
+            assert!(
+                error < 0.01 * want,
+                "{name}, {mode}: standard error {error} of {want}"
+            );
+            assert!(
+                z.abs() < 4.0,
+                "{name}, {mode}: {mean} against {want} (z = {z:.2})"
+            );
+        }
+    }
+}
+
 #[test]
 fn mis_light_only_and_material_only_sampling_of_emitters_converge_to_one_image() {
     if gpu().is_none() {
         return;
     }
-    // A small bright sphere (a bulb) and a large dim panel over a floor, a glossy sphere
-    // and a diffuse one; two bounces. Each one-technique image against MIS's, per pixel
+    // A small bright sphere (a bulb), a large dim panel and a tilted quad lamp over a
+    // floor, a glossy sphere and a diffuse one; two bounces. Each one-technique image against MIS's, per pixel
     // and channel. The camera looks down, keeping the floor near the emitters: towards
     // the horizon, a bounced ray meets them so rarely that material-only sampling sees
     // none in most pixels, and a mean of rare hits is too skewed for a Z-test.
@@ -180,6 +294,15 @@ fn mis_light_only_and_material_only_sampling_of_emitters_converge_to_one_image()
             type = "mesh"
             file = "{}"
             material = "panel"
+            [materials.lamp]
+            diffuse = [0, 0, 0]
+            emission = [6, 4, 2]
+            [[objects]]
+            type = "quad"
+            translate = [-1.3, 0.7, -0.5]
+            rotate = [0, 30, 70]
+            scale = [0.3, 1, 0.4]
+            material = "lamp"
             "#,
             file.display()
         )

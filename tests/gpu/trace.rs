@@ -147,6 +147,54 @@ fn instanced_meshes_match_the_f64_oracle() {
     }
 }
 
+/// Quads as the six faces of a cube (turned every way the common transform allows) and two
+/// stretched, tilted ones inside it: the bounds of the square are where a quad differs from
+/// the plane it lies in, so about a third of the rays pass one of its edges.
+const QUADS: &str = r#"
+    [[objects]]
+    type = "quad"
+    translate = [0, 1, 0]
+    [[objects]]
+    type = "quad"
+    translate = [0, -1, 0]
+    rotate = [180, 0, 0]
+    [[objects]]
+    type = "quad"
+    translate = [1, 0, 0]
+    rotate = [0, 0, -90]
+    [[objects]]
+    type = "quad"
+    translate = [-1, 0, 0]
+    rotate = [0, 0, 90]
+    [[objects]]
+    type = "quad"
+    translate = [0, 0, 1]
+    rotate = [90, 0, 0]
+    [[objects]]
+    type = "quad"
+    translate = [0, 0, -1]
+    rotate = [-90, 0, 0]
+    [[objects]]
+    type = "quad"
+    translate = [0.2, 0.1, -0.3]
+    rotate = [30, 40, 50]
+    scale = [0.6, 1, 0.15]
+    [[objects]]
+    type = "quad"
+    translate = [-0.3, -0.2, 0.4]
+    rotate = [-60, 10, 20]
+    scale = [0.05, 3, 0.7]
+"#;
+
+#[test]
+fn quads_match_the_f64_oracle() {
+    let dir = std::env::temp_dir();
+    let scene = prism::scene::parse_str(QUADS, &dir.join("quads.toml"), &dir).unwrap();
+    if let Some(a) = compare(scene, DVec3::ZERO, 1.5, 17, 20_000) {
+        assert_agrees(&a);
+    }
+}
+
 #[test]
 fn gpu_trace_matches_f64_oracle_on_triangle_soup() {
     let dir = std::env::temp_dir().join(format!("prism-trace-{}", std::process::id()));
