@@ -1,14 +1,21 @@
 #!/usr/bin/env python3
 """prism's path integrator against Mitsuba 3's `path` on twin scenes: the Cornell box
-(`--scene cornell`, the default) and a sky (`--scene sky`).
+lit by its panel light (`--scene cornell`, the default), the same box lit by a point light
+(`--scene cornell_point`), and a sky (`--scene sky`).
 
-The twin is scenes/cornell_box.toml with its soft spot light replaced by a point light a
-little lower (Mitsuba's point light is the same delta light), so both renderers solve the same
-equation: diffuse walls and blocks (the same [-1, 1]³ cubes under scale, rotate about y,
-translate), a pinhole camera, the box pixel filter. prism's point light of intensity I
-with attenuation [0, 0, 1] gives irradiance π·I/d² (docs/scene-format.md), Mitsuba's of
-intensity J gives J/d², so J = π·I. Mitsuba counts path vertices, prism bounces, so
-Mitsuba's max_depth is prism's + 2.
+The Cornell twin is scenes/cornell_box.toml: diffuse walls and blocks (the same [-1, 1]³
+cubes under scale, rotate about y, translate; the ceiling in four strips around the
+light's opening), a pinhole camera, the box pixel filter, and the panel light, a quad of
+emission L (prism) and a `rectangle` area emitter of radiance L (Mitsuba) facing down.
+prism's quad also emits upwards, out of the opening into nothing, which Mitsuba's
+one-sided emitter leaves out to the same effect. An emitter, like the environment, lights
+paths of at most max_depth + 1 segments, so Mitsuba's max_depth is prism's + 1 there.
+
+The point-light twin puts a point light in the room instead of the panel (Mitsuba's point
+light is the same delta light): prism's point light of intensity I with attenuation
+[0, 0, 1] gives irradiance π·I/d² (docs/scene-format.md), Mitsuba's of intensity J gives
+J/d², so J = π·I; it lights paths of max_depth + 2 segments, so Mitsuba's max_depth is
+prism's + 2.
 
 The sky twin is a diffuse sphere and a diffuse slab under tools/make_sky.py's sky, turned
 about +y, seen by the camera above the horizon: prism's [environment] image against
@@ -28,7 +35,7 @@ estimated from K runs, so z has heavier tails than a normal variable: the fracti
 Needs `pip install mitsuba` (its LLVM backend wants libLLVM ≥ 16 on AVX-512 CPUs:
 `apt-get install libllvm19`) and a built prism.
 
-    python3 bench/peers/mitsuba_path.py [--scene cornell|sky] [--size 96]
+    python3 bench/peers/mitsuba_path.py [--scene cornell|cornell_point|sky] [--size 96]
         [--prism-spp 128] [--mitsuba-spp 128] [--runs 8] [--max-depth 6]
 """
 
@@ -47,10 +54,17 @@ INTENSITY = 20.0
 # with a near-singular 1/d² and make both renderers' noise needlessly large.
 LIGHT = (2.78, 4.5, 2.8)
 
+# The panel light: centre, half sizes in x and z, emission, diffuse reflectance (the scene
+# file's).
+PANEL = ((2.78, 5.4885, 2.795), (0.65, 0.525), (18.4, 14.0, 6.75), (0.78, 0.78, 0.78))
+
 # (translate, rotate about y in degrees, scale, material) of every cube: the scene file's.
 CUBES = [
     ((2.78, -0.05, 2.796), 0, (2.83, 0.05, 2.85), "white"),
-    ((2.78, 5.538, 2.796), 0, (2.83, 0.05, 2.85), "white"),
+    ((2.78, 5.538, 1.108), 0, (2.83, 0.05, 1.162), "white"),
+    ((2.78, 5.538, 4.483), 0, (2.83, 0.05, 1.163), "white"),
+    ((1.04, 5.538, 2.795), 0, (1.09, 0.05, 0.525), "white"),
+    ((4.52, 5.538, 2.795), 0, (1.09, 0.05, 0.525), "white"),
     ((2.78, 2.744, 5.642), 0, (2.83, 2.8, 0.05), "white"),
     ((5.61, 2.744, 2.796), 0, (0.05, 2.8, 2.85), "red"),
     ((-0.05, 2.744, 2.796), 0, (0.05, 2.8, 2.85), "green"),
@@ -61,7 +75,7 @@ COLOURS = {"white": (0.73, 0.73, 0.73), "red": (0.63, 0.065, 0.05), "green": (0.
 CAMERA = dict(origin=(2.78, 2.73, -8.0), target=(2.78, 2.73, 0.0), up=(0, 1, 0), fov=39.3)
 
 
-def prism_scene(max_depth):
+def prism_scene(max_depth, panel):
     lines = [
         "[camera]",
         f"position = {list(CAMERA['origin'])}",
@@ -78,8 +92,14 @@ def prism_scene(max_depth):
     for t, ry, s, m in CUBES:
         lines += ["[[objects]]", 'type = "box"', f"rotate = [0, {ry}, 0]", f"translate = {list(t)}",
                   f"scale = {list(s)}", f'material = "{m}"']
-    lines += ["[[lights]]", 'type = "point"', f"position = {list(LIGHT)}", f"intensity = {INTENSITY}",
-              "attenuation = [0, 0, 1]"]
+    if panel:
+        centre, (hx, hz), emission, diffuse = PANEL
+        lines += ["[materials.light]", f"diffuse = {list(diffuse)}", f"emission = {list(emission)}",
+                  "[[objects]]", 'type = "quad"', f"translate = {list(centre)}", f"scale = [{hx}, 1, {hz}]",
+                  'material = "light"']
+    else:
+        lines += ["[[lights]]", 'type = "point"', f"position = {list(LIGHT)}", f"intensity = {INTENSITY}",
+                  "attenuation = [0, 0, 1]"]
     return "\n".join(lines) + "\n"
 
 
@@ -160,11 +180,11 @@ def mitsuba_sky_scene(mi, size, spp, max_depth, seed):
     }
 
 
-def mitsuba_scene(mi, size, spp, max_depth, seed):
+def mitsuba_scene(mi, size, spp, max_depth, seed, panel):
     T = mi.ScalarTransform4f
     scene = {
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": max_depth + 2},
+        "integrator": {"type": "path", "max_depth": max_depth + (1 if panel else 2)},
         "sensor": {
             "type": "perspective",
             "fov": CAMERA["fov"],
@@ -174,9 +194,20 @@ def mitsuba_scene(mi, size, spp, max_depth, seed):
             "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
                      "pixel_format": "rgb"},
         },
-        "light": {"type": "point", "position": LIGHT,
-                  "intensity": {"type": "rgb", "value": [math.pi * INTENSITY] * 3}},
     }
+    if panel:
+        # Mitsuba's rectangle is [-1, 1]² of z = 0 facing +z: turned about x by 90° it faces
+        # -y, its local y along +z.
+        centre, (hx, hz), emission, diffuse = PANEL
+        scene["light"] = {
+            "type": "rectangle",
+            "to_world": T().translate(centre) @ T().rotate(axis=[1, 0, 0], angle=90) @ T().scale([hx, hz, 1]),
+            "emitter": {"type": "area", "radiance": {"type": "rgb", "value": list(emission)}},
+            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(diffuse)}},
+        }
+    else:
+        scene["light"] = {"type": "point", "position": LIGHT,
+                          "intensity": {"type": "rgb", "value": [math.pi * INTENSITY] * 3}}
     for i, (t, ry, s, m) in enumerate(CUBES):
         scene[f"cube{i}"] = {
             "type": "cube",
@@ -188,7 +219,7 @@ def mitsuba_scene(mi, size, spp, max_depth, seed):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scene", choices=["cornell", "sky"], default="cornell")
+    ap.add_argument("--scene", choices=["cornell", "cornell_point", "sky"], default="cornell")
     ap.add_argument("--size", type=int, default=96)
     ap.add_argument("--prism-spp", type=int, default=128)
     ap.add_argument("--mitsuba-spp", type=int, default=128)
@@ -209,8 +240,13 @@ def main():
     sky = args.scene == "sky"
     if sky:
         write_sky(mi)
-    scene = prism.loads((prism_sky_scene if sky else prism_scene)(args.max_depth))
-    twin = mitsuba_sky_scene if sky else mitsuba_scene
+    panel = args.scene == "cornell"
+    scene = prism.loads(prism_sky_scene(args.max_depth) if sky else prism_scene(args.max_depth, panel))
+
+    def twin(mi, size, spp, max_depth, seed):
+        if sky:
+            return mitsuba_sky_scene(mi, size, spp, max_depth, seed)
+        return mitsuba_scene(mi, size, spp, max_depth, seed, panel)
     start = time.time()
     p_mean, p_var = mean_and_variance(
         [scene.render(spp=args.prism_spp, seed=k + 1, width=args.size, height=args.size)[0]

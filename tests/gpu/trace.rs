@@ -148,8 +148,9 @@ fn instanced_meshes_match_the_f64_oracle() {
 }
 
 /// Quads as the six faces of a cube (turned every way the common transform allows) and two
-/// stretched, tilted ones inside it: the bounds of the square are where a quad differs from
-/// the plane it lies in, so about a third of the rays pass one of its edges.
+/// stretched, tilted ones inside it. The square's bounds are what a quad adds to its plane:
+/// a ray that passes a face's edge meets the next face (or a tilted quad behind it), so a
+/// bound off by a little changes which surface is hit.
 const QUADS: &str = r#"
     [[objects]]
     type = "quad"
