@@ -23,7 +23,7 @@ struct Emitter {
     // EMITTER_SPHERE, EMITTER_QUAD or EMITTER_TRIANGLE.
     kind: u32,
     edge_v: vec3f,
-    pad: u32,
+    _pad: u32,
 }
 
 @group(SCENE_GROUP) @binding(EMITTERS_BINDING) var<storage, read> emitters: array<Emitter>;

@@ -51,34 +51,47 @@ fn spot_factor(light: Light, from_light: vec3f) -> f32 {
 // of the light's dimension pair `pair`, so all of a pixel's shadow rays to this light are
 // stratified together; the lecture's samplers instead jitter N strata of the disk per test.
 fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, state: SampleState, pair: u32, counts: ptr<function, RayCounts>) -> vec3f {
+    // One shadow_transmittance call for every kind of shadow ray: each call site inlines
+    // a whole traversal, which is most of what the driver compiles.
+    var rays = 1u;
 //#if soft_shadows
-    if light.radius > 0.0 {
-        // Orthonormal basis of the plane facing the shading point (Duff et al., JCGT 6(1) 2017).
-        let s = select(-1.0, 1.0, l.z >= 0.0);
-        let a = -1.0 / (s + l.z);
-        let b = l.x * l.y * a;
-        let t1 = vec3f(1.0 + s * l.x * l.x * a, s * b, -s * l.x);
-        let t2 = vec3f(b, s + l.y * l.y * a, -l.y);
-        let nx = light.strata_x;
-        let ny = light.shadow_rays / nx;
-        let first = state.index * light.shadow_rays;
-        let key = pair_key(state, pair);
+    let soft = light.radius > 0.0;
+    // Orthonormal basis of the plane facing the shading point (Duff et al., JCGT 6(1) 2017).
+    let sign = select(-1.0, 1.0, l.z >= 0.0);
+    let a = -1.0 / (sign + l.z);
+    let b = l.x * l.y * a;
+    let t1 = vec3f(1.0 + sign * l.x * l.x * a, sign * b, -sign * l.x);
+    let t2 = vec3f(b, sign + l.y * l.y * a, -l.y);
+    let nx = max(light.strata_x, 1u);
+    let ny = light.shadow_rays / nx;
+    let first = state.index * light.shadow_rays;
+    let key = pair_key(state, pair);
+    if soft {
+        rays = light.shadow_rays;
+    }
 //#if solid_angle_lights
-        // Uniform directions in the cone the sphere subtends (pbrt-v4's Sphere::Sample);
-        // inside the sphere, or nearly so, the disk is used.
-        let sin2_max = light.radius * light.radius / (distance * distance);
-        let cone = (light.flags & LIGHT_SOLID_ANGLE) != 0u && sin2_max < 0.999;
-        // 1 − cos θmax, by its Taylor form below 1.5° where the difference cancels.
-        let one_minus_cos_max = select(1.0 - sqrt(1.0 - sin2_max), 0.5 * sin2_max, sin2_max < 0.00068523);
+    // Uniform directions in the cone the sphere subtends (pbrt-v4's Sphere::Sample);
+    // inside the sphere, or nearly so, the disk is used.
+    let sin2_max = light.radius * light.radius / (distance * distance);
+    let cone = (light.flags & LIGHT_SOLID_ANGLE) != 0u && sin2_max < 0.999;
+    // 1 − cos θmax, by its Taylor form below 1.5° where the difference cancels.
+    let one_minus_cos_max = select(1.0 - sqrt(1.0 - sin2_max), 0.5 * sin2_max, sin2_max < 0.00068523);
 //#endif
-        var seen = vec3f(0.0);
-        for (var i = 0u; i < light.shadow_rays; i++) {
+//#endif
+    var seen = vec3f(0.0);
+    for (var i = 0u; i < rays; i++) {
+        var dir = l;
+        var reach = distance;
+//#if soft_shadows
+        if soft {
             var u = pair_point(key, first + i);
             if !uses_sequence() {
                 u = (vec2f(f32(i % nx), f32(i / nx)) + u) / vec2f(f32(nx), f32(ny));
             }
-            var dir: vec3f;
-            var reach: f32;
+            let d = light.radius * concentric_disk(u);
+            let to_target = light.position + d.x * t1 + d.y * t2 - origin;
+            reach = length(to_target);
+            dir = to_target / reach;
 //#if solid_angle_lights
             if cone {
                 let one_minus_cos = u.x * one_minus_cos_max;
@@ -89,21 +102,12 @@ fn light_visibility(light: Light, origin: vec3f, l: vec3f, distance: f32, state:
                 // The near side of the sphere along dir; the shadow ray stops there.
                 let chord = sqrt(max(light.radius * light.radius - distance * distance * sin_theta * sin_theta, 0.0));
                 reach = max(distance * cos_theta - chord, 0.0);
-                (*counts).n[COUNT_SHADOW] += 1u;
-                seen += shadow_transmittance(origin, dir, reach);
-                continue;
             }
 //#endif
-            let d = light.radius * concentric_disk(u);
-            let to_target = light.position + d.x * t1 + d.y * t2 - origin;
-            reach = length(to_target);
-            dir = to_target / reach;
-            (*counts).n[COUNT_SHADOW] += 1u;
-            seen += shadow_transmittance(origin, dir, reach);
         }
-        return seen / f32(light.shadow_rays);
-    }
 //#endif
-    (*counts).n[COUNT_SHADOW] += 1u;
-    return shadow_transmittance(origin, l, distance);
+        (*counts).n[COUNT_SHADOW] += 1u;
+        seen += shadow_transmittance(origin, dir, reach);
+    }
+    return seen / f32(rays);
 }

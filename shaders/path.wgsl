@@ -54,59 +54,59 @@ fn scatter_technique_weight(scatter_pdf: f32, light_pdf: f32) -> f32 {
 // enough that its squared length stays finite in f32.
 const ESCAPE_DISTANCE: f32 = 1e18;
 
-//#if environment_map
-// Next-event estimation of the environment image: one direction drawn by the image's
-// luminance, its radiance times f·cos/pdf if a shadow ray escapes, weighed against the
-// material's own sampling by MIS. Takes one dimension pair (drawn even when unused).
-// ng and ns face v.
-fn environment_light(s: Surface, m: Material, v: vec3f, ng: vec3f, ns: vec3f, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
-    let u = next_2d(state);
-    if scene_info.path_sampling == PATH_SAMPLING_BSDF {
-        return vec3f(0.0);
-    }
-    let es = sample_environment(u);
-    let l = es.direction;
-    if es.pdf <= 0.0 || dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
+//#if environment_map || emission
+// A direction drawn towards a light that a bounced ray could also find (the environment
+// image or an emitting surface), for a shadow ray weighed against that by MIS.
+struct LightDraw {
+    direction: vec3f,
+    // How far the shadow ray goes: to just short of the emitter, or out of the scene.
+    distance: f32,
+    // The radiance arriving along `direction` if nothing is in the way.
+    radiance: vec3f,
+    // Per steradian, the choice of the light included; 0: nothing drawn.
+    pdf: f32,
+}
+
+// The direct light of a drawn direction at a surface (ng and ns face v): the radiance times
+// f·cos/pdf if a shadow ray gets through, weighed against the material's own sampling.
+// Both kinds of light meet here, so the BSDF and the shadow ray's traversal are inlined
+// once, not once per kind of light.
+fn drawn_light(draw: LightDraw, s: Surface, m: Material, v: vec3f, ng: vec3f, ns: vec3f, counts: ptr<function, RayCounts>) -> vec3f {
+    let l = draw.direction;
+    if scene_info.path_sampling == PATH_SAMPLING_BSDF || draw.pdf <= 0.0 || dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
         return vec3f(0.0);
     }
     let f_cos = path_reflectance(m, ns, l, v, s.tangent) * INV_PI;
-    let w = light_technique_weight(es.pdf, scatter_pdf(m, ns, v, l, s.tangent));
+    let w = light_technique_weight(draw.pdf, scatter_pdf(m, ns, v, l, s.tangent));
     if max3(f_cos) <= 0.0 || w <= 0.0 {
         return vec3f(0.0);
     }
     (*counts).n[COUNT_SHADOW] += 1u;
-    let seen = shadow_transmittance(offset_ray_origin(s.p, s.error, ng), l, ESCAPE_DISTANCE);
-    return es.radiance * f_cos * seen * (w / es.pdf);
+    let seen = shadow_transmittance(offset_ray_origin(s.p, s.error, ng), l, draw.distance);
+    return draw.radiance * f_cos * seen * (w / draw.pdf);
+}
+//#endif
+
+//#if environment_map
+// A direction drawn from the environment image by its brightness. Takes one dimension
+// pair (drawn even when unused).
+fn draw_environment(state: ptr<function, SampleState>) -> LightDraw {
+    let u = next_2d(state);
+    let es = sample_environment(u);
+    return LightDraw(es.direction, ESCAPE_DISTANCE, es.radiance, es.pdf);
 }
 //#endif
 
 //#if emission
-// Next-event estimation of the emitting surfaces: one emitter chosen by power, a point
-// of it drawn (a sphere by its cone, a triangle by area), its emission times f·cos/pdf if
-// a shadow ray reaches it, weighed against the material's own sampling by MIS. Takes two
-// dimension pairs (drawn even when unused) where the scene has emitters in the list.
-fn emitter_light(s: Surface, m: Material, v: vec3f, ng: vec3f, ns: vec3f, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
+// A point on an emitting surface: one emitter chosen by power, a point of it drawn (a
+// sphere by its cone, a quad by its solid angle, a triangle by area) as seen from surface
+// s on the side of ng. Takes two dimension pairs (drawn even when unused).
+fn draw_emitter(s: Surface, ng: vec3f, state: ptr<function, SampleState>) -> LightDraw {
     let choice = next_2d(state);
     let u = next_2d(state);
-    if scene_info.path_sampling == PATH_SAMPLING_BSDF {
-        return vec3f(0.0);
-    }
     let e = emitters[choose_emitter(choice.x)];
-    let origin = offset_ray_origin(s.p, s.error, ng);
-    let es = sample_emitter(e, origin, u);
-    let l = es.direction;
-    if es.pdf <= 0.0 || dot(ns, l) <= 0.0 || dot(ng, l) <= 0.0 {
-        return vec3f(0.0);
-    }
-    let light_pdf = e.probability * es.pdf;
-    let f_cos = path_reflectance(m, ns, l, v, s.tangent) * INV_PI;
-    let w = light_technique_weight(light_pdf, scatter_pdf(m, ns, v, l, s.tangent));
-    if max3(f_cos) <= 0.0 || w <= 0.0 {
-        return vec3f(0.0);
-    }
-    (*counts).n[COUNT_SHADOW] += 1u;
-    let seen = shadow_transmittance(origin, l, es.distance);
-    return materials[e.material].emission * f_cos * seen * (w / light_pdf);
+    let es = sample_emitter(e, offset_ray_origin(s.p, s.error, ng), u);
+    return LightDraw(es.direction, es.distance, materials[e.material].emission, e.probability * es.pdf);
 }
 
 // The weight of emission a ray found: 1 for the camera ray, after a mirror or refraction,
@@ -184,18 +184,28 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
             ns = ng;
         }
         color += throughput * direct_light(s, ray, state, counts);
-//#if environment_map
-        // Only where the path may bounce on: the image is then found both ways (a shadow ray
-        // here, or the next ray missing everything), as the constant background is found by
+//#if environment_map || emission
+        // Only where the path may bounce on: the image and the emitters are then found both
+        // ways (a shadow ray here, or the next ray), as the constant background is found by
         // the next ray alone.
-        if has_environment_image() && depth < scene_info.max_depth {
-            color += throughput * environment_light(s, m, -d, ng, ns, state, counts);
-        }
+        var draws: array<LightDraw, 2>;
+        var draw_count = 0u;
+        if depth < scene_info.max_depth {
+//#if environment_map
+            if has_environment_image() {
+                draws[draw_count] = draw_environment(state);
+                draw_count += 1u;
+            }
 //#endif
 //#if emission
-        // Likewise for emitting surfaces: found by a shadow ray here or the next ray.
-        if scene_info.emitter_count > 0u && depth < scene_info.max_depth {
-            color += throughput * emitter_light(s, m, -d, ng, ns, state, counts);
+            if scene_info.emitter_count > 0u {
+                draws[draw_count] = draw_emitter(s, ng, state);
+                draw_count += 1u;
+            }
+//#endif
+        }
+        for (var k = 0u; k < draw_count; k++) {
+            color += throughput * drawn_light(draws[k], s, m, -d, ng, ns, counts);
         }
 //#endif
         if depth >= scene_info.max_depth {

@@ -126,7 +126,8 @@ fn expected() -> Vec<Expected> {
                 material,
                 edge_u,
                 kind,
-                edge_v
+                edge_v,
+                _pad
             ]
         ),
         fields!(

@@ -103,15 +103,15 @@ fn only_scenes_with_an_environment_image_compile_its_code() {
     );
     for code in [
         "fn sample_environment(",
-        "fn environment_light(",
+        "fn draw_environment(",
         "ENVIRONMENT_BINDING)",
     ] {
         assert!(!plain.contains(code), "{code} without an environment image");
     }
-    assert!(lit.contains("fn environment_light(") && lit.contains("fn scatter_pdf("));
+    assert!(lit.contains("fn draw_environment(") && lit.contains("fn scatter_pdf("));
     // Whitted rays see the image but it lights nothing there: no shadow rays to it.
     assert!(
-        whitted.contains("fn environment_radiance(") && !whitted.contains("fn environment_light(")
+        whitted.contains("fn environment_radiance(") && !whitted.contains("fn draw_environment(")
     );
 }
 

@@ -287,7 +287,7 @@ pub struct GpuEmitter {
     /// [`EmitterCode`]: how shadow rays draw it.
     pub kind: u32, // 44
     pub edge_v: [f32; 3], // 48
-    pub pad: u32,      // 60
+    pub _pad: u32,     // 60
 }
 
 /// `Light` in lights.wgsl: point, sphere and spot lights in one record.
