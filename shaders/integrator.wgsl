@@ -63,11 +63,15 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
     // selection one more for the choice.
     let selecting = scene_info.light_selection != 0u && scene_info.light_count > 1u;
     let first_pair = take_pairs(state, scene_info.light_count + select(0u, 1u, selecting));
+    // The lights this point is shaded by: all of them, or with light selection one, chosen
+    // with probability w_i / Σw (w: its unshadowed contribution summed over channels) and
+    // its shadowed contribution divided by that probability. One loop either way, so the
+    // shadow rays' traversal is inlined once.
+    var first_light = 0u;
+    var end_light = scene_info.light_count;
+    var total = 0.0;
 //#if light_selection
     if selecting {
-        // One light, chosen with probability w_i / Σw (w: its unshadowed contribution,
-        // summed over channels), its shadowed contribution divided by that probability.
-        var total = 0.0;
         for (var i = 0u; i < scene_info.light_count; i++) {
             total += light_weight(unshadowed_light(lights[i], origin, ns, ng, v, m, s.tangent).value);
         }
@@ -91,19 +95,23 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
         }
         // Rounding can leave u at the top of the last interval.
         chosen = select(chosen, last, chosen == NONE);
-        let light = lights[chosen];
-        let ls = unshadowed_light(light, origin, ns, ng, v, m, s.tangent);
-        let visible = light_visibility(light, origin, ls.l, ls.distance, *state, first_pair + chosen, counts);
-        return c + ls.value * visible * (total / light_weight(ls.value));
+        first_light = chosen;
+        end_light = chosen + 1u;
     }
 //#endif
-    for (var i = 0u; i < scene_info.light_count; i++) {
+    for (var i = first_light; i < end_light; i++) {
         let light = lights[i];
         let ls = unshadowed_light(light, origin, ns, ng, v, m, s.tangent);
         if max3(ls.value) <= 0.0 {
             continue;
         }
         let visible = light_visibility(light, origin, ls.l, ls.distance, *state, first_pair + i, counts);
+//#if light_selection
+        if selecting {
+            c += ls.value * visible * (total / light_weight(ls.value));
+            continue;
+        }
+//#endif
         c += ls.value * visible;
     }
 //#endif
