@@ -362,6 +362,25 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "plane field on a quad",
+        scene: "[[objects]]\ntype = \"quad\"\nnormal = [0, 0, 1]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:10",
+            "field `normal` does not apply to this type (its own fields: none",
+        ],
+    },
+    Case {
+        name: "quad scaled to zero",
+        scene: "[[objects]]\ntype = \"quad\"\nscale = [1, 0, 1]\n",
+        files: &[],
+        expect: &[
+            "scene.toml:3:9",
+            "(quad).scale",
+            "a zero factor makes the transform singular",
+        ],
+    },
+    Case {
         name: "unknown object type",
         scene: "[[objects]]\ntype = \"cone\"\n",
         files: &[],
