@@ -148,9 +148,12 @@ impl Checkpoint {
         // The sums cover the region (x, y, w, h) only.
         let region = [u32_at(32), u32_at(36), u32_at(40), u32_at(44)];
         let pixels = region[2] as usize * region[3] as usize;
-        let settings_at = HEADER + 48 * pixels;
+        // Checked: a corrupt header's region may describe more bytes than a usize holds.
+        let settings_at = pixels
+            .checked_mul(48)
+            .map_or(usize::MAX, |b| b.saturating_add(HEADER));
         let settings_len = bytes
-            .get(settings_at..settings_at + 4)
+            .get(settings_at..settings_at.saturating_add(4))
             .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as usize);
         if settings_len.is_none_or(|n| bytes.len() != settings_at + 4 + n) {
             return Err(Error::Asset {
@@ -208,5 +211,28 @@ impl Checkpoint {
             sum_sq: floats(HEADER + 16 * pixels),
             sum_odd: floats(HEADER + 32 * pixels),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_header_describing_more_bytes_than_memory_holds_is_refused() {
+        let mut bytes = vec![0u8; HEADER + 4];
+        bytes[..8].copy_from_slice(MAGIC);
+        for at in [40, 44] {
+            bytes[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        }
+        let path =
+            std::env::temp_dir().join(format!("prism-huge-region-{}.ckpt", std::process::id()));
+        std::fs::write(&path, &bytes).unwrap();
+        let error = Checkpoint::load(&path).err().expect("refused");
+        std::fs::remove_file(&path).ok();
+        assert!(
+            error.to_string().contains("truncated or corrupt"),
+            "{error}"
+        );
     }
 }
