@@ -228,7 +228,7 @@ mod tests {
         let path =
             std::env::temp_dir().join(format!("prism-huge-region-{}.ckpt", std::process::id()));
         std::fs::write(&path, &bytes).unwrap();
-        let error = Checkpoint::load(&path).err().expect("refused");
+        let error = Checkpoint::load(&path).expect_err("refused");
         std::fs::remove_file(&path).ok();
         assert!(
             error.to_string().contains("truncated or corrupt"),
