@@ -29,14 +29,6 @@ fn cosine_power_pdf(axis: vec3f, exponent: f32, l: vec3f) -> f32 {
 }
 
 //#if anisotropic
-// Ward's tangent frame about n: the tangent made orthogonal to n (or any orthogonal
-// direction where it is parallel), and n × t.
-fn ward_frame(n: vec3f, tangent: vec3f) -> mat2x3f {
-    var t = tangent - dot(tangent, n) * n;
-    t = select(normalize(cross(n, vec3f(0.0, 0.0, 1.0) + n.yzx)), normalize(t), dot(t, t) > 1e-12);
-    return mat2x3f(t, cross(n, t));
-}
-
 // A direction for Ward's lobe seen from v about n (tangent t): the half vector h drawn with
 // density E/(π αx αy (h·n)³), l = v mirrored about h, and f·(n·l)/pdf = ks (n·l)/((h·v)(h·n))
 // (Walter 2005; the bounded-albedo normalisation of ward.wgsl cancels to this). Returns the
