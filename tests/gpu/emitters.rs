@@ -49,67 +49,36 @@ fn a_floor_under_a_sphere_and_a_panel_reflects_their_irradiance_in_every_mode() 
     let (r, h) = (0.2, 1.0);
     let (ph, rect) = (1.5, [0.5, 1.5, -0.5, 0.5]);
     let file = panel("irradiance", ph, rect);
-    let n = 2000;
-    let (dx, dz) = (
-        (rect[1] - rect[0]) / n as f64,
-        (rect[3] - rect[2]) / n as f64,
+    let panel_irradiance = parallelogram_irradiance(
+        DVec3::new(rect[0], ph, rect[2]),
+        DVec3::new(rect[1] - rect[0], 0.0, 0.0),
+        DVec3::new(0.0, 0.0, rect[3] - rect[2]),
+        2000,
     );
-    let mut panel_irradiance = 0.0;
-    for i in 0..n {
-        for k in 0..n {
-            let x = rect[0] + (i as f64 + 0.5) * dx;
-            let z = rect[2] + (k as f64 + 0.5) * dz;
-            let d2 = x * x + z * z + ph * ph;
-            panel_irradiance += ph * ph / (d2 * d2) * dx * dz;
-        }
-    }
     let irradiance = PI * ls * (r / h) * (r / h) + lp * panel_irradiance;
     let want = albedo / PI * irradiance;
+    let objects = format!(
+        r#"
+        [materials.bulb]
+        diffuse = [0, 0, 0]
+        emission = [{ls}, {ls}, {ls}]
+        [materials.panel]
+        diffuse = [0, 0, 0]
+        emission = [{lp}, {lp}, {lp}]
+        [[objects]]
+        type = "sphere"
+        center = [0, {h}, 0]
+        radius = {r}
+        material = "bulb"
+        [[objects]]
+        type = "mesh"
+        file = "{}"
+        material = "panel"
+        "#,
+        file.display()
+    );
     for mode in ["mis", "light", "bsdf"] {
-        let acc = render(&format!(
-            r#"
-            [camera]
-            position = [-3, 0.8, 0.3]
-            look_at = [0, 0, 0]
-            fov_deg = 0.2
-            width = 8
-            height = 8
-            [render]
-            integrator = "path"
-            path_sampling = "{mode}"
-            max_depth = 1
-            spp = 8192
-            [materials.floor]
-            diffuse = [{albedo}, {albedo}, {albedo}]
-            [materials.bulb]
-            diffuse = [0, 0, 0]
-            emission = [{ls}, {ls}, {ls}]
-            [materials.panel]
-            diffuse = [0, 0, 0]
-            emission = [{lp}, {lp}, {lp}]
-            [[objects]]
-            type = "plane"
-            material = "floor"
-            [[objects]]
-            type = "sphere"
-            center = [0, {h}, 0]
-            radius = {r}
-            material = "bulb"
-            [[objects]]
-            type = "mesh"
-            file = "{}"
-            material = "panel"
-            "#,
-            file.display()
-        ));
-        let pixels = acc.sum.len();
-        let (mut mean, mut var) = (0.0, 0.0);
-        for i in 0..pixels {
-            let (m, e) = mean_and_error(&acc, i, 1);
-            mean += m / pixels as f64;
-            var += e * e / (pixels * pixels) as f64;
-        }
-        let error = var.sqrt();
+        let (mean, error) = floor_point(&objects, mode, albedo);
         let z = (mean - want) / error;
         eprintln!("{mode}: {mean} against {want}, z = {z:.2}, standard error {error:.2e}");
         assert!(
