@@ -155,6 +155,20 @@ def prism_sky_scene(max_depth):
     ]) + "\n"
 
 
+def sensor(mi, camera, size, spp, seed):
+    """Mitsuba's pinhole camera of prism's vertical fov, with the box pixel filter."""
+    T = mi.ScalarTransform4f
+    return {
+        "type": "perspective",
+        "fov": camera["fov"],
+        "fov_axis": "y",
+        "to_world": T().look_at(origin=camera["origin"], target=camera["target"], up=camera["up"]),
+        "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+        "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
+                 "pixel_format": "rgb"},
+    }
+
+
 def mitsuba_sky_scene(mi, size, spp, max_depth, seed):
     T = mi.ScalarTransform4f
     (c, r, sphere_colour), (t, s, slab_colour) = SKY_SPHERE, SKY_SLAB
@@ -164,15 +178,7 @@ def mitsuba_sky_scene(mi, size, spp, max_depth, seed):
         # The image, like render.background, is found by bounced rays and by shadow rays
         # cast only where a path may bounce on: paths of at most max_depth + 1 segments.
         "integrator": {"type": "path", "max_depth": max_depth + 1},
-        "sensor": {
-            "type": "perspective",
-            "fov": SKY_CAMERA["fov"],
-            "fov_axis": "y",
-            "to_world": T().look_at(origin=SKY_CAMERA["origin"], target=SKY_CAMERA["target"], up=SKY_CAMERA["up"]),
-            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
-            "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
-                     "pixel_format": "rgb"},
-        },
+        "sensor": sensor(mi, SKY_CAMERA, size, spp, seed),
         "sky": {"type": "envmap", "filename": str(MITSUBA_SKY),
                 "to_world": T().rotate(axis=[0, 1, 0], angle=SKY_ROTATION)},
         "ball": {"type": "sphere", "center": c, "radius": r, "bsdf": diffuse(sphere_colour)},
@@ -185,15 +191,7 @@ def mitsuba_scene(mi, size, spp, max_depth, seed, panel):
     scene = {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": max_depth + (1 if panel else 2)},
-        "sensor": {
-            "type": "perspective",
-            "fov": CAMERA["fov"],
-            "fov_axis": "y",
-            "to_world": T().look_at(origin=CAMERA["origin"], target=CAMERA["target"], up=CAMERA["up"]),
-            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
-            "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
-                     "pixel_format": "rgb"},
-        },
+        "sensor": sensor(mi, CAMERA, size, spp, seed),
     }
     if panel:
         # Mitsuba's rectangle is [-1, 1]² of z = 0 facing +z: turned about x by 90° it faces
