@@ -49,9 +49,9 @@ fn camera_hit_noted(ray: Ray, hit: Hit, s: Surface) {
     camera_hit.n = select(s.ns, -s.ns, dot(s.ng, ray.direction) > 0.0);
 //#if aov_albedo
 //#if textures
-    camera_hit.albedo = textured(materials[s.material], s).diffuse;
+    camera_hit.albedo = textured(material_record(s.material), s).diffuse;
 //#else
-    camera_hit.albedo = materials[s.material].diffuse;
+    camera_hit.albedo = material_record(s.material).diffuse;
 //#endif
 //#endif
     camera_hit.prim = primitive_id(hit);

@@ -8,7 +8,7 @@
 // stands at a leaf, and only then tests primitives. Lanes of one SIMD group (lavapipe runs
 // 8 invocations per 256-bit vector) then run the leaf code together instead of paying for
 // both branches on every step (it measured faster than one if/else loop: README,
-// Performance). Nodes are read field by field so only the words used are loaded.
+// Performance). Nodes are read as texels (common.wgsl, record_texel).
 
 struct BvhNode {
     bounds_min: vec3f,
@@ -17,8 +17,20 @@ struct BvhNode {
     count: u32,
 }
 
-@group(SCENE_GROUP) @binding(NODES_BINDING) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(SCENE_GROUP) @binding(PRIM_REFS_BINDING) var<storage, read> prim_refs: array<u32>;
+@group(SCENE_GROUP) @binding(NODES_BINDING) var bvh_node_records: texture_2d<u32>;
+@group(SCENE_GROUP) @binding(PRIM_REFS_BINDING) var prim_ref_records: texture_2d<u32>;
+
+// Node `i`: two texels, its words in GpuBvhNode's order.
+fn bvh_node(i: u32) -> BvhNode {
+    let a = record_texel(bvh_node_records, 2u * i);
+    let b = record_texel(bvh_node_records, 2u * i + 1u);
+    return BvhNode(bitcast<vec3f>(a.xyz), a.w, bitcast<vec3f>(b.xyz), b.w);
+}
+
+// Primitive ref `i`: four to a texel.
+fn prim_ref(i: u32) -> u32 {
+    return record_texel(prim_ref_records, i / 4u)[i % 4u];
+}
 
 // Entry distance of the ray into a node's box, or F32_MAX when it misses (t_min, t_max).
 // The far distance is widened by 1 + 2 gamma(3) so rounding never culls a box the ray
@@ -47,13 +59,17 @@ fn pop_node(stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, 
 fn descend_to_leaf(start: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
     var index = start;
     loop {
-        if index == NONE || bvh_nodes[index].count > 0u {
+        if index == NONE {
+            return index;
+        }
+        let node = bvh_node(index);
+        if node.count > 0u {
             return index;
         }
         let left = index + 1u;
-        let right = bvh_nodes[index].left_or_first;
-        let t_left = node_entry(bvh_nodes[left], origin, inv_d, t_min, t_max);
-        let t_right = node_entry(bvh_nodes[right], origin, inv_d, t_min, t_max);
+        let right = node.left_or_first;
+        let t_left = node_entry(bvh_node(left), origin, inv_d, t_min, t_max);
+        let t_right = node_entry(bvh_node(right), origin, inv_d, t_min, t_max);
         if t_left == F32_MAX && t_right == F32_MAX {
             index = pop_node(stack, sp);
         } else if t_right == F32_MAX {
@@ -78,7 +94,7 @@ fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function
     let ray = Ray(affine_point(inst.object_from_render, render_ray.origin), affine_vector(inst.object_from_render, render_ray.direction));
     let inv_d = safe_inverse(ray.direction);
     let tri_ray = triangle_ray(ray);
-    if node_entry(bvh_nodes[inst.root], ray.origin, inv_d, t_min, (*hit).t) == F32_MAX {
+    if node_entry(bvh_node(inst.root), ray.origin, inv_d, t_min, (*hit).t) == F32_MAX {
         return false;
     }
     var found = false;
@@ -90,9 +106,9 @@ fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function
         if node == NONE {
             break;
         }
-        let first = bvh_nodes[node].left_or_first;
-        for (var i = first; i < first + bvh_nodes[node].count; i++) {
-            if intersect_triangle(prim_refs[i], tri_ray, t_min, hit) {
+        let leaf = bvh_node(node);
+        for (var i = leaf.left_or_first; i < leaf.left_or_first + leaf.count; i++) {
+            if intersect_triangle(prim_ref(i), tri_ray, t_min, hit) {
                 (*hit).instance = index;
                 found = true;
                 if any_hit {
@@ -119,7 +135,7 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
         return hit;
     }
     let pre = prepare_ray(ray);
-    if node_entry(bvh_nodes[0], ray.origin, pre.inv_direction, t_min, hit.t) == F32_MAX {
+    if node_entry(bvh_node(0u), ray.origin, pre.inv_direction, t_min, hit.t) == F32_MAX {
         return hit;
     }
     var stack: array<u32, BVH_STACK_SIZE>;
@@ -130,9 +146,9 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
         if index == NONE {
             break;
         }
-        let first = bvh_nodes[index].left_or_first;
-        for (var i = first; i < first + bvh_nodes[index].count; i++) {
-            if intersect_ref(prim_refs[i], ray, pre, t_min, &hit, any_hit) && any_hit {
+        let leaf = bvh_node(index);
+        for (var i = leaf.left_or_first; i < leaf.left_or_first + leaf.count; i++) {
+            if intersect_ref(prim_ref(i), ray, pre, t_min, &hit, any_hit) && any_hit {
                 return hit;
             }
         }

@@ -108,3 +108,13 @@ fn safe_inverse(d: vec3f) -> vec3f {
 fn max3(v: vec3f) -> f32 {
     return max(max(v.x, v.y), v.z);
 }
+
+// Read-only scene records (BVH nodes, primitive refs, triangles, shapes) live in 2D
+// rgba32uint textures, RECORD_ROW_TEXELS texels a row, a record's words in consecutive
+// texels (src/render/buffers.rs, record_texture). On lavapipe a texel fetch is one call
+// that loads all 8 lanes' four words, where a storage-buffer load becomes a bounds-checked
+// scalar load per lane and word: a traversal inlined from texel fetches compiles in a
+// fraction of the time and runs faster (README, Performance).
+fn record_texel(records: texture_2d<u32>, i: u32) -> vec4u {
+    return textureLoad(records, vec2u(i % RECORD_ROW_TEXELS, i / RECORD_ROW_TEXELS), 0);
+}

@@ -107,7 +107,7 @@ fn sample_emitter(e: Emitter, origin: vec3f, u: vec2f) -> EmitterSample {
         return out;
     }
 //#if triangles
-    let tri = triangles[e.key];
+    let tri = triangle_record(e.key);
     // Uniform on the triangle: barycentrics by the square-root warp.
     let s = sqrt(u.x);
     let p = tri.p0 * (1.0 - s) + tri.p1 * (s * (1.0 - u.y)) + tri.p2 * (s * u.y);
@@ -264,7 +264,7 @@ fn emitter_pdf(e: Emitter, origin: vec3f, l: vec3f, t: f32) -> f32 {
         return select(0.0, 1.0 / (2.0 * PI * cone), cone > 0.0);
     }
 //#if triangles
-    return triangle_solid_angle_pdf(e, triangles[e.key], l, t * t);
+    return triangle_solid_angle_pdf(e, triangle_record(e.key), l, t * t);
 //#else
     return 0.0;
 //#endif

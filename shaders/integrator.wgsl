@@ -43,9 +43,9 @@ fn shading_surface(ray: Ray, hit: Hit, cone_width: f32) -> Surface {
 
 fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, RayCounts>) -> vec3f {
 //#if textures
-    let m = textured(materials[s.material], s);
+    let m = textured(material_record(s.material), s);
 //#else
-    let m = materials[s.material];
+    let m = material_record(s.material);
 //#endif
     let v = -ray.direction;
     // Shade the side the ray arrived on.
@@ -253,7 +253,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
         let medium = media_top(r.media);
         if medium != NONE {
             // Beer-Lambert along the segment just travelled inside the medium.
-            let sigma = materials[medium].absorption;
+            let sigma = material_record(medium).absorption;
             w *= exp(-min(sigma * hit.t, vec3f(80.0)));
         }
 //#endif
@@ -269,7 +269,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
             camera_hit_noted(r.ray, hit, s);
         }
 //#endif
-        let m = materials[s.material];
+        let m = material_record(s.material);
 //#if emission
         color += w * m.emission;
 //#endif
@@ -352,7 +352,7 @@ fn radiance(ray: Ray, state: ptr<function, SampleState>, counts: ptr<function, R
 //#endif
     var c = direct_light(s, ray, state, counts);
 //#if emission
-    c += materials[s.material].emission;
+    c += material_record(s.material).emission;
 //#endif
     return c;
 }

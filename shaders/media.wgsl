@@ -17,7 +17,7 @@ fn media_top(media: Media) -> u32 {
 
 fn media_ior(media: Media) -> f32 {
     let top = media_top(media);
-    return select(materials[top].ior, 1.0, top == NONE);
+    return select(material_record(top).ior, 1.0, top == NONE);
 }
 
 // Enters material `id` (push) or, if the ray is inside it already, leaves it (remove).

@@ -106,7 +106,7 @@ fn draw_emitter(s: Surface, ng: vec3f, state: ptr<function, SampleState>) -> Lig
     let u = next_2d(state);
     let e = emitters[choose_emitter(choice.x)];
     let es = sample_emitter(e, offset_ray_origin(s.p, s.error, ng), u);
-    return LightDraw(es.direction, es.distance, materials[e.material].emission, e.probability * es.pdf);
+    return LightDraw(es.direction, es.distance, material_record(e.material).emission, e.probability * es.pdf);
 }
 
 // The weight of emission a ray found: 1 for the camera ray, after a mirror or refraction,
@@ -145,7 +145,7 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
 //#if absorption
         let medium = media_top(media);
         if medium != NONE {
-            throughput *= exp(-min(materials[medium].absorption * hit.t, vec3f(80.0)));
+            throughput *= exp(-min(material_record(medium).absorption * hit.t, vec3f(80.0)));
         }
 //#endif
         if hit.prim == NONE {
@@ -169,9 +169,9 @@ fn radiance(camera: Ray, state: ptr<function, SampleState>, counts: ptr<function
         }
 //#endif
 //#if textures
-        let m = textured(materials[s.material], s);
+        let m = textured(material_record(s.material), s);
 //#else
-        let m = materials[s.material];
+        let m = material_record(s.material);
 //#endif
         let d = ray.direction;
 //#if emission

@@ -16,7 +16,7 @@ fn shadow_transmittance(origin: vec3f, dir: vec3f, distance: f32) -> vec3f {
             return t;
         }
         let s = surface_at(ray, hit);
-        let m = materials[s.material];
+        let m = material_record(s.material);
         if (m.flags & MATERIAL_TRANSMISSIVE_SHADOWS) == 0u {
             return vec3f(0.0);
         }

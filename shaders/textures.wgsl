@@ -186,7 +186,7 @@ fn texture_blend(t: Texture, uv: vec2f, p: vec3f) -> f32 {
 // noise at the world-space point (forward differences); or a tangent-space normal map.
 // Only shading changes; the geometric normal, the hit and the silhouette stay.
 fn bumped(s: Surface) -> Surface {
-    let m = materials[s.material];
+    let m = material_record(s.material);
     if m.bump == NONE {
         return s;
     }

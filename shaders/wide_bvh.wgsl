@@ -28,8 +28,23 @@ struct WideNode {
     q_hi_z: vec2u,
 }
 
-@group(SCENE_GROUP) @binding(NODES_BINDING) var<storage, read> wide_nodes: array<WideNode>;
-@group(SCENE_GROUP) @binding(PRIM_REFS_BINDING) var<storage, read> prim_refs: array<u32>;
+@group(SCENE_GROUP) @binding(NODES_BINDING) var wide_node_records: texture_2d<u32>;
+@group(SCENE_GROUP) @binding(PRIM_REFS_BINDING) var prim_ref_records: texture_2d<u32>;
+
+// Node `i`: five texels, its words in GpuWideNode's order.
+fn wide_node(i: u32) -> WideNode {
+    let a = record_texel(wide_node_records, 5u * i);
+    let b = record_texel(wide_node_records, 5u * i + 1u);
+    let c = record_texel(wide_node_records, 5u * i + 2u);
+    let d = record_texel(wide_node_records, 5u * i + 3u);
+    let e = record_texel(wide_node_records, 5u * i + 4u);
+    return WideNode(bitcast<vec3f>(a.xyz), a.w, b.x, b.y, b.zw, c.xy, c.zw, d.xy, d.zw, e.xy, e.zw);
+}
+
+// Primitive ref `i`: four to a texel.
+fn prim_ref(i: u32) -> u32 {
+    return record_texel(prim_ref_records, i / 4u)[i % 4u];
+}
 
 // Pending interior nodes and their entry distances.
 struct WideStack {
@@ -80,7 +95,7 @@ struct WideVisit {
 
 // Tests the slots of node `index` (see WideVisit).
 fn wide_visit(index: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, WideStack>) -> WideVisit {
-    let n = wide_nodes[index];
+    let n = wide_node(index);
     let steps = wide_steps(n);
     let imask = n.exponents_imask >> 24u;
     var leaves = 0u;
@@ -124,8 +139,9 @@ fn wide_pop(stack: ptr<function, WideStack>, t_max: f32) -> u32 {
 
 // The range of primitive refs of leaf slot `slot` of node `index`: (first, count).
 fn wide_leaf(index: u32, slot: u32) -> vec2u {
-    let m = slot_byte(wide_nodes[index].slot_meta, slot);
-    return vec2u(wide_nodes[index].prim_base + (m >> 3u), m & 7u);
+    let b = record_texel(wide_node_records, 5u * index + 1u);
+    let m = slot_byte(b.zw, slot);
+    return vec2u(b.y + (m >> 3u), m & 7u);
 }
 
 //#if instances
@@ -147,7 +163,7 @@ fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function
             let range = wide_leaf(node, firstTrailingBit(leaves));
             leaves &= leaves - 1u;
             for (var i = range.x; i < range.x + range.y; i++) {
-                if intersect_triangle(prim_refs[i], tri_ray, t_min, hit) {
+                if intersect_triangle(prim_ref(i), tri_ray, t_min, hit) {
                     (*hit).instance = index;
                     found = true;
                     if any_hit {
@@ -190,7 +206,7 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
             let range = wide_leaf(node, firstTrailingBit(leaves));
             leaves &= leaves - 1u;
             for (var i = range.x; i < range.x + range.y; i++) {
-                if intersect_ref(prim_refs[i], ray, pre, t_min, &hit, any_hit) && any_hit {
+                if intersect_ref(prim_ref(i), ray, pre, t_min, &hit, any_hit) && any_hit {
                     return hit;
                 }
             }

@@ -225,10 +225,12 @@ fn header(features: Features, kernel: Kernel) -> String {
          const SHAPE_REF_BIT: u32 = {SHAPE_REF_BIT}u;\n\
          const INSTANCE_REF_BIT: u32 = {INSTANCE_REF_BIT}u;\n\
          const BVH_STACK_SIZE: u32 = {}u;\n\
-         const WIDE_STACK_SIZE: u32 = {}u;\n",
+         const WIDE_STACK_SIZE: u32 = {}u;\n\
+         const RECORD_ROW_TEXELS: u32 = {}u;\n",
         features.names().join(", "),
         bvh::MAX_BVH_DEPTH,
         crate::gpu::layout::WIDE_STACK_SIZE,
+        crate::gpu::layout::RECORD_ROW_TEXELS,
     ) + &shared_codes()
         + &crate::gpu::bindings::wgsl_constants()
 }

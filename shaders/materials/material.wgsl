@@ -26,5 +26,27 @@ struct Material {
     _pad: f32,
 }
 
-@group(SCENE_GROUP) @binding(MATERIALS_BINDING) var<storage, read> materials: array<Material>;
+@group(SCENE_GROUP) @binding(MATERIALS_BINDING) var material_records: texture_2d<u32>;
+
+// Material `i`: eight texels, its words in GpuMaterial's order.
+fn material_record(i: u32) -> Material {
+    let a = record_texel(material_records, 8u * i);
+    let b = record_texel(material_records, 8u * i + 1u);
+    let c = record_texel(material_records, 8u * i + 2u);
+    let d = record_texel(material_records, 8u * i + 3u);
+    let e = record_texel(material_records, 8u * i + 4u);
+    let f = record_texel(material_records, 8u * i + 5u);
+    let g = record_texel(material_records, 8u * i + 6u);
+    let h = record_texel(material_records, 8u * i + 7u);
+    return Material(
+        bitcast<vec3f>(a.xyz), bitcast<f32>(a.w),
+        bitcast<vec3f>(b.xyz), bitcast<f32>(b.w),
+        bitcast<vec3f>(c.xyz), bitcast<f32>(c.w),
+        bitcast<vec3f>(d.xyz), d.w,
+        bitcast<vec3f>(e.xyz), e.w,
+        bitcast<vec3f>(f.xyz), f.w,
+        g.x, g.y, bitcast<vec2f>(g.zw),
+        bitcast<vec3f>(h.xyz), bitcast<f32>(h.w),
+    );
+}
 

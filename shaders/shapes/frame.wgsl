@@ -18,7 +18,20 @@ struct Shape {
     frame_exponent: i32,
 }
 
-@group(SCENE_GROUP) @binding(SHAPES_BINDING) var<storage, read> shapes: array<Shape>;
+@group(SCENE_GROUP) @binding(SHAPES_BINDING) var shape_records: texture_2d<u32>;
+
+fn record_affine(a: vec4u, b: vec4u, c: vec4u) -> Affine {
+    return Affine(bitcast<vec4f>(a), bitcast<vec4f>(b), bitcast<vec4f>(c));
+}
+
+// Shape `i`: eight texels, its words in GpuShape's order.
+fn shape_record(i: u32) -> Shape {
+    let frame_from_render = record_affine(record_texel(shape_records, 8u * i), record_texel(shape_records, 8u * i + 1u), record_texel(shape_records, 8u * i + 2u));
+    let render_from_frame = record_affine(record_texel(shape_records, 8u * i + 3u), record_texel(shape_records, 8u * i + 4u), record_texel(shape_records, 8u * i + 5u));
+    let g = record_texel(shape_records, 8u * i + 6u);
+    let h = record_texel(shape_records, 8u * i + 7u);
+    return Shape(frame_from_render, render_from_frame, g.x, g.y, g.z, bitcast<f32>(g.w), bitcast<vec3f>(h.xyz), bitcast<i32>(h.w));
+}
 
 // A hit on a shape as its kind's file (sphere, box, plane, torus) works it out: the point
 // in the frame `p` (reprojected onto the surface where the kind can), the same point in

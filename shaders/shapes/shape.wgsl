@@ -3,7 +3,7 @@
 
 // Tests shape `index`; on a hit nearer than (*hit).t records it and returns true.
 fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) -> bool {
-    let shape = shapes[index];
+    let shape = shape_record(index);
     let o = affine_point(shape.frame_from_render, ray.origin);
     let d = affine_vector(shape.frame_from_render, ray.direction);
     var t = -1.0;
@@ -45,7 +45,7 @@ fn intersect_shape(index: u32, ray: Ray, t_min: f32, hit: ptr<function, Hit>) ->
 // the world position and its error bound come from); `q` is the same point in object
 // space (what normals, uv, their derivatives and 3D textures are functions of).
 fn shape_surface(index: u32, ray: Ray, t: f32) -> Surface {
-    let shape = shapes[index];
+    let shape = shape_record(index);
     let o = affine_point(shape.frame_from_render, ray.origin);
     let d = affine_vector(shape.frame_from_render, ray.direction);
     let e = shape.frame_exponent;

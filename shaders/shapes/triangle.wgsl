@@ -11,7 +11,15 @@ struct Triangle {
     uvs: u32,
 }
 
-@group(SCENE_GROUP) @binding(TRIANGLES_BINDING) var<storage, read> triangles: array<Triangle>;
+@group(SCENE_GROUP) @binding(TRIANGLES_BINDING) var triangle_records: texture_2d<u32>;
+
+// Triangle `i`: three texels, its words in GpuTriangle's order.
+fn triangle_record(i: u32) -> Triangle {
+    let a = record_texel(triangle_records, 3u * i);
+    let b = record_texel(triangle_records, 3u * i + 1u);
+    let c = record_texel(triangle_records, 3u * i + 2u);
+    return Triangle(bitcast<vec3f>(a.xyz), a.w, bitcast<vec3f>(b.xyz), b.w, bitcast<vec3f>(c.xyz), c.w);
+}
 
 //#if vertex_normals
 // Octahedron-encoded unit normals, two snorm16 each (layout.rs `encode_octahedral`).
@@ -86,7 +94,7 @@ fn edge_function(p: vec2f, q: vec2f) -> f32 {
 }
 
 fn intersect_triangle(index: u32, r: TriangleRay, t_min: f32, hit: ptr<function, Hit>) -> bool {
-    let tri = triangles[index];
+    let tri = triangle_record(index);
     let a = tri.p0 - r.origin;
     let b = tri.p1 - r.origin;
     let c = tri.p2 - r.origin;
@@ -120,7 +128,7 @@ fn intersect_triangle(index: u32, r: TriangleRay, t_min: f32, hit: ptr<function,
 // Hit point from barycentrics (its error does not grow with t), geometric normal from the
 // winding, shading normal interpolated where the mesh has vertex normals.
 fn triangle_surface(index: u32, b: vec2f) -> Surface {
-    let tri = triangles[index];
+    let tri = triangle_record(index);
     let b0 = 1.0 - b.x - b.y;
     var s: Surface;
     s.p = b0 * tri.p0 + b.x * tri.p1 + b.y * tri.p2;

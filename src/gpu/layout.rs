@@ -11,6 +11,12 @@ pub const INSTANCE_REF_BIT: u32 = 0x4000_0000;
 /// "No index": a triangle without vertex normals, a ray that hit nothing.
 pub const NONE: u32 = u32::MAX;
 
+/// Texels a row of a record texture (common.wgsl's `record_texel`): the BVH nodes, primitive
+/// refs, triangles and shapes are uploaded as rows of rgba32uint texels, so a record of
+/// `4k` words is `k` consecutive texels. A power of two, so the shader's `%` and `/` are a
+/// mask and a shift.
+pub const RECORD_ROW_TEXELS: u32 = 4096;
+
 /// `BvhNode` in bvh.wgsl: 32 bytes, two per cache line.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]

@@ -3,6 +3,7 @@
 use super::device::Gpu;
 use crate::error::{Error, Result};
 use crate::gpu::bindings::{self, Binding};
+use crate::gpu::layout::RECORD_ROW_TEXELS;
 use crate::gpu::{Feature, Features, GpuScene};
 use crate::shader::Kernel;
 use wgpu::util::DeviceExt;
@@ -11,12 +12,12 @@ use wgpu::util::DeviceExt;
 pub struct SceneBuffers {
     /// The features of the shader they were uploaded for.
     features: Features,
-    nodes: wgpu::Buffer,
-    prim_refs: wgpu::Buffer,
-    triangles: Option<wgpu::Buffer>,
+    nodes: wgpu::TextureView,
+    prim_refs: wgpu::TextureView,
+    triangles: Option<wgpu::TextureView>,
     triangle_normals: Option<wgpu::Buffer>,
-    shapes: Option<wgpu::Buffer>,
-    materials: wgpu::Buffer,
+    shapes: Option<wgpu::TextureView>,
+    materials: wgpu::TextureView,
     lights: Option<wgpu::Buffer>,
     textures: Option<wgpu::Buffer>,
     noise_permutation: Option<wgpu::Buffer>,
@@ -64,6 +65,57 @@ pub fn storage<T: bytemuck::Pod>(
         }))
 }
 
+/// A record texture of `data` (common.wgsl's `record_texel`): its words as rows of
+/// [`RECORD_ROW_TEXELS`] rgba32uint texels, the last row padded with zeros; one zeroed
+/// record when `data` is empty. Refused with the figures when the device cannot hold it.
+pub fn record_texture<T: bytemuck::Pod>(
+    gpu: &Gpu,
+    label: &str,
+    data: &[T],
+) -> Result<wgpu::TextureView> {
+    let placeholder = [T::zeroed()];
+    let data = if data.is_empty() {
+        &placeholder[..]
+    } else {
+        data
+    };
+    let mut bytes: Vec<u8> = bytemuck::cast_slice(data).to_vec();
+    let texels = bytes.len().div_ceil(16) as u64;
+    let width = texels.min(RECORD_ROW_TEXELS as u64);
+    let rows = texels.div_ceil(width);
+    let limit = gpu.device.limits().max_texture_dimension_2d as u64;
+    if rows > limit {
+        return Err(Error::Usage(format!(
+            "the scene's {label} need {} bytes but this device holds at most {} bytes in one texture ({} rows of {RECORD_ROW_TEXELS} texels; {}); use smaller meshes, or a GPU with larger limits",
+            bytes.len(),
+            limit * RECORD_ROW_TEXELS as u64 * 16,
+            limit,
+            gpu.info.name
+        )));
+    }
+    bytes.resize((width * rows * 16) as usize, 0);
+    let texture = gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: width as u32,
+                height: rows as u32,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Uint,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        &bytes,
+    );
+    Ok(texture.create_view(&Default::default()))
+}
+
 /// A buffer for a binding the shader declares: the scene's data, one zeroed record when the
 /// shader has the feature but the scene does not (the `--full-shader` comparison), or
 /// nothing when the shader leaves the binding out.
@@ -99,29 +151,23 @@ impl SceneBuffers {
                 features: shader,
                 // Binding 0 holds whichever tree the scene has (the shader matches it).
                 nodes: if scene.features.contains(Feature::WideBvh) {
-                    required(optional(gpu, "wide bvh nodes", &scene.wide_nodes, true)?)
+                    record_texture(gpu, "wide bvh nodes", &scene.wide_nodes)?
                 } else {
-                    required(optional(gpu, "bvh nodes", &scene.nodes, true)?)
+                    record_texture(gpu, "bvh nodes", &scene.nodes)?
                 },
-                prim_refs: required(optional(gpu, "primitive refs", &scene.prim_refs, true)?),
-                triangles: optional(
-                    gpu,
-                    "triangles",
-                    &scene.triangles,
-                    (bindings::TRIANGLES.used)(shader),
-                )?,
+                prim_refs: record_texture(gpu, "primitive refs", &scene.prim_refs)?,
+                triangles: (bindings::TRIANGLES.used)(shader)
+                    .then(|| record_texture(gpu, "triangles", &scene.triangles))
+                    .transpose()?,
                 triangle_normals: optional(
                     gpu,
                     "triangle normals",
                     &scene.triangle_normals,
                     (bindings::TRIANGLE_NORMALS.used)(shader),
                 )?,
-                shapes: optional(
-                    gpu,
-                    "shapes",
-                    &scene.shapes,
-                    (bindings::SHAPES.used)(shader),
-                )?,
+                shapes: (bindings::SHAPES.used)(shader)
+                    .then(|| record_texture(gpu, "shapes", &scene.shapes))
+                    .transpose()?,
                 instances: optional(
                     gpu,
                     "mesh instances",
@@ -152,7 +198,7 @@ impl SceneBuffers {
                     &scene.emitters,
                     (bindings::EMITTERS.used)(shader),
                 )?,
-                materials: required(optional(gpu, "materials", &scene.materials, true)?),
+                materials: record_texture(gpu, "materials", &scene.materials)?,
                 lights: optional(
                     gpu,
                     "lights",
@@ -193,27 +239,37 @@ impl SceneBuffers {
         kernel: Kernel,
     ) -> Result<wgpu::BindGroup> {
         use bindings::*;
-        bind_group(
+        let records = [
+            (&NODES, Some(&self.nodes)),
+            (&PRIM_REFS, Some(&self.prim_refs)),
+            (&TRIANGLES, self.triangles.as_ref()),
+            (&SHAPES, self.shapes.as_ref()),
+            (&MATERIALS, Some(&self.materials)),
+        ];
+        let buffers = [
+            (&TRIANGLE_NORMALS, self.triangle_normals.as_ref()),
+            (&LIGHTS, self.lights.as_ref()),
+            (&TEXTURES, self.textures.as_ref()),
+            (&NOISE_PERMUTATION, self.noise_permutation.as_ref()),
+            (&TEXELS, self.texels.as_ref()),
+            (&TRIANGLE_UVS, self.triangle_uvs.as_ref()),
+            (&INSTANCES, self.instances.as_ref()),
+            (&ENVIRONMENT, self.environment.as_ref()),
+            (&EMITTERS, self.emitters.as_ref()),
+        ];
+        bind_resources(
             gpu,
             pipeline,
             "scene",
             (SCENE_GROUP, kernel, self.features),
-            &[
-                (&NODES, Some(&self.nodes)),
-                (&PRIM_REFS, Some(&self.prim_refs)),
-                (&TRIANGLES, self.triangles.as_ref()),
-                (&TRIANGLE_NORMALS, self.triangle_normals.as_ref()),
-                (&SHAPES, self.shapes.as_ref()),
-                (&MATERIALS, Some(&self.materials)),
-                (&LIGHTS, self.lights.as_ref()),
-                (&TEXTURES, self.textures.as_ref()),
-                (&NOISE_PERMUTATION, self.noise_permutation.as_ref()),
-                (&TEXELS, self.texels.as_ref()),
-                (&TRIANGLE_UVS, self.triangle_uvs.as_ref()),
-                (&INSTANCES, self.instances.as_ref()),
-                (&ENVIRONMENT, self.environment.as_ref()),
-                (&EMITTERS, self.emitters.as_ref()),
-            ],
+            |b| match records.iter().find(|(known, _)| known.name == b.name) {
+                Some((_, view)) => view.map(wgpu::BindingResource::TextureView),
+                None => buffers
+                    .iter()
+                    .find(|(known, _)| known.name == b.name)
+                    .and_then(|(_, buffer)| *buffer)
+                    .map(wgpu::Buffer::as_entire_binding),
+            },
         )
     }
 }
@@ -225,16 +281,33 @@ pub fn bind_group(
     gpu: &Gpu,
     pipeline: &wgpu::ComputePipeline,
     label: &str,
-    (group, kernel, features): (u32, Kernel, Features),
+    key: (u32, Kernel, Features),
     buffers: &[(&Binding, Option<&wgpu::Buffer>)],
+) -> Result<wgpu::BindGroup> {
+    bind_resources(gpu, pipeline, label, key, |b| {
+        buffers
+            .iter()
+            .find(|(known, _)| known.name == b.name)
+            .and_then(|(_, buffer)| *buffer)
+            .map(wgpu::Buffer::as_entire_binding)
+    })
+}
+
+/// [`bind_group`] over any resources: `resource` gives each used binding's, or `None`.
+fn bind_resources<'a>(
+    gpu: &Gpu,
+    pipeline: &wgpu::ComputePipeline,
+    label: &str,
+    (group, kernel, features): (u32, Kernel, Features),
+    resource: impl Fn(&Binding) -> Option<wgpu::BindingResource<'a>>,
 ) -> Result<wgpu::BindGroup> {
     let entries = bindings::used(group, kernel, features)
         .map(|b| {
-            buffers
-                .iter()
-                .find(|(known, _)| known.name == b.name)
-                .and_then(|(_, buffer)| *buffer)
-                .map(|buffer| entry(b.index, buffer))
+            resource(b)
+                .map(|resource| wgpu::BindGroupEntry {
+                    binding: b.index,
+                    resource,
+                })
                 .ok_or_else(|| {
                     Error::Gpu(format!(
                         "{label}: no buffer for binding {} ({kernel:?} kernel)",
@@ -250,10 +323,6 @@ pub fn bind_group(
             entries: &entries,
         })
     })
-}
-
-fn required(b: Option<wgpu::Buffer>) -> wgpu::Buffer {
-    b.expect("always-present bindings are uploaded")
 }
 
 /// A whole-buffer binding.
