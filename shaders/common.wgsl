@@ -118,3 +118,9 @@ fn max3(v: vec3f) -> f32 {
 fn record_texel(records: texture_2d<u32>, i: u32) -> vec4u {
     return textureLoad(records, vec2u(i % RECORD_ROW_TEXELS, i / RECORD_ROW_TEXELS), 0);
 }
+
+// Word `i` of a record texture: arrays of u32 or f32, and records not a whole number of
+// texels long.
+fn record_word(records: texture_2d<u32>, i: u32) -> u32 {
+    return record_texel(records, i / 4u)[i % 4u];
+}

@@ -26,7 +26,16 @@ struct Emitter {
     _pad: u32,
 }
 
-@group(SCENE_GROUP) @binding(EMITTERS_BINDING) var<storage, read> emitters: array<Emitter>;
+@group(SCENE_GROUP) @binding(EMITTERS_BINDING) var emitter_records: texture_2d<u32>;
+
+// Emitter `i`: four texels, its words in GpuEmitter's order.
+fn emitter_record(i: u32) -> Emitter {
+    let a = record_texel(emitter_records, 4u * i);
+    let b = record_texel(emitter_records, 4u * i + 1u);
+    let c = record_texel(emitter_records, 4u * i + 2u);
+    let d = record_texel(emitter_records, 4u * i + 3u);
+    return Emitter(a.x, bitcast<f32>(a.y), bitcast<f32>(a.z), bitcast<f32>(a.w), bitcast<vec3f>(b.xyz), b.w, bitcast<vec3f>(c.xyz), c.w, bitcast<vec3f>(d.xyz), d.w);
+}
 
 // The emitter chosen by x ∈ [0, 1): the first whose cdf passes x.
 fn choose_emitter(x: f32) -> u32 {
@@ -34,7 +43,7 @@ fn choose_emitter(x: f32) -> u32 {
     var hi = scene_info.emitter_count - 1u;
     while lo < hi {
         let mid = (lo + hi) / 2u;
-        if emitters[mid].cdf > x {
+        if bitcast<f32>(record_texel(emitter_records, 4u * mid).z) > x {
             hi = mid;
         } else {
             lo = mid + 1u;
@@ -49,7 +58,7 @@ fn emitter_of(prim: u32) -> u32 {
     var hi = scene_info.emitter_count;
     while lo < hi {
         let mid = (lo + hi) / 2u;
-        let key = emitters[mid].key;
+        let key = record_texel(emitter_records, 4u * mid).x;
         if key == prim {
             return mid;
         }

@@ -8,7 +8,12 @@
 // piecewise-constant density exactly.
 
 //#if environment_map
-@group(SCENE_GROUP) @binding(ENVIRONMENT_BINDING) var<storage, read> environment: array<f32>;
+@group(SCENE_GROUP) @binding(ENVIRONMENT_BINDING) var environment_records: texture_2d<u32>;
+
+// Word `i` of the image and its tables.
+fn environment_value(i: u32) -> f32 {
+    return bitcast<f32>(record_word(environment_records, i));
+}
 
 fn has_environment_image() -> bool {
     return scene_info.environment_width > 0u;
@@ -43,7 +48,7 @@ fn environment_texel(d: vec3f) -> vec2u {
 
 fn environment_texel_radiance(texel: vec2u) -> vec3f {
     let k = 3u * (texel.y * scene_info.environment_width + texel.x);
-    return vec3f(environment[k], environment[k + 1u], environment[k + 2u]);
+    return vec3f(environment_value(k), environment_value(k + 1u), environment_value(k + 2u));
 }
 
 // The radiance arriving along -d: the four nearest texel centres blended.
@@ -67,7 +72,7 @@ fn environment_radiance(d: vec3f) -> vec3f {
 // is its row centre's).
 fn environment_pdf(d: vec3f, texel: vec2u) -> f32 {
     let w = scene_info.environment_width;
-    let weight = environment[3u * w * scene_info.environment_height + texel.y * w + texel.x];
+    let weight = environment_value(3u * w * scene_info.environment_height + texel.y * w + texel.x);
     let l = environment_local(d);
     let sin_theta = sqrt(max(1.0 - l.y * l.y, 0.0));
     if sin_theta <= 0.0 || scene_info.environment_mean_weight <= 0.0 {
@@ -82,7 +87,7 @@ fn environment_cdf_find(first: u32, n: u32, x: f32) -> u32 {
     var hi = n;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if environment[first + mid] <= x {
+        if environment_value(first + mid) <= x {
             lo = mid;
         } else {
             hi = mid;
@@ -93,8 +98,8 @@ fn environment_cdf_find(first: u32, n: u32, x: f32) -> u32 {
 
 // Where x falls within bin i of the CDF at `first`, in [0, 1).
 fn environment_cdf_offset(first: u32, i: u32, x: f32) -> f32 {
-    let below = environment[first + i];
-    let width = environment[first + i + 1u] - below;
+    let below = environment_value(first + i);
+    let width = environment_value(first + i + 1u) - below;
     return select(0.5, clamp((x - below) / width, 0.0, 0.99999994), width > 0.0);
 }
 

@@ -8,7 +8,14 @@ struct Instance {
     root: u32,
 }
 
-@group(SCENE_GROUP) @binding(INSTANCES_BINDING) var<storage, read> instances: array<Instance>;
+@group(SCENE_GROUP) @binding(INSTANCES_BINDING) var instance_records: texture_2d<u32>;
+
+// Instance `i`: seven texels, its words in GpuInstance's order.
+fn instance_record(i: u32) -> Instance {
+    let object_from_render = Affine(bitcast<vec4f>(record_texel(instance_records, 7u * i)), bitcast<vec4f>(record_texel(instance_records, 7u * i + 1u)), bitcast<vec4f>(record_texel(instance_records, 7u * i + 2u)));
+    let render_from_object = Affine(bitcast<vec4f>(record_texel(instance_records, 7u * i + 3u)), bitcast<vec4f>(record_texel(instance_records, 7u * i + 4u)), bitcast<vec4f>(record_texel(instance_records, 7u * i + 5u)));
+    return Instance(object_from_render, render_from_object, record_texel(instance_records, 7u * i + 6u).x);
+}
 
 // A triangle's surface, computed in its mesh's object space, moved to the instance's place.
 // 3D textures see the object-space point, so they move with the instance.

@@ -73,7 +73,7 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
 //#if light_selection
     if selecting {
         for (var i = 0u; i < scene_info.light_count; i++) {
-            total += light_weight(unshadowed_light(lights[i], origin, ns, ng, v, m, s.tangent).value);
+            total += light_weight(unshadowed_light(light_record(i), origin, ns, ng, v, m, s.tangent).value);
         }
         if total <= 0.0 {
             return c;
@@ -83,7 +83,7 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
         var last = NONE;
         var below = 0.0;
         for (var i = 0u; i < scene_info.light_count; i++) {
-            let w = light_weight(unshadowed_light(lights[i], origin, ns, ng, v, m, s.tangent).value);
+            let w = light_weight(unshadowed_light(light_record(i), origin, ns, ng, v, m, s.tangent).value);
             if w > 0.0 {
                 last = i;
                 below += w;
@@ -100,7 +100,7 @@ fn direct_light(s: Surface, ray: Ray, state: ptr<function, SampleState>, counts:
     }
 //#endif
     for (var i = first_light; i < end_light; i++) {
-        let light = lights[i];
+        let light = light_record(i);
         let ls = unshadowed_light(light, origin, ns, ng, v, m, s.tangent);
         if max3(ls.value) <= 0.0 {
             continue;

@@ -20,7 +20,17 @@ struct Light {
     _pad: u32,
 }
 
-@group(SCENE_GROUP) @binding(LIGHTS_BINDING) var<storage, read> lights: array<Light>;
+@group(SCENE_GROUP) @binding(LIGHTS_BINDING) var light_records: texture_2d<u32>;
+
+// Light `i`: five texels, its words in GpuLight's order.
+fn light_record(i: u32) -> Light {
+    let a = record_texel(light_records, 5u * i);
+    let b = record_texel(light_records, 5u * i + 1u);
+    let c = record_texel(light_records, 5u * i + 2u);
+    let d = record_texel(light_records, 5u * i + 3u);
+    let e = record_texel(light_records, 5u * i + 4u);
+    return Light(bitcast<vec3f>(a.xyz), a.w, bitcast<vec3f>(b.xyz), bitcast<f32>(b.w), bitcast<vec3f>(c.xyz), c.w, bitcast<vec3f>(d.xyz), bitcast<f32>(d.w), bitcast<f32>(e.x), bitcast<f32>(e.y), e.z, e.w);
+}
 
 // Classic 1 / (constant + linear d + quadratic d^2) falloff.
 fn light_attenuation(light: Light, distance: f32) -> f32 {

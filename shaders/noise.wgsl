@@ -3,10 +3,10 @@
 // SIGGRAPH 2002 (quintic fade, twelve edge gradients in 3D). The permutation table is
 // uploaded once; a texture's seed offsets the lattice.
 
-@group(SCENE_GROUP) @binding(NOISE_PERMUTATION_BINDING) var<storage, read> noise_permutation: array<u32, 512>;
+@group(SCENE_GROUP) @binding(NOISE_PERMUTATION_BINDING) var noise_permutation_records: texture_2d<u32>;
 
 fn noise_p(i: i32) -> u32 {
-    return noise_permutation[u32(i) & 255u];
+    return record_word(noise_permutation_records, u32(i) & 255u);
 }
 
 fn noise_hash3(x: i32, y: i32, z: i32, seed: u32) -> u32 {

@@ -104,7 +104,7 @@ fn draw_environment(state: ptr<function, SampleState>) -> LightDraw {
 fn draw_emitter(s: Surface, ng: vec3f, state: ptr<function, SampleState>) -> LightDraw {
     let choice = next_2d(state);
     let u = next_2d(state);
-    let e = emitters[choose_emitter(choice.x)];
+    let e = emitter_record(choose_emitter(choice.x));
     let es = sample_emitter(e, offset_ray_origin(s.p, s.error, ng), u);
     return LightDraw(es.direction, es.distance, material_record(e.material).emission, e.probability * es.pdf);
 }
@@ -120,7 +120,7 @@ fn found_emission_weight(ray: Ray, hit: Hit, last_pdf: f32) -> f32 {
     if i == NONE {
         return 1.0;
     }
-    let e = emitters[i];
+    let e = emitter_record(i);
     let light_pdf = e.probability * emitter_pdf(e, ray.origin, ray.direction, hit.t);
     return scatter_technique_weight(last_pdf, light_pdf);
 }

@@ -106,7 +106,7 @@ fn surface_at(ray: Ray, hit: Hit) -> Surface {
         s = triangle_surface(hit.prim, hit.uv);
 //#if instances
         if hit.instance != NONE {
-            s = instanced_surface(s, instances[hit.instance]);
+            s = instanced_surface(s, instance_record(hit.instance));
         }
 //#endif
     }

@@ -24,7 +24,27 @@ struct Texture {
     _pad: vec2u,
 }
 
-@group(SCENE_GROUP) @binding(TEXTURES_BINDING) var<storage, read> textures: array<Texture>;
+@group(SCENE_GROUP) @binding(TEXTURES_BINDING) var texture_records: texture_2d<u32>;
+
+// Texture `i`: seven texels, its words in GpuTexture's order.
+fn texture_record(i: u32) -> Texture {
+    let a = record_texel(texture_records, 7u * i);
+    let b = record_texel(texture_records, 7u * i + 1u);
+    let c = record_texel(texture_records, 7u * i + 2u);
+    let d = record_texel(texture_records, 7u * i + 3u);
+    let e = record_texel(texture_records, 7u * i + 4u);
+    let f = record_texel(texture_records, 7u * i + 5u);
+    let g = record_texel(texture_records, 7u * i + 6u);
+    return Texture(
+        a.x, a.y, a.z, a.w,
+        bitcast<vec3f>(b.xyz), bitcast<f32>(b.w),
+        bitcast<vec3f>(c.xyz), bitcast<f32>(c.w),
+        bitcast<vec3f>(d.xyz), bitcast<f32>(d.w),
+        bitcast<vec3f>(e.xyz), e.w,
+        f.xy, f.z, f.w,
+        g.x, bitcast<f32>(g.y), g.zw,
+    );
+}
 
 // The texture's own (u, v): repeat, rotation and offset applied.
 fn texture_uv(t: Texture, uv: vec2f) -> vec2f {
@@ -39,7 +59,7 @@ fn texture_uv_linear(t: Texture) -> mat2x2f {
 
 //#if image_textures
 // Every image's mip chain, RGBA8 per u32, red in the low byte.
-@group(SCENE_GROUP) @binding(TEXELS_BINDING) var<storage, read> texels: array<u32>;
+@group(SCENE_GROUP) @binding(TEXELS_BINDING) var texel_records: texture_2d<u32>;
 
 fn srgb_to_linear(c: vec3f) -> vec3f {
     return select(pow((c + 0.055) / 1.055, vec3f(2.4)), c / 12.92, c <= vec3f(0.04045));
@@ -53,7 +73,7 @@ fn level_size(t: Texture, level: u32) -> vec2u {
 fn image_texel(t: Texture, level: u32, offset: u32, xy: vec2i) -> vec4f {
     let size = vec2i(level_size(t, level));
     let w = ((xy % size) + size) % size;
-    let c = unpack4x8unorm(texels[offset + u32(w.y * size.x + w.x)]);
+    let c = unpack4x8unorm(record_word(texel_records, offset + u32(w.y * size.x + w.x)));
     if t.image_srgb != 0u {
         return vec4f(srgb_to_linear(c.rgb), c.a);
     }
@@ -190,7 +210,7 @@ fn bumped(s: Surface) -> Surface {
     if m.bump == NONE {
         return s;
     }
-    let b = textures[m.bump];
+    let b = texture_record(m.bump);
 //#if normal_maps
     if b.kind == TEXTURE_IMAGE {
         return normal_mapped(s, b);
@@ -275,12 +295,12 @@ fn texture_colour(t: Texture, s: Surface, base: vec3f) -> vec3f {
 fn textured(m: Material, s: Surface) -> Material {
     var out = m;
     if m.texture != NONE {
-        let c = texture_colour(textures[m.texture], s, m.diffuse);
+        let c = texture_colour(texture_record(m.texture), s, m.diffuse);
         out.diffuse = c;
         out.ambient = c;
     }
     if m.specular_map != NONE {
-        out.specular = texture_colour(textures[m.specular_map], s, m.specular);
+        out.specular = texture_colour(texture_record(m.specular_map), s, m.specular);
     }
     return out;
 }

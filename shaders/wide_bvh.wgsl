@@ -43,7 +43,7 @@ fn wide_node(i: u32) -> WideNode {
 
 // Primitive ref `i`: four to a texel.
 fn prim_ref(i: u32) -> u32 {
-    return record_texel(prim_ref_records, i / 4u)[i % 4u];
+    return record_word(prim_ref_records, i);
 }
 
 // Pending interior nodes and their entry distances.
@@ -148,7 +148,7 @@ fn wide_leaf(index: u32, slot: u32) -> vec2u {
 // Tests the triangles of instance `index` through its BLAS, with the ray in the mesh's
 // object space (direction not renormalised, so t is the same in both spaces).
 fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function, Hit>, any_hit: bool) -> bool {
-    let inst = instances[index];
+    let inst = instance_record(index);
     let ray = Ray(affine_point(inst.object_from_render, render_ray.origin), affine_vector(inst.object_from_render, render_ray.direction));
     let inv_d = safe_inverse(ray.direction);
     let tri_ray = triangle_ray(ray);

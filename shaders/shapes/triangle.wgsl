@@ -38,7 +38,13 @@ fn decode_octahedral(code: u32) -> vec3f {
     return normalize(n);
 }
 
-@group(SCENE_GROUP) @binding(TRIANGLE_NORMALS_BINDING) var<storage, read> triangle_normals: array<TriangleNormals>;
+@group(SCENE_GROUP) @binding(TRIANGLE_NORMALS_BINDING) var triangle_normal_records: texture_2d<u32>;
+
+// The normals of triangle record `i`: three words in GpuTriangleNormals's order.
+fn triangle_normals_record(i: u32) -> TriangleNormals {
+    let w = 3u * i;
+    return TriangleNormals(record_word(triangle_normal_records, w), record_word(triangle_normal_records, w + 1u), record_word(triangle_normal_records, w + 2u));
+}
 //#endif
 
 //#if mesh_uvs
@@ -48,7 +54,16 @@ struct TriangleUvs {
     uv2: vec2f,
 }
 
-@group(SCENE_GROUP) @binding(TRIANGLE_UVS_BINDING) var<storage, read> triangle_uvs: array<TriangleUvs>;
+@group(SCENE_GROUP) @binding(TRIANGLE_UVS_BINDING) var triangle_uv_records: texture_2d<u32>;
+
+// The uvs of triangle record `i`: six words in GpuTriangleUvs's order.
+fn triangle_uvs_record(i: u32) -> TriangleUvs {
+    let w = 6u * i;
+    let uv0 = vec2u(record_word(triangle_uv_records, w), record_word(triangle_uv_records, w + 1u));
+    let uv1 = vec2u(record_word(triangle_uv_records, w + 2u), record_word(triangle_uv_records, w + 3u));
+    let uv2 = vec2u(record_word(triangle_uv_records, w + 4u), record_word(triangle_uv_records, w + 5u));
+    return TriangleUvs(bitcast<vec2f>(uv0), bitcast<vec2f>(uv1), bitcast<vec2f>(uv2));
+}
 //#endif
 
 // Per-ray constants of the watertight test.
@@ -144,7 +159,7 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
     s.ns = s.ng;
 //#if vertex_normals
     if tri.normals != NONE {
-        let n = triangle_normals[tri.normals];
+        let n = triangle_normals_record(tri.normals);
         let ns = b0 * decode_octahedral(n.n0) + b.x * decode_octahedral(n.n1) + b.y * decode_octahedral(n.n2);
         if dot(ns, ns) > 0.0 {
             s.ns = normalize(ns);
@@ -159,7 +174,7 @@ fn triangle_surface(index: u32, b: vec2f) -> Surface {
 //#endif
 //#if mesh_uvs
     if tri.uvs != NONE {
-        let t = triangle_uvs[tri.uvs];
+        let t = triangle_uvs_record(tri.uvs);
         s.uv = b0 * t.uv0 + b.x * t.uv1 + b.y * t.uv2;
 //#if image_textures
         // Solve [dp/du dp/dv] [duv1 duv2] = [e1 e2] for the derivatives (pbrt-v4's

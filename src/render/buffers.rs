@@ -1,4 +1,5 @@
-//! Uploads a [`GpuScene`] into storage buffers and binds exactly the ones a kernel uses.
+//! Uploads a [`GpuScene`] into record textures and binds exactly the ones a kernel uses;
+//! storage buffers for the film and the trace API's rays.
 
 use super::device::Gpu;
 use crate::error::{Error, Result};
@@ -8,24 +9,24 @@ use crate::gpu::{Feature, Features, GpuScene};
 use crate::shader::Kernel;
 use wgpu::util::DeviceExt;
 
-/// The scene's storage buffers; `None` where the scene lacks the feature.
+/// The scene's record textures; `None` where the shader lacks the feature.
 pub struct SceneBuffers {
     /// The features of the shader they were uploaded for.
     features: Features,
     nodes: wgpu::TextureView,
     prim_refs: wgpu::TextureView,
     triangles: Option<wgpu::TextureView>,
-    triangle_normals: Option<wgpu::Buffer>,
+    triangle_normals: Option<wgpu::TextureView>,
     shapes: Option<wgpu::TextureView>,
     materials: wgpu::TextureView,
-    lights: Option<wgpu::Buffer>,
-    textures: Option<wgpu::Buffer>,
-    noise_permutation: Option<wgpu::Buffer>,
-    texels: Option<wgpu::Buffer>,
-    triangle_uvs: Option<wgpu::Buffer>,
-    instances: Option<wgpu::Buffer>,
-    environment: Option<wgpu::Buffer>,
-    emitters: Option<wgpu::Buffer>,
+    lights: Option<wgpu::TextureView>,
+    textures: Option<wgpu::TextureView>,
+    noise_permutation: Option<wgpu::TextureView>,
+    texels: Option<wgpu::TextureView>,
+    triangle_uvs: Option<wgpu::TextureView>,
+    instances: Option<wgpu::TextureView>,
+    environment: Option<wgpu::TextureView>,
+    emitters: Option<wgpu::TextureView>,
 }
 
 /// A storage buffer of `data`, refused with the figures when the device cannot bind it.
@@ -39,19 +40,15 @@ pub fn storage<T: bytemuck::Pod>(
     let limit = gpu.device.limits().max_storage_buffer_binding_size;
     if bytes.len() as u64 > limit {
         let advice = match label {
-            "image texels" => "lower the textures' max_size (or use smaller images)",
-            "environment" => "use a smaller environment image",
-            "triangles" | "triangle normals" | "triangle uvs" | "bvh nodes" | "wide bvh nodes"
-            | "primitive refs" => "use smaller meshes",
             "rays" => "trace fewer rays per call",
             "albedo layer" | "normal layer" | "depth layer" | "position layer"
             | "primitive layer" => {
                 "ask for fewer output layers, or render the image in tiles (--tile-region X,Y,W,H, an image each)"
             }
-            _ => "use a smaller scene",
+            _ => "use a smaller image",
         };
         return Err(Error::Usage(format!(
-            "the scene's {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); {advice}, or a GPU with larger limits",
+            "the {label} buffer needs {} bytes but this device binds at most {limit} bytes per buffer ({}); {advice}, or a GPU with larger limits",
             bytes.len(),
             gpu.info.name
         )));
@@ -79,21 +76,35 @@ pub fn record_texture<T: bytemuck::Pod>(
     } else {
         data
     };
-    let mut bytes: Vec<u8> = bytemuck::cast_slice(data).to_vec();
+    let bytes: &[u8] = bytemuck::cast_slice(data);
     let texels = bytes.len().div_ceil(16) as u64;
     let width = texels.min(RECORD_ROW_TEXELS as u64);
     let rows = texels.div_ceil(width);
     let limit = gpu.device.limits().max_texture_dimension_2d as u64;
     if rows > limit {
+        let advice = match label {
+            "image texels" => "lower the textures' max_size (or use smaller images)",
+            "environment" => "use a smaller environment image",
+            "triangles" | "triangle normals" | "triangle uvs" | "bvh nodes" | "wide bvh nodes"
+            | "primitive refs" => "use smaller meshes",
+            _ => "use a smaller scene",
+        };
         return Err(Error::Usage(format!(
-            "the scene's {label} need {} bytes but this device holds at most {} bytes in one texture ({} rows of {RECORD_ROW_TEXELS} texels; {}); use smaller meshes, or a GPU with larger limits",
+            "the scene's {label} need {} bytes but this device holds at most {} bytes in one texture ({limit} rows of {RECORD_ROW_TEXELS} texels; {}); {advice}, or a GPU with larger limits",
             bytes.len(),
             limit * RECORD_ROW_TEXELS as u64 * 16,
-            limit,
             gpu.info.name
         )));
     }
-    bytes.resize((width * rows * 16) as usize, 0);
+    // Whole rows: the last one padded (a copy only when it is short).
+    let whole = (width * rows * 16) as usize;
+    let bytes: std::borrow::Cow<[u8]> = if bytes.len() == whole {
+        bytes.into()
+    } else {
+        let mut padded = bytes.to_vec();
+        padded.resize(whole, 0);
+        padded.into()
+    };
     let texture = gpu.device.create_texture_with_data(
         &gpu.queue,
         &wgpu::TextureDescriptor {
@@ -116,32 +127,6 @@ pub fn record_texture<T: bytemuck::Pod>(
     Ok(texture.create_view(&Default::default()))
 }
 
-/// A buffer for a binding the shader declares: the scene's data, one zeroed record when the
-/// shader has the feature but the scene does not (the `--full-shader` comparison), or
-/// nothing when the shader leaves the binding out.
-fn optional<T: bytemuck::Pod>(
-    gpu: &Gpu,
-    label: &str,
-    data: &[T],
-    in_shader: bool,
-) -> Result<Option<wgpu::Buffer>> {
-    if !in_shader {
-        return Ok(None);
-    }
-    let placeholder = [T::zeroed()];
-    let data = if data.is_empty() {
-        &placeholder[..]
-    } else {
-        data
-    };
-    Ok(Some(storage(
-        gpu,
-        label,
-        data,
-        wgpu::BufferUsages::empty(),
-    )?))
-}
-
 impl SceneBuffers {
     /// Uploads the buffers a shader built for `shader` features binds (a superset of the
     /// scene's own features for the full shader).
@@ -159,58 +144,34 @@ impl SceneBuffers {
                 triangles: (bindings::TRIANGLES.used)(shader)
                     .then(|| record_texture(gpu, "triangles", &scene.triangles))
                     .transpose()?,
-                triangle_normals: optional(
-                    gpu,
-                    "triangle normals",
-                    &scene.triangle_normals,
-                    (bindings::TRIANGLE_NORMALS.used)(shader),
-                )?,
+                triangle_normals: (bindings::TRIANGLE_NORMALS.used)(shader)
+                    .then(|| record_texture(gpu, "triangle normals", &scene.triangle_normals))
+                    .transpose()?,
                 shapes: (bindings::SHAPES.used)(shader)
                     .then(|| record_texture(gpu, "shapes", &scene.shapes))
                     .transpose()?,
-                instances: optional(
-                    gpu,
-                    "mesh instances",
-                    &scene.instances,
-                    (bindings::INSTANCES.used)(shader),
-                )?,
-                triangle_uvs: optional(
-                    gpu,
-                    "triangle uvs",
-                    &scene.triangle_uvs,
-                    (bindings::TRIANGLE_UVS.used)(shader),
-                )?,
-                texels: optional(
-                    gpu,
-                    "image texels",
-                    &scene.texels,
-                    (bindings::TEXELS.used)(shader),
-                )?,
-                environment: optional(
-                    gpu,
-                    "environment",
-                    &scene.environment,
-                    (bindings::ENVIRONMENT.used)(shader),
-                )?,
-                emitters: optional(
-                    gpu,
-                    "emitters",
-                    &scene.emitters,
-                    (bindings::EMITTERS.used)(shader),
-                )?,
+                instances: (bindings::INSTANCES.used)(shader)
+                    .then(|| record_texture(gpu, "mesh instances", &scene.instances))
+                    .transpose()?,
+                triangle_uvs: (bindings::TRIANGLE_UVS.used)(shader)
+                    .then(|| record_texture(gpu, "triangle uvs", &scene.triangle_uvs))
+                    .transpose()?,
+                texels: (bindings::TEXELS.used)(shader)
+                    .then(|| record_texture(gpu, "image texels", &scene.texels))
+                    .transpose()?,
+                environment: (bindings::ENVIRONMENT.used)(shader)
+                    .then(|| record_texture(gpu, "environment", &scene.environment))
+                    .transpose()?,
+                emitters: (bindings::EMITTERS.used)(shader)
+                    .then(|| record_texture(gpu, "emitters", &scene.emitters))
+                    .transpose()?,
                 materials: record_texture(gpu, "materials", &scene.materials)?,
-                lights: optional(
-                    gpu,
-                    "lights",
-                    &scene.lights,
-                    (bindings::LIGHTS.used)(shader),
-                )?,
-                textures: optional(
-                    gpu,
-                    "textures",
-                    &scene.textures,
-                    (bindings::TEXTURES.used)(shader),
-                )?,
+                lights: (bindings::LIGHTS.used)(shader)
+                    .then(|| record_texture(gpu, "lights", &scene.lights))
+                    .transpose()?,
+                textures: (bindings::TEXTURES.used)(shader)
+                    .then(|| record_texture(gpu, "textures", &scene.textures))
+                    .transpose()?,
                 noise_permutation: if (bindings::NOISE_PERMUTATION.used)(shader) {
                     // The full shader binds it even for a scene without noise.
                     let table = if scene.noise_permutation.is_empty() {
@@ -218,12 +179,7 @@ impl SceneBuffers {
                     } else {
                         scene.noise_permutation.clone()
                     };
-                    Some(storage(
-                        gpu,
-                        "noise permutation",
-                        &table,
-                        wgpu::BufferUsages::empty(),
-                    )?)
+                    Some(record_texture(gpu, "noise permutation", &table)?)
                 } else {
                     None
                 },
@@ -245,8 +201,6 @@ impl SceneBuffers {
             (&TRIANGLES, self.triangles.as_ref()),
             (&SHAPES, self.shapes.as_ref()),
             (&MATERIALS, Some(&self.materials)),
-        ];
-        let buffers = [
             (&TRIANGLE_NORMALS, self.triangle_normals.as_ref()),
             (&LIGHTS, self.lights.as_ref()),
             (&TEXTURES, self.textures.as_ref()),
@@ -262,13 +216,12 @@ impl SceneBuffers {
             pipeline,
             "scene",
             (SCENE_GROUP, kernel, self.features),
-            |b| match records.iter().find(|(known, _)| known.name == b.name) {
-                Some((_, view)) => view.map(wgpu::BindingResource::TextureView),
-                None => buffers
+            |b| {
+                records
                     .iter()
                     .find(|(known, _)| known.name == b.name)
-                    .and_then(|(_, buffer)| *buffer)
-                    .map(wgpu::Buffer::as_entire_binding),
+                    .and_then(|(_, view)| *view)
+                    .map(wgpu::BindingResource::TextureView)
             },
         )
     }

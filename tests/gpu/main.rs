@@ -21,6 +21,7 @@ mod path;
 #[cfg(feature = "preview")]
 mod preview;
 mod ray;
+mod records;
 mod reliability;
 mod render;
 mod sampling;

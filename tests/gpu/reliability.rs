@@ -197,9 +197,10 @@ fn a_failed_checkpoint_save_keeps_the_render() {
 #[test]
 fn buffers_beyond_the_device_limit_are_refused_with_the_figures() {
     let Some(gpu) = gpu() else { return };
-    let limit = gpu.device.limits().max_storage_buffer_binding_size;
-    // A triangle buffer one record past the limit.
-    let triangles = (limit / 48 + 1) as usize;
+    // A triangle record texture one record past the rows the device holds.
+    let rows = gpu.device.limits().max_texture_dimension_2d as u64;
+    let capacity = rows * prism::gpu::layout::RECORD_ROW_TEXELS as u64 * 16;
+    let triangles = (capacity / 48 + 1) as usize;
     let mut scene = GpuScene {
         triangles: vec![bytemuck::Zeroable::zeroed(); triangles],
         materials: vec![bytemuck::Zeroable::zeroed()],
@@ -219,9 +220,12 @@ fn buffers_beyond_the_device_limit_are_refused_with_the_figures() {
     let text = err.to_string();
     assert_eq!(err.exit_code(), 2);
     assert!(
-        text.contains(&format!("{} bytes", triangles * 48)) && text.contains(&limit.to_string()),
+        text.contains(&format!("{} bytes", triangles * 48))
+            && text.contains(&format!("{capacity} bytes"))
+            && text.contains("use smaller meshes"),
         "{text}"
     );
+    let limit = gpu.device.limits().max_storage_buffer_binding_size;
 
     // The image's accumulation buffers too, through the CLI.
     let side = ((limit / 16) as f64).sqrt() as u32 + 16;
