@@ -113,5 +113,6 @@ pub fn specialisation(
 
 pub mod bigmesh;
 pub mod rays;
+pub mod setup;
 pub mod suite;
 pub mod trace;

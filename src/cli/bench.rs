@@ -2,7 +2,7 @@
 //! (`prism::bench`).
 
 use super::{progress, write_json};
-use prism::bench::{bigmesh, suite, trace};
+use prism::bench::{bigmesh, setup, suite, trace};
 use prism::render::{Gpu, GpuOptions};
 use prism::{report, say};
 use std::path::{Path, PathBuf};
@@ -17,6 +17,8 @@ pub enum BenchCommand {
     Trace(TraceArgs),
     /// Specialised vs full shader: compile and render time.
     Specialisation(SpecialisationArgs),
+    /// Time to the first pixel per scene, cold (no shader or pipeline cache) and warm.
+    Setup(SetupArgs),
 }
 
 /// Runs `what`, the suite when none is named.
@@ -26,6 +28,7 @@ pub fn run(what: Option<BenchCommand>, gpu_options: &GpuOptions) -> anyhow::Resu
         Some(BenchCommand::Suite(args)) => suite(gpu_options, &args),
         Some(BenchCommand::Trace(args)) => trace(gpu_options, &args),
         Some(BenchCommand::Specialisation(args)) => specialisation(gpu_options, &args),
+        Some(BenchCommand::Setup(args)) => setup(&args),
     }
 }
 
@@ -75,6 +78,18 @@ pub struct SpecialisationArgs {
     scenes: Vec<PathBuf>,
     #[command(flatten)]
     runs: RenderRuns,
+}
+
+#[derive(clap::Args, Clone)]
+pub struct SetupArgs {
+    /// Scenes to measure (every scenes/*.toml when none are named).
+    scenes: Vec<PathBuf>,
+    /// Cold and warm runs per scene, alternated (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Write the rows as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Clone)]
@@ -294,6 +309,40 @@ fn specialisation(gpu_options: &GpuOptions, args: &SpecialisationArgs) -> anyhow
         }
     }
     if let Some(path) = &args.runs.json {
+        write_json(path, &rows)?;
+    }
+    Ok(())
+}
+
+fn setup(args: &SetupArgs) -> anyhow::Result<()> {
+    let scenes = if args.scenes.is_empty() {
+        setup::default_scenes(Path::new("scenes"))?
+    } else {
+        args.scenes.clone()
+    };
+    let paths: Vec<&Path> = scenes.iter().map(PathBuf::as_path).collect();
+    let exe = std::env::current_exe()?;
+    let bar = progress::bar("bench");
+    let rows = setup::setup(
+        &exe,
+        &paths,
+        args.repeats.max(1),
+        &mut progress::follow_steps(&bar),
+    )?;
+    bar.finish_and_clear();
+    say!("| scene | cold setup s | warm setup s | cold process s | warm process s |");
+    say!("|---|---:|---:|---:|---:|");
+    for r in &rows {
+        say!(
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            r.scene,
+            r.cold_seconds,
+            r.warm_seconds,
+            r.cold_process_seconds,
+            r.warm_process_seconds
+        );
+    }
+    if let Some(path) = &args.json {
         write_json(path, &rows)?;
     }
     Ok(())
