@@ -220,12 +220,14 @@ fn bumped(s: Surface) -> Surface {
     let quintic = b.fade == 1u;
     let p = (s.p + b.world_from_render) * b.noise_frequency;
     let h = 1e-3;
-    let f0 = noise_octaves(p, b.octaves, b.seed, quintic, false);
-    let g = vec3f(
-        noise_octaves(p + vec3f(h, 0.0, 0.0), b.octaves, b.seed, quintic, false) - f0,
-        noise_octaves(p + vec3f(0.0, h, 0.0), b.octaves, b.seed, quintic, false) - f0,
-        noise_octaves(p + vec3f(0.0, 0.0, h), b.octaves, b.seed, quintic, false) - f0,
-    ) * (b.noise_frequency / h);
+    // The noise at p and a step h along each axis, in a loop so the driver compiles one
+    // copy of the noise, not four (cold setup of scenes/bumps.toml 4.3-5.1 s -> 2.9-3.9 s).
+    var f = vec4f(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let step = select(vec3f(0.0), vec3f(h) * vec3f(vec3u(k) == vec3u(1u, 2u, 3u)), k > 0u);
+        f[k] = noise_octaves(p + step, b.octaves, b.seed, quintic, false);
+    }
+    let g = (f.yzw - f.x) * (b.noise_frequency / h);
     let tangential = g - dot(g, s.ns) * s.ns;
     var out = s;
     let tilted = s.ns - b.noise_amplitude / b.noise_frequency * tangential;
