@@ -54,31 +54,47 @@ fn pop_node(stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, 
 }
 
 // From node `start`, descends through interior nodes (nearer child first, the farther one
-// pushed, popping where the ray enters neither) to the next leaf the ray enters; NONE when
-// the tree is done.
-fn descend_to_leaf(start: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>) -> u32 {
+// pushed, popping where the ray enters neither) to the next leaf the ray enters, whose
+// record it leaves in `leaf`; NONE when the tree is done. A node is fetched once, as a
+// child being tested (or when popped): its record says whether it is a leaf.
+fn descend_to_leaf(start: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, stack: ptr<function, array<u32, BVH_STACK_SIZE>>, sp: ptr<function, u32>, leaf: ptr<function, BvhNode>) -> u32 {
     var index = start;
+    var node: BvhNode;
+    if index != NONE {
+        node = bvh_node(index);
+    }
     loop {
         if index == NONE {
             return index;
         }
-        let node = bvh_node(index);
         if node.count > 0u {
+            *leaf = node;
             return index;
         }
         let left = index + 1u;
         let right = node.left_or_first;
-        let t_left = node_entry(bvh_node(left), origin, inv_d, t_min, t_max);
-        let t_right = node_entry(bvh_node(right), origin, inv_d, t_min, t_max);
+        let left_node = bvh_node(left);
+        let right_node = bvh_node(right);
+        let t_left = node_entry(left_node, origin, inv_d, t_min, t_max);
+        let t_right = node_entry(right_node, origin, inv_d, t_min, t_max);
         if t_left == F32_MAX && t_right == F32_MAX {
             index = pop_node(stack, sp);
+            if index != NONE {
+                node = bvh_node(index);
+            }
         } else if t_right == F32_MAX {
             index = left;
+            node = left_node;
         } else if t_left == F32_MAX {
             index = right;
+            node = right_node;
         } else {
             let left_first = t_left <= t_right;
             index = select(right, left, left_first);
+            node = right_node;
+            if left_first {
+                node = left_node;
+            }
             (*stack)[*sp] = select(left, right, left_first);
             *sp += 1u;
         }
@@ -102,11 +118,11 @@ fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function
     var sp = 0u;
     var node = inst.root;
     loop {
-        node = descend_to_leaf(node, ray.origin, inv_d, t_min, (*hit).t, &stack, &sp);
+        var leaf: BvhNode;
+        node = descend_to_leaf(node, ray.origin, inv_d, t_min, (*hit).t, &stack, &sp, &leaf);
         if node == NONE {
             break;
         }
-        let leaf = bvh_node(node);
         for (var i = leaf.left_or_first; i < leaf.left_or_first + leaf.count; i++) {
             if intersect_triangle(prim_ref(i), tri_ray, t_min, hit) {
                 (*hit).instance = index;
@@ -142,11 +158,11 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
     var sp = 0u;
     var index = 0u;
     loop {
-        index = descend_to_leaf(index, ray.origin, pre.inv_direction, t_min, hit.t, &stack, &sp);
+        var leaf: BvhNode;
+        index = descend_to_leaf(index, ray.origin, pre.inv_direction, t_min, hit.t, &stack, &sp, &leaf);
         if index == NONE {
             break;
         }
-        let leaf = bvh_node(index);
         for (var i = leaf.left_or_first; i < leaf.left_or_first + leaf.count; i++) {
             if intersect_ref(prim_ref(i), ray, pre, t_min, &hit, any_hit) && any_hit {
                 return hit;
