@@ -107,10 +107,11 @@ if [ $quick = 1 ]; then
     --repeats 1 --workgroups 32,64 --json "$out/trace.json"
   run_step suite 40 "$prism" bench suite scenes/bench/bunny.toml --size 64 --spp 1 \
     --repeats 1 --json "$out/suite.json"
-  # The full shader's cold compile on lavapipe (Mesa 25.0.7, 2 cores) is about 86 s for
-  # minimal.toml: every feature's code, and three inlined traversals (the bounce, a light's
-  # shadow rays, the path integrator's drawn lights). A GPU compiles it in seconds.
-  run_step specialise 150 "$prism" bench specialisation scenes/minimal.toml --size 64 \
+  # The full shader's cold compile on lavapipe (Mesa 25.0.7, 2 cores) is about 11 s for
+  # minimal.toml (86 s while the scene's records were storage buffers): every feature's
+  # code, and three inlined traversals (the bounce, a light's shadow rays, the path
+  # integrator's drawn lights). A GPU compiles it in seconds.
+  run_step specialise 60 "$prism" bench specialisation scenes/minimal.toml --size 64 \
     --spp 1 --repeats 1 --json "$out/specialisation.json"
   size="--width 192 --height 108"
   showcase_spp=4

@@ -43,22 +43,7 @@ pub fn probe(
     let wgsl = crate::shader::assemble_probe(features, body);
     crate::shader::validate(&wgsl)?;
     let out = gpu.scoped("running a probe kernel", || -> Result<wgpu::Buffer> {
-        let module = gpu
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("probe"),
-                source: wgpu::ShaderSource::Wgsl(wgsl.into()),
-            });
-        let pipeline = gpu
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("probe"),
-                layout: None,
-                module: &module,
-                entry_point: Some("probe_main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+        let pipeline = test_pipeline(gpu, wgsl, "probe_main");
         let constant = |label: &str, contents: &[u8]| {
             gpu.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -143,22 +128,7 @@ pub fn decode_records(
     crate::shader::validate(&wgsl)?;
     let view = record_texture(gpu, "decoded records", records)?;
     let out = gpu.scoped("running a decoding kernel", || -> Result<wgpu::Buffer> {
-        let module = gpu
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("decode"),
-                source: wgpu::ShaderSource::Wgsl(wgsl.into()),
-            });
-        let pipeline = gpu
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("decode"),
-                layout: None,
-                module: &module,
-                entry_point: Some("decode_main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+        let pipeline = test_pipeline(gpu, wgsl, "decode_main");
         let out = storage(
             gpu,
             "decoded records",
@@ -191,4 +161,24 @@ pub fn decode_records(
         Ok(out)
     })??;
     read_back(gpu, &out)
+}
+
+/// A pipeline of `wgsl`'s `entry` with its layout taken from the shader (no disk cache:
+/// these kernels are made for one test).
+fn test_pipeline(gpu: &Gpu, wgsl: String, entry: &str) -> wgpu::ComputePipeline {
+    let module = gpu
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(entry),
+            source: wgpu::ShaderSource::Wgsl(wgsl.into()),
+        });
+    gpu.device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: None,
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        })
 }

@@ -80,7 +80,7 @@ fn wide_path() -> Features {
 }
 
 #[test]
-fn every_record_decoder_reads_the_hosts_layout() {
+fn every_record_decoder_reads_each_word_where_the_host_put_it() {
     let cases: [(Features, &Binding, &str, &str, usize, usize); 13] = [
         (
             whitted(),
