@@ -109,9 +109,10 @@ fn max3(v: vec3f) -> f32 {
     return max(max(v.x, v.y), v.z);
 }
 
-// Read-only scene records (BVH nodes, primitive refs, triangles, shapes) live in 2D
-// rgba32uint textures, RECORD_ROW_TEXELS texels a row, a record's words in consecutive
-// texels (src/render/buffers.rs, record_texture). On lavapipe a texel fetch is one call
+// Every read-only scene record (nodes, triangles, shapes, materials, lights, textures,
+// images, ...) lives in a 2D rgba32uint texture, RECORD_ROW_TEXELS texels a row, a
+// record's words in consecutive texels (src/render/buffers.rs, record_texture); each is
+// read only through its decoder beside its struct (tests/gpu/records.rs holds them). On lavapipe a texel fetch is one call
 // that loads all 8 lanes' four words, where a storage-buffer load becomes a bounds-checked
 // scalar load per lane and word: a traversal inlined from texel fetches compiles in a
 // fraction of the time and runs faster (README, Performance).

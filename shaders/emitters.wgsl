@@ -43,7 +43,7 @@ fn choose_emitter(x: f32) -> u32 {
     var hi = scene_info.emitter_count - 1u;
     while lo < hi {
         let mid = (lo + hi) / 2u;
-        if bitcast<f32>(record_texel(emitter_records, 4u * mid).z) > x {
+        if emitter_record(mid).cdf > x {
             hi = mid;
         } else {
             lo = mid + 1u;
@@ -58,7 +58,7 @@ fn emitter_of(prim: u32) -> u32 {
     var hi = scene_info.emitter_count;
     while lo < hi {
         let mid = (lo + hi) / 2u;
-        let key = record_texel(emitter_records, 4u * mid).x;
+        let key = emitter_record(mid).key;
         if key == prim {
             return mid;
         }

@@ -120,7 +120,7 @@ fn surface_at(ray: Ray, hit: Hit) -> Surface {
 fn primitive_id(hit: Hit) -> u32 {
     if (hit.prim & SHAPE_REF_BIT) != 0u {
 //#if spheres || boxes || planes || quads || tori
-        return record_texel(shape_records, 8u * (hit.prim & ~SHAPE_REF_BIT) + 6u).z;
+        return shape_record(hit.prim & ~SHAPE_REF_BIT).id;
 //#else
         return NONE;
 //#endif

@@ -91,6 +91,9 @@ struct WideVisit {
     leaves: u32,
     next: u32,
     t_next: f32,
+    // The node's primitive base and slot bytes, which give its leaves' ranges.
+    prim_base: u32,
+    slot_meta: vec2u,
 }
 
 // Tests the slots of node `index` (see WideVisit).
@@ -123,7 +126,7 @@ fn wide_visit(index: u32, origin: vec3f, inv_d: vec3f, t_min: f32, t_max: f32, s
             wide_push(stack, n.child_base + m, t);
         }
     }
-    return WideVisit(leaves, next, t_next);
+    return WideVisit(leaves, next, t_next, n.prim_base, n.slot_meta);
 }
 
 // The next pending node the ray can still reach before `t_max`, or NONE.
@@ -137,11 +140,10 @@ fn wide_pop(stack: ptr<function, WideStack>, t_max: f32) -> u32 {
     return NONE;
 }
 
-// The range of primitive refs of leaf slot `slot` of node `index`: (first, count).
-fn wide_leaf(index: u32, slot: u32) -> vec2u {
-    let b = record_texel(wide_node_records, 5u * index + 1u);
-    let m = slot_byte(b.zw, slot);
-    return vec2u(b.y + (m >> 3u), m & 7u);
+// The range of primitive refs of leaf slot `slot` of the visited node: (first, count).
+fn wide_leaf(visit: WideVisit, slot: u32) -> vec2u {
+    let m = slot_byte(visit.slot_meta, slot);
+    return vec2u(visit.prim_base + (m >> 3u), m & 7u);
 }
 
 //#if instances
@@ -160,7 +162,7 @@ fn intersect_instance(index: u32, render_ray: Ray, t_min: f32, hit: ptr<function
         let visit = wide_visit(node, ray.origin, inv_d, t_min, (*hit).t, &stack);
         var leaves = visit.leaves;
         while leaves != 0u {
-            let range = wide_leaf(node, firstTrailingBit(leaves));
+            let range = wide_leaf(visit, firstTrailingBit(leaves));
             leaves &= leaves - 1u;
             for (var i = range.x; i < range.x + range.y; i++) {
                 if intersect_triangle(prim_ref(i), tri_ray, t_min, hit) {
@@ -203,7 +205,7 @@ fn traverse(ray: Ray, t_min: f32, t_max: f32, any_hit: bool) -> Hit {
         let visit = wide_visit(node, ray.origin, pre.inv_direction, t_min, hit.t, &stack);
         var leaves = visit.leaves;
         while leaves != 0u {
-            let range = wide_leaf(node, firstTrailingBit(leaves));
+            let range = wide_leaf(visit, firstTrailingBit(leaves));
             leaves &= leaves - 1u;
             for (var i = range.x; i < range.x + range.y; i++) {
                 if intersect_ref(prim_ref(i), ray, pre, t_min, &hit, any_hit) && any_hit {

@@ -40,7 +40,7 @@ pub fn storage<T: bytemuck::Pod>(
     let limit = gpu.device.limits().max_storage_buffer_binding_size;
     if bytes.len() as u64 > limit {
         let advice = match label {
-            "rays" => "trace fewer rays per call",
+            "rays" | "hits" => "trace fewer rays per call",
             "albedo layer" | "normal layer" | "depth layer" | "position layer"
             | "primitive layer" => {
                 "ask for fewer output layers, or render the image in tiles (--tile-region X,Y,W,H, an image each)"
