@@ -8,6 +8,15 @@
 @group(FRAME_GROUP) @binding(ERROR_PARTIALS_BINDING) var<storage, read_write> error_partials: array<vec2f>;
 //#if sampler_adaptive
 @group(FRAME_GROUP) @binding(ACTIVE_COUNT_BINDING) var<storage, read_write> active_count: atomic<u32>;
+// The 8×8 tiles an adaptive estimate revisits. Only the pixels of the active list take
+// samples in a round, and a pixel's decision reads pixels at most RATIO_RADIUS + 1 = 3
+// away, so a tile whose 3×3 tiles around it held no active pixel keeps its decision and
+// its error partial: the next estimate visits only the tiles next to active ones, and its
+// cost follows the pixels still going on, not the image. Two lists, written by alternate
+// rounds: counts at 0 and 1, list r%2 from 2 + (r%2)·capacity.
+@group(FRAME_GROUP) @binding(ESTIMATE_TILES_BINDING) var<storage, read_write> estimate_tiles: array<atomic<u32>>;
+// Per tile, the last round that put it on a list (so it goes on once per round).
+@group(FRAME_GROUP) @binding(TILE_MARKS_BINDING) var<storage, read_write> tile_marks: array<atomic<u32>>;
 //#endif
 
 var<workgroup> workgroup_error: array<vec2f, 64>;
@@ -135,13 +144,59 @@ fn needs_samples(index: u32, local: u32) -> bool {
 }
 //#endif
 
+// The region's tile (8×8 pixels, row-major) workgroup `linear` of the dispatch estimates:
+// the linear'th entry of the round's list when the dispatch names one (list_count > 0),
+// otherwise the linear'th tile; TILE_NONE past the list's end.
+const TILE_NONE: u32 = 0xffffffffu;
+
+fn estimated_tile(linear: u32) -> u32 {
+//#if sampler_adaptive
+    if dispatch.list_count > 0u {
+        if linear >= dispatch.list_count {
+            return TILE_NONE;
+        }
+        return atomicLoad(&estimate_tiles[tile_list_start(dispatch.estimate_round) + linear]);
+    }
+//#endif
+    return linear;
+}
+
+//#if sampler_adaptive
+fn tile_list_start(round: u32) -> u32 {
+    return 2u + (round % 2u) * arrayLength(&tile_marks);
+}
+
+// Puts the 3×3 tiles around `tile` on the next round's list, each once.
+fn list_tiles_around(tile: u32, tiles: vec2u) {
+    let next = dispatch.estimate_round + 1u;
+    let t = vec2i(vec2u(tile % tiles.x, tile / tiles.x));
+    for (var dy = -1; dy <= 1; dy++) {
+        for (var dx = -1; dx <= 1; dx++) {
+            let q = t + vec2i(dx, dy);
+            if any(q < vec2i(0)) || any(q >= vec2i(tiles)) {
+                continue;
+            }
+            let neighbour = u32(q.y) * tiles.x + u32(q.x);
+            if atomicExchange(&tile_marks[neighbour], next) != next {
+                let slot = atomicAdd(&estimate_tiles[next % 2u], 1u);
+                atomicStore(&estimate_tiles[tile_list_start(next) + slot], neighbour);
+            }
+        }
+    }
+}
+//#endif
+
 @compute @workgroup_size(8, 8, 1)
-fn estimate(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) group: vec3u, @builtin(num_workgroups) groups: vec3u, @builtin(local_invocation_index) local: u32) {
-    let p = vec2i(dispatch.tile_origin + gid.xy);
-    let inside = all(gid.xy < dispatch.tile_size);
+fn estimate(@builtin(workgroup_id) group: vec3u, @builtin(num_workgroups) groups: vec3u, @builtin(local_invocation_index) local: u32) {
+    let tiles = (dispatch.tile_size + 7u) / 8u;
+    let tile = estimated_tile(group.y * groups.x + group.x);
+    let tile_xy = vec2u(tile % tiles.x, tile / tiles.x);
+    let offset = tile_xy * 8u + vec2u(local % 8u, local / 8u);
+    let p = vec2i(dispatch.tile_origin + offset);
+    let inside = tile != TILE_NONE && all(offset < dispatch.tile_size);
     let index = film_index(vec2u(p));
 //#if sampler_adaptive
-    let group_origin = vec2i(dispatch.tile_origin + group.xy * 8u);
+    let group_origin = vec2i(dispatch.tile_origin + tile_xy * 8u);
     load_tile_error(group_origin, local);
     workgroupBarrier();
     decide_tile_error(group_origin, local);
@@ -157,20 +212,25 @@ fn estimate(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) gr
 //#endif
     workgroup_error[local] = select(vec2f(0.0), vec2f(e2, 1.0), inside && e2 >= 0.0);
     workgroupBarrier();
-    for (var stride = 32u; stride > 0u; stride >>= 1u) {
-        if local < stride {
-            workgroup_error[local] += workgroup_error[local + stride];
-        }
-        workgroupBarrier();
-    }
+    // One invocation sums the workgroup's 64 figures: on a CPU driver each barrier of a
+    // tree reduction costs more than the additions it spreads out.
     if local == 0u {
-        error_partials[group.y * groups.x + group.x] = workgroup_error[0];
+        var total = vec2f(0.0);
+        for (var k = 0u; k < 64u; k++) {
+            total += workgroup_error[k];
+        }
+        if tile != TILE_NONE {
+            error_partials[tile] = total;
+        }
 //#if sampler_adaptive
         var count = 0u;
         for (var k = 0u; k < 64u; k++) {
             count += workgroup_active[k];
         }
         workgroup_base = atomicAdd(&active_count, count);
+        if count > 0u {
+            list_tiles_around(tile, tiles);
+        }
 //#endif
     }
 //#if sampler_adaptive

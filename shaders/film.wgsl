@@ -16,7 +16,8 @@ struct Dispatch {
     // tile): film_index below maps an image pixel into it.
     film_origin: vec2u,
     film_width: u32,
-    _pad: u32,
+    // The adaptive estimate's round (shaders/estimate.wgsl).
+    estimate_round: u32,
 }
 
 @group(FRAME_GROUP) @binding(DISPATCH_BINDING) var<storage, read> dispatch: Dispatch;

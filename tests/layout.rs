@@ -209,7 +209,7 @@ fn expected() -> Vec<Expected> {
                 list_count,
                 film_origin,
                 film_width,
-                _pad
+                estimate_round
             ]
         ),
         fields!(GpuRay, "TraceRay", [origin, t_min, direction, t_max]),

@@ -79,6 +79,18 @@ pub const ERROR_PARTIALS: Binding = binding(
     &[Kernel::Estimate],
     always,
 );
+/// The adaptive estimate's two tile lists and, per tile, the round that listed it
+/// (shaders/estimate.wgsl).
+pub const ESTIMATE_TILES: Binding = binding(
+    FRAME_GROUP,
+    "ESTIMATE_TILES",
+    19,
+    &[Kernel::Estimate],
+    |f| f.contains(Feature::SamplerAdaptive),
+);
+pub const TILE_MARKS: Binding = binding(FRAME_GROUP, "TILE_MARKS", 20, &[Kernel::Estimate], |f| {
+    f.contains(Feature::SamplerAdaptive)
+});
 /// The first-hit output layers' per-pixel sums (shaders/aovs.wgsl), each bound only when
 /// the render asks for the layer.
 pub const AOV_ALBEDO: Binding = binding(FRAME_GROUP, "AOV_ALBEDO", 14, RENDER, |f| {
@@ -160,6 +172,8 @@ pub const ALL: &[&Binding] = &[
     &ACTIVE_PIXELS,
     &ACTIVE_COUNT,
     &ERROR_PARTIALS,
+    &ESTIMATE_TILES,
+    &TILE_MARKS,
     &AOV_ALBEDO,
     &AOV_NORMAL,
     &AOV_DEPTH,

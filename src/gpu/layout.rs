@@ -420,7 +420,9 @@ pub struct GpuDispatch {
     /// a huge image allocates the tile.
     pub film_origin: [u32; 2], // 32
     pub film_width: u32,       // 40
-    pub _pad: u32,             // 44
+    /// The adaptive estimate's round: it revisits the tiles the round before listed
+    /// (shaders/estimate.wgsl), `list_count` of them, or every tile when that is 0.
+    pub estimate_round: u32, // 44
 }
 
 /// `Ray` in trace_api.wgsl: one query of the `trace` API.

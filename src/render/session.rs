@@ -22,6 +22,7 @@ use crate::gpu::layout::{
 use crate::scene::{Camera, RenderSettings, SamplerKind, Scene};
 use crate::shader::Kernel;
 use bytemuck::Zeroable;
+use std::cell::Cell;
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Instant;
@@ -59,6 +60,17 @@ pub struct Session<'g> {
     /// GPU timestamps around each dispatch, where the device writes them.
     timestamps: Option<Timestamps>,
     film_params: GpuDispatch,
+    /// Which tiles the next estimate visits.
+    estimate_tiles: Cell<EstimateTiles>,
+}
+
+/// The estimate's progress through its rounds: its round count, and how many tiles the
+/// last estimate listed for the next, valid while only its active pixels take samples
+/// (adaptive rounds); `None` after any other samples, so every tile is visited.
+#[derive(Clone, Copy, Default)]
+struct EstimateTiles {
+    round: u32,
+    listed: Option<u32>,
 }
 
 /// The first-hit output layers' sum buffers, those the render asks for.
@@ -133,6 +145,9 @@ struct Film {
     poisson: Option<wgpu::Buffer>,
     _active: Option<wgpu::Buffer>,
     active_count: Option<wgpu::Buffer>,
+    /// The adaptive estimate's tile lists and the marks behind them.
+    tile_lists: Option<wgpu::Buffer>,
+    _tile_marks: Option<wgpu::Buffer>,
     partials: wgpu::Buffer,
     bind0: wgpu::BindGroup,
     estimate_bind: Option<wgpu::BindGroup>,
@@ -201,6 +216,7 @@ impl<'g> Session<'g> {
             ),
             timestamps: Timestamps::new(gpu),
             film_params,
+            estimate_tiles: Cell::default(),
         })
     }
 
@@ -256,6 +272,7 @@ impl<'g> Session<'g> {
         count: u32,
         after: &mut dyn FnMut(u64),
     ) -> Result<u32> {
+        self.every_tile_changed();
         let mut cursor = PassCursor::new(area, self.tile, begin, count);
         let [wx, wy] = self.workgroup;
         self.run_dispatches(
@@ -407,10 +424,23 @@ impl<'g> Session<'g> {
         };
         let gpu = self.gpu;
         let [rx, ry, rw, rh] = self.region;
-        let groups = (rw.div_ceil(8), rh.div_ceil(8));
+        let tiles = (rw.div_ceil(8), rh.div_ceil(8));
+        let group_count = (tiles.0 * tiles.1) as u64;
+        // The adaptive estimate visits the tiles the last one listed when only the active
+        // pixels have taken samples since (shaders/estimate.wgsl), else every tile.
+        let cursor = self.estimate_tiles.get();
+        let round = cursor.round + 1;
+        let listed = cursor.listed.filter(|_| self.film.tile_lists.is_some());
+        let most = gpu.device.limits().max_compute_workgroups_per_dimension;
+        let groups = match listed {
+            Some(n) => (n.min(most), n.div_ceil(most)),
+            None => tiles,
+        };
         let params = GpuDispatch {
             tile_origin: [rx, ry],
             tile_size: [rw, rh],
+            list_count: listed.unwrap_or(0),
+            estimate_round: round,
             ..self.film_params
         };
         gpu.queue
@@ -419,16 +449,29 @@ impl<'g> Session<'g> {
         if let Some(c) = &self.film.active_count {
             encoder.clear_buffer(c, 0, None);
         }
-        {
+        // The next round's list starts empty.
+        let next_count = 4 * ((round + 1) % 2) as u64;
+        if let Some(t) = &self.film.tile_lists {
+            encoder.clear_buffer(t, next_count, Some(4));
+        }
+        if groups.0 * groups.1 > 0 {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(estimator);
             pass.set_bind_group(0, bind, &[]);
             pass.dispatch_workgroups(groups.0, groups.1, 1);
         }
-        // The count goes into the last entry of the partials, so one readback has both.
-        let group_count = (groups.0 * groups.1) as u64;
+        // The counts go into the last entry of the partials, so one readback has all.
         if let Some(c) = &self.film.active_count {
             encoder.copy_buffer_to_buffer(c, 0, &self.film.partials, group_count * 8, 4);
+        }
+        if let Some(t) = &self.film.tile_lists {
+            encoder.copy_buffer_to_buffer(
+                t,
+                next_count,
+                &self.film.partials,
+                group_count * 8 + 4,
+                4,
+            );
         }
         gpu.queue.submit([encoder.finish()]);
         let partials: Vec<[f32; 2]> =
@@ -439,12 +482,31 @@ impl<'g> Session<'g> {
                 (t + p[0] as f64, k + p[1] as f64)
             });
         let active = partials[group_count as usize][0].to_bits();
+        self.estimate_tiles.set(EstimateTiles {
+            round,
+            listed: Some(partials[group_count as usize][1].to_bits()),
+        });
         let estimate = if known > 0.0 {
             (total / known).sqrt()
         } else {
             f64::NAN
         };
         Ok((estimate, active))
+    }
+
+    /// [`Session::estimate`] visiting every tile, as it does after uniform samples: what
+    /// the adaptive rounds' estimates over listed tiles must agree with (tests).
+    pub fn estimate_every_tile(&self) -> Result<(f64, u32)> {
+        self.every_tile_changed();
+        self.estimate()
+    }
+
+    /// How many tiles the next estimate visits: `None` for every tile.
+    pub fn tiles_listed(&self) -> Option<u32> {
+        self.estimate_tiles
+            .get()
+            .listed
+            .filter(|_| self.film.tile_lists.is_some())
     }
 
     /// The ray counters alone (a few words read back).
@@ -512,7 +574,16 @@ impl<'g> Session<'g> {
             encoder.clear_buffer(buffer, 0, None);
         }
         gpu.queue.submit([encoder.finish()]);
+        self.every_tile_changed();
         Ok(())
+    }
+
+    /// After samples outside the adaptive list, the next estimate visits every tile.
+    fn every_tile_changed(&self) {
+        self.estimate_tiles.set(EstimateTiles {
+            listed: None,
+            ..self.estimate_tiles.get()
+        });
     }
 
     /// The film's sums buffer (r, g, b, count per pixel of the region), for a caller that
@@ -620,6 +691,26 @@ impl Film {
             (None, None)
         };
         let groups = rw.div_ceil(8) as usize * rh.div_ceil(8) as usize;
+        // Two lists of tiles after their two counts, and a mark per tile (estimate.wgsl).
+        let (tile_lists, tile_marks) =
+            if (crate::gpu::bindings::ESTIMATE_TILES.used)(shader_features) {
+                (
+                    Some(storage(
+                        gpu,
+                        "estimate tile lists",
+                        &vec![0u32; 2 + 2 * groups],
+                        wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                    )?),
+                    Some(storage(
+                        gpu,
+                        "estimate tile marks",
+                        &vec![0u32; groups],
+                        wgpu::BufferUsages::empty(),
+                    )?),
+                )
+            } else {
+                (None, None)
+            };
         let partials = storage(
             gpu,
             "error partial sums",
@@ -640,6 +731,8 @@ impl Film {
                 (&ACTIVE_PIXELS, active.as_ref()),
                 (&ACTIVE_COUNT, active_count.as_ref()),
                 (&ERROR_PARTIALS, Some(&partials)),
+                (&ESTIMATE_TILES, tile_lists.as_ref()),
+                (&TILE_MARKS, tile_marks.as_ref()),
                 (&AOV_ALBEDO, layers.albedo.as_ref()),
                 (&AOV_NORMAL, layers.normal.as_ref()),
                 (&AOV_DEPTH, layers.depth.as_ref()),
@@ -677,6 +770,8 @@ impl Film {
             poisson,
             _active: active,
             active_count,
+            tile_lists,
+            _tile_marks: tile_marks,
             partials,
             bind0,
             estimate_bind,

@@ -643,3 +643,65 @@ fn light_selection_by_contribution_is_unbiased_and_tests_one_light() {
     assert!(chosen.rays.shadow <= chosen.rays.camera);
     assert!(all.rays.shadow > 5 * all.rays.camera);
 }
+
+/// After an adaptive round the estimate visits only the tiles within reach of the pixels
+/// that went on (shaders/estimate.wgsl); its figures and its list of pixels must be those of
+/// an estimate over every tile, round after round, on a region that starts off the tile grid
+/// and ends in part-tiles.
+#[test]
+fn adaptive_estimates_over_listed_tiles_equal_those_over_every_tile() {
+    let Some(gpu) = gpu() else { return };
+    let prepared = Prepared::new(parse(EDGES));
+    let cap = 256;
+    let mut options = RenderOptions::new(RenderSettings {
+        width: 160,
+        height: 120,
+        spp: cap,
+        seed: 5,
+        sampler: SamplerKind::Adaptive,
+        adaptive_threshold: 0.004,
+        adaptive_min_spp: 8,
+        ..prepared.scene.render.clone()
+    });
+    let region = [13, 7, 141, 101];
+    options.region = Some(region);
+    let tiles = 141u32.div_ceil(8) * 101u32.div_ceil(8);
+    let session =
+        prism::render::Session::new(gpu, &prepared.scene, &prepared.gpu, &options, true).unwrap();
+    session.add_samples(region, 0, 8, &mut |_| {}).unwrap();
+    assert_eq!(
+        session.tiles_listed(),
+        None,
+        "after uniform samples every tile is visited"
+    );
+    let (mut n, mut fewest, mut rounds) = (8, tiles, 0);
+    loop {
+        let listed = session.tiles_listed();
+        let (estimate, active) = session.estimate().unwrap();
+        let (estimate_all, active_all) = session.estimate_every_tile().unwrap();
+        eprintln!(
+            "{n} spp: {listed:?} of {tiles} tiles, {active} pixels go on, RMSE {estimate:.6}"
+        );
+        assert_eq!(
+            (estimate.to_bits(), active),
+            (estimate_all.to_bits(), active_all),
+            "at {n} spp the estimate over {listed:?} listed tiles differs from every tile's"
+        );
+        if let Some(listed) = listed {
+            fewest = fewest.min(listed);
+        }
+        if active == 0 || n >= cap {
+            break;
+        }
+        let step = prism::render::progressive::adaptive_step(n).min(cap - n);
+        session.add_adaptive_round(active, step).unwrap();
+        n += step;
+        rounds += 1;
+    }
+    // The lists were used: measured 131 of the 234 tiles in the last rounds.
+    assert!(rounds >= 8, "{rounds} rounds");
+    assert!(
+        fewest < tiles * 2 / 3,
+        "fewest tiles listed {fewest} of {tiles}"
+    );
+}
