@@ -167,13 +167,24 @@ impl<'g> Session<'g> {
         let (w, h) = (options.settings.width, options.settings.height);
         let shader_features = options.shader_features(gpu_scene);
         let workgroup = options.workgroup.unwrap_or(gpu.tuning.render_workgroup);
-        let pipeline = gpu.pipeline_sized(shader_features, Kernel::Render, workgroup)?;
         let adaptive = options.settings.sampler == SamplerKind::Adaptive;
-        let estimator = if adaptive || estimate {
-            Some(gpu.pipeline(shader_features, Kernel::Estimate)?)
-        } else {
-            None
-        };
+        // The two kernels compile side by side: most of a warm start is the driver's
+        // compile (lavapipe lowers the whole shader again even when its cache holds the
+        // machine code), and the estimate kernel need not wait for the render kernel's.
+        let (pipeline, estimator) = std::thread::scope(|threads| {
+            let estimator = (adaptive || estimate)
+                .then(|| threads.spawn(|| gpu.pipeline(shader_features, Kernel::Estimate)));
+            let pipeline = gpu.pipeline_sized(shader_features, Kernel::Render, workgroup);
+            let estimator = estimator
+                .map(|compiling| {
+                    compiling.join().unwrap_or_else(|_| {
+                        Err(Error::Gpu("compiling the estimate kernel panicked".into()))
+                    })
+                })
+                .transpose();
+            (pipeline, estimator)
+        });
+        let (pipeline, estimator) = (pipeline?, estimator?);
         let scene_buffers = SceneBuffers::upload(gpu, gpu_scene, shader_features)?;
         let region = options.region.unwrap_or([0, 0, w, h]);
         let [rx, ry, rw, rh] = region;
