@@ -293,16 +293,24 @@ fn texture_colour(t: Texture, s: Surface, base: vec3f) -> vec3f {
 }
 
 // The material with its textures applied: the diffuse texture's colour becomes diffuse and
-// ambient, the specular map's the specular colour.
+// ambient, the specular map's the specular colour. Both maps go through one texture_colour
+// call, in a loop: each call site inlines the whole texture code, which is most of what
+// the driver compiles for a textured scene.
 fn textured(m: Material, s: Surface) -> Material {
     var out = m;
-    if m.texture != NONE {
-        let c = texture_colour(texture_record(m.texture), s, m.diffuse);
-        out.diffuse = c;
-        out.ambient = c;
-    }
-    if m.specular_map != NONE {
-        out.specular = texture_colour(texture_record(m.specular_map), s, m.specular);
+    for (var k = 0u; k < 2u; k++) {
+        let diffuse = k == 0u;
+        let map = select(m.specular_map, m.texture, diffuse);
+        if map == NONE {
+            continue;
+        }
+        let c = texture_colour(texture_record(map), s, select(m.specular, m.diffuse, diffuse));
+        if diffuse {
+            out.diffuse = c;
+            out.ambient = c;
+        } else {
+            out.specular = c;
+        }
     }
     return out;
 }
