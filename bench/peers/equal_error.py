@@ -12,7 +12,12 @@ the whole process's wall-clock seconds (what a user waits, start-up included) an
 them, each renderer's own render seconds (prism's --stats `seconds`, POV-Ray's Trace Time).
 Renders alternate between the renderers, so machine load hits both alike.
 
-prism renders with its default sampler (sobol).
+prism renders with its default sampler (sobol) at fixed samples per pixel, and with its
+adaptive sampler (`--sampler adaptive`) at a ladder of thresholds, minimum sample counts
+(`render.adaptive_min_spp`) and shadow rays, capped at 256 spp: POV-Ray's ladder is adaptive
+too (anti-aliasing, area lights, focal blur). Before the ladder each prism variant renders a
+64x48 image once, so its pipelines are in the driver's cache as they are for a user who
+renders a scene more than once; POV-Ray has nothing to compile.
 
 usage: python3 bench/peers/equal_error.py [--targets 0.01,0.005,0.002,0.001] [--json out.json]
 Run from the repository root after `cargo build --release`; needs povray (apt) and Pillow.
@@ -28,8 +33,10 @@ PEERS = os.path.join(ROOT, "bench", "peers")
 SCENES = {
     "soft_shadows_r1": {
         "prism": "scenes/soft_shadows_r1.toml", "pov": "soft_shadows_r1.pov", "size": (512, 384),
-        # prism: shadow rays per light sample x samples per pixel.
-        "prism_ladder": [(r, s) for r in (1, 4, 20) for s in (1, 2, 4, 8, 16, 32, 64)],
+        # prism: shadow rays per light sample x samples per pixel (uniform sobol), then
+        # adaptive: shadow rays, cap, threshold, minimum spp.
+        "prism_ladder": [(r, s) for r in (1, 4, 20) for s in (1, 2, 4, 8, 16, 32, 64)]
+        + [(r, 256, t, m) for r in (1, 4) for m in (2, 8) for t in (0.02, 0.01, 0.005)],
         "prism_reference": (20, 256),
         # POV-Ray: area-light samples per axis, adaptive level, anti-aliasing options.
         "pov_ladder": [(an, ad, aa) for an in (3, 4, 6, 8, 12, 16) for ad in (-1, 1)
@@ -38,7 +45,8 @@ SCENES = {
     },
     "glass_sphere": {
         "prism": "scenes/glass_sphere.toml", "pov": "glass_sphere.pov", "size": (512, 320),
-        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128)],
+        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128)]
+        + [(None, 256, t, m) for m in (2, 8) for t in (0.04, 0.02, 0.01, 0.005, 0.003)],
         "prism_reference": (None, 512),
         "pov_ladder": [(0, -1, aa) for aa in ("", "+A0.3 +AM2 +R1", "+A0.3 +AM2 +R2",
                                                "+A0.3 +AM2 +R3", "+A0.1 +AM2 +R3",
@@ -48,7 +56,8 @@ SCENES = {
     },
     "depth_of_field": {
         "prism": "scenes/depth_of_field.toml", "pov": "depth_of_field.pov", "size": (512, 320),
-        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128, 256)],
+        "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128, 256)]
+        + [(None, 256, t, m) for m in (2, 8) for t in (0.04, 0.02, 0.01, 0.005, 0.0025)],
         "prism_reference": (None, 1024),
         # POV-Ray: focal-blur samples (maximum), adaptive variance 1/2^k, no anti-aliasing.
         "pov_ladder": [(n, k, "") for n in (8, 16, 32, 64, 128, 256) for k in (7, 10)],
@@ -69,19 +78,32 @@ def rmse(a, b):
     return float(np.sqrt(np.mean((a - b) ** 2)))
 
 
-def render_prism(prism, scene, rays, spp, out, work):
-    """Renders `scene` with `rays` shadow rays per light sample (None: as written)."""
+def render_prism(prism, scene, rays, spp, out, work, threshold=None, min_spp=None, size=()):
+    """Renders `scene` with `rays` shadow rays per light sample (None: as written), `spp`
+    samples per pixel, or with a `threshold` the adaptive sampler up to `spp` from `min_spp`."""
     path = os.path.join(ROOT, scene)
-    if rays is not None:
+    if rays is not None or min_spp is not None:
         with open(path) as f:
-            text = re.sub(r"(?m)^rays = \d+", f"rays = {rays}", f.read())
-        path = os.path.join(work, f"rays{rays}.toml")
+            text = f.read()
+        if rays is not None:
+            text = re.sub(r"(?m)^rays = \d+", f"rays = {rays}", text)
+        if min_spp is not None:
+            text = re.sub(r"(?m)^\[render\]$", f"[render]\nadaptive_min_spp = {min_spp}", text)
+        # Beside the scene, so its assets resolve.
+        path = os.path.join(os.path.dirname(path), f".equal-error-{rays}-{min_spp}.toml")
         with open(path, "w") as f:
             f.write(text)
     stats = out + ".json"
+    extra = [] if threshold is None else ["--sampler", "adaptive",
+                                           "--adaptive-threshold", str(threshold)]
+    extra += [] if not size else ["--width", str(size[0]), "--height", str(size[1])]
     t0 = time.perf_counter()
-    subprocess.run([prism, "render", path, "-o", out, "--spp", str(spp),
-                    "--stats", stats], check=True, cwd=ROOT, capture_output=True)
+    try:
+        subprocess.run([prism, "render", path, "-o", out, "--spp", str(spp),
+                        "--stats", stats] + extra, check=True, cwd=ROOT, capture_output=True)
+    finally:
+        if path != os.path.join(ROOT, scene):
+            os.remove(path)
     wall = time.perf_counter() - t0
     with open(stats) as f:
         own = json.load(f)["seconds"]
@@ -114,6 +136,10 @@ def main():
         ref_p = os.path.join(work, f"{name}_prism_ref.png")
         ref_v = os.path.join(work, f"{name}_pov_ref.png")
         render_prism(args.prism, s["prism"], *s["prism_reference"], ref_p, work)
+        for rays, adaptive, min_spp in sorted({(x[0], len(x) > 2, x[3] if len(x) > 3 else None)
+                                               for x in s["prism_ladder"]}, key=str):
+            render_prism(args.prism, s["prism"], rays, 2, os.path.join(work, "warm.png"), work,
+                         0.01 if adaptive else None, min_spp, size=(64, 48))
         render_pov(s["pov"], s["size"], *s["pov_reference"], ref_v)
         ref_p, ref_v = load(ref_p), load(ref_v)
         runs = []
@@ -126,7 +152,8 @@ def main():
             who, setting = ladder[i]
             out = os.path.join(work, f"{name}_{i}.png")
             if who == "prism":
-                wall, own = render_prism(args.prism, s["prism"], *setting, out, work)
+                rays, spp, *adaptive = setting
+                wall, own = render_prism(args.prism, s["prism"], rays, spp, out, work, *adaptive)
                 err = rmse(load(out), ref_p)
             else:
                 wall, own = render_pov(s["pov"], s["size"], *setting, out)
