@@ -42,7 +42,11 @@ def test_ctrl_c_stops_a_render(gpu):
     import subprocess
     import sys
 
+    # The child takes Python's own Ctrl-C handler even where this test runs with SIGINT
+    # ignored (a shell's background job), which the child would otherwise inherit.
     code = (
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "import prism, sys, time\n"
         f"scene = prism.load({str(SCENES / 'minimal.toml')!r})\n"
         "scene.render(spp=1, width=8, height=8)\n"
