@@ -59,7 +59,13 @@ def test_ctrl_c_stops_a_render(gpu):
     time.sleep(0.5)
     sent = time.perf_counter()
     child.send_signal(signal.SIGINT)
-    _, stderr = child.communicate(timeout=60)
+    try:
+        _, stderr = child.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        # Not left rendering for minutes after the test.
+        child.kill()
+        child.communicate()
+        raise
     assert "KeyboardInterrupt" in stderr, stderr
     # A pass is sized to about 0.1 s; the rest is the readback and exit.
     assert time.perf_counter() - sent < 10
