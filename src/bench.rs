@@ -32,6 +32,7 @@ pub struct SpecialisationRow {
     pub spp: u32,
 }
 
+/// The middle value of a benchmark's repeats (the upper of the two middle ones).
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]

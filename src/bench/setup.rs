@@ -4,7 +4,7 @@
 //! before). Separate processes, because a driver keeps compiled shaders in memory for as
 //! long as the process lives.
 
-use super::BenchStep;
+use super::{BenchStep, median};
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -74,10 +74,10 @@ fn measure(
         }
         rows.push(SetupRow {
             scene: name,
-            cold_seconds: median(cold.iter().map(|t| t.0)),
-            warm_seconds: median(warm.iter().map(|t| t.0)),
-            cold_process_seconds: median(cold.iter().map(|t| t.1)),
-            warm_process_seconds: median(warm.iter().map(|t| t.1)),
+            cold_seconds: median(cold.iter().map(|t| t.0).collect()),
+            warm_seconds: median(warm.iter().map(|t| t.0).collect()),
+            cold_process_seconds: median(cold.iter().map(|t| t.1).collect()),
+            warm_process_seconds: median(warm.iter().map(|t| t.1).collect()),
         });
     }
     Ok(rows)
@@ -132,12 +132,6 @@ fn run(exe: &Path, scene: &Path, scratch: &Path, caches: Option<&Path>) -> Resul
         .as_f64()
         .ok_or_else(|| Error::Usage(format!("{}: no setup_seconds", stats.display())))?;
     Ok((setup, process_seconds))
-}
-
-fn median(values: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = values.collect();
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// The scenes measured when none are named: every scene in `folder` (sorted).

@@ -439,9 +439,8 @@ impl<'g> Session<'g> {
         let group_count = (tiles.0 * tiles.1) as u64;
         // The adaptive estimate visits the tiles the last one listed when only the active
         // pixels have taken samples since (shaders/estimate.wgsl), else every tile.
-        let cursor = self.estimate_tiles.get();
-        let round = cursor.round + 1;
-        let listed = cursor.listed.filter(|_| self.film.tile_lists.is_some());
+        let round = self.estimate_tiles.get().round + 1;
+        let listed = self.tiles_listed();
         let most = gpu.device.limits().max_compute_workgroups_per_dimension;
         let groups = match listed {
             Some(n) => (n.min(most), n.div_ceil(most)),
