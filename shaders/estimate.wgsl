@@ -119,18 +119,26 @@ fn decide_tile_error(group_origin: vec2i, local: u32) {
     }
 }
 
-// A pixel goes on while it is under the cap and any decision error in its 3×3
-// neighbourhood is above the threshold (the dilation keeps a pixel next to a noisy one
-// from stopping because its own samples happened to agree).
+// A pixel goes on while it is under the render's sample end and the next sample would lower the decision
+// error (the variance of the mean, v) of it or of a pixel in its 3×3 neighbourhood by more
+// than threshold² / adaptive_min_spp. One more sample of n lowers v = σ²/n by about v/n,
+// so the rule is v > threshold² · n / adaptive_min_spp: at adaptive_min_spp samples the
+// plain threshold, and a bar that rises with the samples a pixel has had. Stopping every
+// pixel at one marginal gain spends samples as n ∝ σ, the allocation with the least mean
+// squared error for the samples spent (Neyman's optimal allocation of stratified
+// sampling, 1934); a fixed bar (v > threshold²) gives n ∝ σ² and over-spends on the
+// noisiest pixels. The dilation keeps a pixel next to a noisy one from stopping because
+// its own samples happened to agree.
 fn needs_samples(index: u32, local: u32) -> bool {
     let taken = u32(accum_sq[index].w);
-    if taken >= scene_info.spp {
+    if taken >= dispatch.sample_count {
         return false;
     }
     if taken < scene_info.adaptive_min_spp {
         return true;
     }
-    let limit = scene_info.adaptive_threshold * scene_info.adaptive_threshold;
+    let threshold = scene_info.adaptive_threshold;
+    let limit = threshold * threshold * f32(taken) / f32(scene_info.adaptive_min_spp);
     let x = local % 8u;
     let y = local / 8u;
     for (var dy = 0u; dy < 3u; dy++) {

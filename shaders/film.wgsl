@@ -4,7 +4,9 @@
 
 // A tile of pixels and samples `[sample_begin, sample_begin + sample_count)`; or, when
 // `list_count` > 0, the adaptive sampler's active pixels `[list_begin, list_begin +
-// list_count)` of `active_pixels`, each taking `sample_count` samples from its own count on.
+// list_count)` of `active_pixels`, each taking adaptive_round_samples from its own count
+// on, never past sample `sample_count` (the render's sample end). The adaptive estimate
+// reads `sample_count` as that end too: a pixel that has it takes no more.
 struct Dispatch {
     tile_origin: vec2u,
     tile_size: vec2u,
@@ -43,3 +45,15 @@ fn film_pixel(index: u32) -> vec2u {
 @group(FRAME_GROUP) @binding(ACTIVE_PIXELS_BINDING) var<storage, read_write> active_pixels: array<u32>;
 //#endif
 
+
+//#if sampler_adaptive
+// The samples an adaptive round adds to a pixel that has `taken`: a quarter more (at least
+// 4, and even, so the two replicates stay balanced), up to the render's sample end. Each
+// pixel grows from its own count, so one that resumes after the threshold was lowered
+// (a target-error render) takes a step its own size. The host's rounds are sized by
+// `progressive::adaptive_step`, the same rule at the largest count.
+fn adaptive_round_samples(taken: u32) -> u32 {
+    let quarter = (max(taken / 4u, 4u) + 1u) & ~1u;
+    return min(quarter, dispatch.sample_count - min(taken, dispatch.sample_count));
+}
+//#endif

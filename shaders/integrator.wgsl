@@ -406,8 +406,9 @@ fn render_pixel(pixel: vec2u, first: u32, count: u32, counts: ptr<function, RayC
 //#endif
 }
 
-// The pixel this invocation renders and its first sample, or false past the tile or list.
-fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u>, first: ptr<function, u32>) -> bool {
+// The pixel this invocation renders, its first sample and how many it takes, or false past
+// the tile or list.
+fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u>, first: ptr<function, u32>, count: ptr<function, u32>) -> bool {
 //#if sampler_adaptive
     if dispatch.list_count > 0u {
         let k = group * RENDER_WORKGROUP_THREADS + local;
@@ -417,11 +418,13 @@ fn dispatch_pixel(gid: vec2u, group: u32, local: u32, pixel: ptr<function, vec2u
         let index = active_pixels[dispatch.list_begin + k];
         *pixel = film_pixel(index);
         *first = u32(accum_sq[index].w);
+        *count = adaptive_round_samples(*first);
         return true;
     }
 //#endif
     *pixel = dispatch.tile_origin + gid;
     *first = dispatch.sample_begin;
+    *count = dispatch.sample_count;
     return all(gid < dispatch.tile_size) && (*pixel).x < scene_info.width && (*pixel).y < scene_info.height;
 }
 
@@ -435,8 +438,9 @@ fn render(@builtin(global_invocation_id) gid: vec3u, @builtin(workgroup_id) grou
     var counts: RayCounts;
     var pixel: vec2u;
     var first: u32;
-    if dispatch_pixel(gid.xy, group.x, local, &pixel, &first) {
-        render_pixel(pixel, first, dispatch.sample_count, &counts);
+    var count: u32;
+    if dispatch_pixel(gid.xy, group.x, local, &pixel, &first, &count) {
+        render_pixel(pixel, first, count, &counts);
         if counts.n[COUNT_NAN] != 0u {
             note_nan_pixel(pixel);
         }

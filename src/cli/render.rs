@@ -95,8 +95,9 @@ pub struct RenderArgs {
     /// replaces the scene's `render.integrator`.
     #[arg(long)]
     integrator: Option<prism::scene::IntegratorKind>,
-    /// Adaptive sampler: a pixel stops once its neighbourhood's estimated standard error
-    /// is at most this (default: --target-error if given, else the scene's).
+    /// Adaptive sampler: a pixel with n samples stops once its neighbourhood's estimated
+    /// standard error is at most this · √(n / adaptive_min_spp) (default: --target-error
+    /// if given, else the scene's).
     #[arg(long)]
     adaptive_threshold: Option<f64>,
     /// Reconstruction filter: box, tent or gaussian.

@@ -8,6 +8,7 @@ use super::counts::RayCounts;
 use super::device::Gpu;
 use super::dispatch::DispatchReport;
 use super::session::Session;
+use super::stop::MIN_ERROR_TARGET;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::sampling_features;
@@ -624,19 +625,14 @@ pub fn render_in(
             }
         }
     }
-    // Adaptive rounds: the estimate kernel lists the pixels whose neighbourhood is still
-    // above the threshold, and each takes `step` more samples from its own count on. The
-    // rounds' sizes follow from the sample count alone (never from timing), so the image
-    // is the same however fast the device is.
+    // Adaptive rounds: the estimate kernel lists the pixels whose next sample still pays
+    // (shaders/estimate.wgsl), and each takes a quarter more samples from its own count
+    // on. The rounds follow from the sample counts alone (never from timing), so the image
+    // is the same however fast the device is. `sample_begin` is the most samples a pixel
+    // has; a pixel at the sample end is never listed, so the rounds end.
     if adaptive && stopped_by == StopReason::SamplesDone && sample_begin >= uniform_end {
         loop {
-            if sample_begin >= sample_end {
-                break;
-            }
             let (estimate, active) = session.estimate()?;
-            if active == 0 {
-                break;
-            }
             if options
                 .target_error
                 .is_some_and(|target| estimate <= target as f64)
@@ -644,7 +640,21 @@ pub fn render_in(
                 stopped_by = StopReason::TargetError;
                 break;
             }
-            let step = adaptive_step(sample_begin).min(sample_end - sample_begin);
+            if active == 0 {
+                // Every pixel stopped at a marginal gain that leaves the image above the
+                // target error: halve the threshold (a quarter of the gain) and go on.
+                let lower = session.adaptive_threshold() / 2.0;
+                if options.target_error.is_some()
+                    && estimate.is_finite()
+                    && lower as f64 >= MIN_ERROR_TARGET
+                {
+                    session.set_adaptive_threshold(lower);
+                    continue;
+                }
+                break;
+            }
+            // The most samples a pixel takes this round (the time budget's measure).
+            let step = adaptive_step(sample_begin);
             if let Some(limit) = options.time_limit {
                 // Stop before a round that would end past the limit.
                 let round = seconds_per_sample * active as f64 * step as f64;
@@ -659,7 +669,7 @@ pub fn render_in(
             longest_pass = longest_pass.max(round_seconds);
             seconds_per_sample = round_seconds / (active as f64 * step as f64);
             passes += 1;
-            sample_begin += step;
+            sample_begin = (sample_begin + step).min(sample_end);
             progress(sample_begin as u64 * region_pixels, total);
             if interrupted() {
                 stopped_by = StopReason::Interrupted;
@@ -683,10 +693,10 @@ pub fn render_in(
     Ok(acc)
 }
 
-/// Samples each adaptive round adds to the pixels that go on, after `n` per pixel: a
-/// quarter more (at least 4, and even, so the two replicates stay balanced). A round costs
-/// at most about a quarter of the render so far, and the rounds, each with its estimate
-/// over the whole image, number about 4·log2(spp / 8) + 2.
+/// Samples an adaptive round adds to a pixel that has `n`: a quarter more (at least 4, and
+/// even, so the two replicates stay balanced), as the shader's `adaptive_round_samples`
+/// (shaders/film.wgsl) gives each pixel; the host sizes a round's dispatches by it at the
+/// largest count. A round costs at most about a quarter of the render so far.
 pub fn adaptive_step(n: u32) -> u32 {
     ((n / 4).max(4) + 1) & !1
 }

@@ -17,7 +17,7 @@ use crate::gpu::bindings::FRAME_GROUP;
 use crate::gpu::flatten::{frame_info, scene_info};
 use crate::gpu::layout::{
     COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
-    GpuCounters, GpuDispatch,
+    GpuCounters, GpuDispatch, GpuSceneInfo,
 };
 use crate::scene::{Camera, RenderSettings, SamplerKind, Scene};
 use crate::shader::Kernel;
@@ -62,6 +62,11 @@ pub struct Session<'g> {
     film_params: GpuDispatch,
     /// Which tiles the next estimate visits.
     estimate_tiles: Cell<EstimateTiles>,
+    /// The adaptive decision's threshold in the scene info: the settings' unless a
+    /// target-error render lowered it (`set_adaptive_threshold`).
+    adaptive_threshold: Cell<f32>,
+    /// The render's last sample index + 1: no pixel takes samples past it.
+    sample_end: u32,
 }
 
 /// The estimate's progress through its rounds: its round count, and how many tiles the
@@ -134,7 +139,7 @@ impl LayerBuffers {
 
 /// The GPU buffers of a session's film and the bind groups over them.
 struct Film {
-    _scene_info: wgpu::Buffer,
+    scene_info: wgpu::Buffer,
     frame_info: wgpu::Buffer,
     dispatch: wgpu::Buffer,
     sum: wgpu::Buffer,
@@ -228,6 +233,8 @@ impl<'g> Session<'g> {
             timestamps: Timestamps::new(gpu),
             film_params,
             estimate_tiles: Cell::default(),
+            adaptive_threshold: Cell::new(options.settings.adaptive_threshold),
+            sample_end: options.sample_end.unwrap_or(options.settings.spp),
         })
     }
 
@@ -304,8 +311,10 @@ impl<'g> Session<'g> {
     }
 
     /// One adaptive round: each of the first `active` pixels of the list the last
-    /// [`Session::estimate`] made takes `step` more samples from its own count on, in
-    /// runs of the list sized to the time budget. Returns the dispatches it took.
+    /// [`Session::estimate`] made takes a quarter more samples from its own count on
+    /// (`adaptive_round_samples` in shaders/film.wgsl, never past the render's sample
+    /// end), in runs of the list sized to the time budget for `step` samples a pixel, the
+    /// most any takes. Returns the dispatches it took.
     pub fn add_adaptive_round(&self, active: u32, step: u32) -> Result<u32> {
         let threads = self.workgroup[0] * self.workgroup[1];
         let most = self
@@ -323,7 +332,7 @@ impl<'g> Session<'g> {
                 let fit = (allowance / step.max(1) as u64).clamp(1, most);
                 let list_count = (fit.min((active - list_begin) as u64)) as u32;
                 let params = GpuDispatch {
-                    sample_count: step,
+                    sample_count: self.sample_end,
                     list_begin,
                     list_count,
                     ..self.film_params
@@ -449,6 +458,7 @@ impl<'g> Session<'g> {
         let params = GpuDispatch {
             tile_origin: [rx, ry],
             tile_size: [rw, rh],
+            sample_count: self.sample_end,
             list_count: listed.unwrap_or(0),
             estimate_round: round,
             ..self.film_params
@@ -585,7 +595,29 @@ impl<'g> Session<'g> {
         }
         gpu.queue.submit([encoder.finish()]);
         self.every_tile_changed();
+        self.set_adaptive_threshold(self.settings.adaptive_threshold);
         Ok(())
+    }
+
+    /// The threshold the adaptive sampler's next estimate decides with. Every tile's
+    /// decision changes with it, so the next estimate visits every tile.
+    pub fn set_adaptive_threshold(&self, threshold: f32) {
+        if threshold == self.adaptive_threshold.get() {
+            return;
+        }
+        self.adaptive_threshold.set(threshold);
+        let offset = std::mem::offset_of!(GpuSceneInfo, adaptive_threshold) as u64;
+        self.gpu.queue.write_buffer(
+            &self.film.scene_info,
+            offset,
+            bytemuck::bytes_of(&threshold),
+        );
+        self.every_tile_changed();
+    }
+
+    /// The threshold the adaptive sampler decides with now.
+    pub fn adaptive_threshold(&self) -> f32 {
+        self.adaptive_threshold.get()
     }
 
     /// After samples outside the adaptive list, the next estimate visits every tile.
@@ -627,10 +659,11 @@ impl Film {
                     usage: wgpu::BufferUsages::STORAGE | usage,
                 })
         };
+        // COPY_DST: a target-error render lowers the adaptive threshold in it.
         let info_buf = constants(
             "scene info",
             bytemuck::bytes_of(&scene_info(scene, gpu_scene, settings)),
-            wgpu::BufferUsages::empty(),
+            wgpu::BufferUsages::COPY_DST,
         );
         let frame_buf = constants(
             "frame info",
@@ -769,7 +802,7 @@ impl Film {
             })
             .transpose()?;
         Ok(Film {
-            _scene_info: info_buf,
+            scene_info: info_buf,
             frame_info: frame_buf,
             dispatch: dispatch_buf,
             sum,

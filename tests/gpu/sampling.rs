@@ -279,8 +279,15 @@ fn adaptive_spends_rays_on_edges_and_beats_uniform_sobol_at_equal_rays() {
         edge.len()
     );
     assert!(far.len() > 100 && edge.len() > 100);
-    // Measured 62× (497 against 8.0 spp).
-    assert!(mean(&edge) > 20.0 * mean(&far));
+    // Measured 11× (90 against 8.0 spp). A pixel stops when its next sample would gain
+    // less than the others' (n ∝ σ), so the ratio follows the edges' noise σ, not σ² as
+    // under the fixed threshold this replaced (62× then, whose square root is 7.9).
+    assert!(
+        mean(&edge) > 8.0 * mean(&far),
+        "edges {:.1} spp against {:.1} far from them",
+        mean(&edge),
+        mean(&far)
+    );
 
     // Uniform sobol with at least as many camera rays has the larger error.
     let pixels = (EDGE_SIZE * EDGE_SIZE) as u64;
@@ -292,7 +299,7 @@ fn adaptive_spends_rays_on_edges_and_beats_uniform_sobol_at_equal_rays() {
         uniform.rays.camera
     );
     assert!(uniform.rays.camera >= adaptive.rays.camera);
-    // Measured 0.35 (0.00086 against 0.00243).
+    // Measured 0.39 (0.00273 against 0.00702).
     assert!(
         adaptive_rmse < 0.5 * uniform_rmse,
         "adaptive {adaptive_rmse:.5} against uniform {uniform_rmse:.5} at equal rays"
@@ -693,10 +700,27 @@ fn adaptive_estimates_over_listed_tiles_equal_those_over_every_tile() {
         if active == 0 || n >= cap {
             break;
         }
+        let counts = |session: &prism::render::Session| -> Vec<u32> {
+            let sums = session.read().unwrap().sum;
+            sums.iter().map(|p| p[3] as u32).collect()
+        };
+        let before = counts(&session);
         let step = prism::render::progressive::adaptive_step(n).min(cap - n);
         session.add_adaptive_round(active, step).unwrap();
         n += step;
         rounds += 1;
+        // The shader steps each pixel by its own count by the host's rule, never past
+        // the cap, and exactly `active` pixels took samples.
+        let after = counts(&session);
+        let mut went_on = 0;
+        for (&b, &a) in before.iter().zip(&after) {
+            if a != b {
+                let own = prism::render::progressive::adaptive_step(b).min(cap - b);
+                assert_eq!(a, b + own, "round {rounds}: a pixel at {b} spp");
+                went_on += 1;
+            }
+        }
+        assert_eq!(went_on, active, "round {rounds}");
     }
     // The lists were used: measured 131 of the 234 tiles in the last rounds.
     assert!(rounds >= 8, "{rounds} rounds");
@@ -704,4 +728,82 @@ fn adaptive_estimates_over_listed_tiles_equal_those_over_every_tile() {
         fewest < tiles * 2 / 3,
         "fewest tiles listed {fewest} of {tiles}"
     );
+}
+
+/// The adaptive decision (shaders/estimate.wgsl): a pixel with n samples and variance of
+/// its mean v goes on while v > threshold² · n / adaptive_min_spp, so its next sample
+/// would lower v (by about v/n) more than threshold² / adaptive_min_spp. Films made by hand
+/// (every pixel alike, its replicates' estimate equal to its s²/n, so the decision error
+/// is v exactly) are resumed and estimated once: all pixels go on or none do.
+#[test]
+fn adaptive_pixels_go_on_while_their_next_sample_gains_more_than_the_bar() {
+    let Some(gpu) = gpu() else { return };
+    let prepared = Prepared::new(parse(EDGES));
+    let (side, threshold, min_spp) = (16u32, 0.01f32, 8u32);
+    let goes_on = |n: u32, v: f64| -> bool {
+        let options = RenderOptions::new(RenderSettings {
+            width: side,
+            height: side,
+            spp: 256,
+            sampler: SamplerKind::Adaptive,
+            adaptive_threshold: threshold,
+            adaptive_min_spp: min_spp,
+            ..prepared.scene.render.clone()
+        });
+        // n samples of mean 0.5 per channel, half of them in each replicate: replicate
+        // means 0.5 ± √v give (A − B)²/4 = v, and the sum of squares gives s²/n = v.
+        let (nf, mean, half) = (n as f64, 0.5, n as f64 / 2.0);
+        let squares = (nf - 1.0) * v * nf + nf * mean * mean;
+        let pixel = |x: f64| [x as f32, x as f32, x as f32, n as f32];
+        let pixels = (side * side) as usize;
+        let checkpoint = prism::render::checkpoint::Checkpoint {
+            identity: options.identity(&prepared.scene),
+            width: side,
+            height: side,
+            sample_begin: 0,
+            samples_done: n,
+            region: [0, 0, side, side],
+            spp: 256,
+            seconds: 0.0,
+            rays: Default::default(),
+            sum: vec![pixel(nf * mean); pixels],
+            sum_sq: vec![pixel(squares); pixels],
+            sum_odd: vec![
+                {
+                    let mut odd = pixel(half * (mean - v.sqrt()));
+                    odd[3] = half as f32;
+                    odd
+                };
+                pixels
+            ],
+            sequence: true,
+        };
+        let options = RenderOptions {
+            resume: Some(std::sync::Arc::new(checkpoint)),
+            ..options
+        };
+        let session =
+            prism::render::Session::new(gpu, &prepared.scene, &prepared.gpu, &options, true)
+                .unwrap();
+        let (estimate, active) = session.estimate().unwrap();
+        assert!(
+            (estimate / v.sqrt() - 1.0).abs() < 1e-3,
+            "n {n}, v {v:e}: the film's estimated RMSE {estimate} is not √v"
+        );
+        assert!(
+            active == 0 || active == side * side,
+            "n {n}, v {v:e}: {active} pixels go on"
+        );
+        active > 0
+    };
+    let bar = |n: u32| (threshold as f64).powi(2) * n as f64 / min_spp as f64;
+    for n in [8, 32, 128] {
+        assert!(
+            goes_on(n, 1.25 * bar(n)),
+            "{n} spp, v 1.25× the bar stopped"
+        );
+        assert!(!goes_on(n, 0.8 * bar(n)), "{n} spp, v 0.8× the bar went on");
+    }
+    // Below the minimum every pixel goes on, however low its error.
+    assert!(goes_on(4, 1e-8));
 }

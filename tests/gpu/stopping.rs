@@ -104,21 +104,30 @@ fn target_error_holds_against_the_reference_on_six_scenes() {
     }
 }
 
+/// Random and adaptive renders stop at their target error, and are as good as they say.
+/// An adaptive threshold far above the target stops every pixel while the image is still
+/// above it; the render must then lower the threshold and go on, not stop short.
 #[test]
 fn random_and_adaptive_estimates_are_honest_at_their_stops() {
     let scene = "scenes/soft_shadows_r5.toml";
-    for (sampler, target) in [
-        (SamplerKind::Random, 0.01f32),
-        (SamplerKind::Adaptive, 0.004),
+    for (sampler, target, threshold) in [
+        (SamplerKind::Random, 0.01f32, 0.01),
+        (SamplerKind::Adaptive, 0.004, 0.004),
+        (SamplerKind::Adaptive, 0.004, 0.03),
     ] {
         let mut o = RenderOptions {
             target_error: Some(target),
             ..options(scene, sampler, 9, 1 << 14)
         };
-        o.settings.adaptive_threshold = target;
+        o.settings.adaptive_threshold = threshold;
         let Some((acc, truth)) = stopped(scene, &o) else {
             return;
         };
+        assert_eq!(
+            acc.stopped_by,
+            StopReason::TargetError,
+            "{sampler:?}, threshold {threshold}"
+        );
         assert_target_held(
             &format!("{scene} {sampler:?} target {target}"),
             &acc,
