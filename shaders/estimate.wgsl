@@ -29,32 +29,34 @@ var<workgroup> workgroup_error: array<vec2f, 64>;
 // independent samples, an upper bound for stratified ones).
 fn pixel_error2(index: u32) -> f32 {
     let sum = accum_sum[index];
-    let n = sum.w;
     if uses_sequence() {
-        let odd = accum_odd[index];
-        let n_b = odd.w;
-        let n_a = n - n_b;
-        if n_a < 1.0 || n_b < 1.0 {
-            return -1.0;
-        }
-        let d = (sum.xyz - odd.xyz) / n_a - odd.xyz / n_b;
-        let scale = 0.5 * (n_a * n_a + n_b * n_b) / (n * n);
-        return dot(d * d, vec3f(scale / 3.0));
+        return replicate_error2(sum, accum_odd[index]);
     }
-    return pixel_iid_error2(index);
+    return iid_error2(sum, accum_sq[index]);
 }
 
-// The independent-sample variance s²/n of pixel `index`'s mean (averaged over channels):
-// an upper bound for stratified samples, but with n − 1 degrees of freedom instead of the
-// replicates' one. Negative when unknown.
-fn pixel_iid_error2(index: u32) -> f32 {
-    let sum = accum_sum[index];
+// The replicates' estimate above from a pixel's sums and its odd samples' sums.
+fn replicate_error2(sum: vec4f, odd: vec4f) -> f32 {
+    let n = sum.w;
+    let n_b = odd.w;
+    let n_a = n - n_b;
+    if n_a < 1.0 || n_b < 1.0 {
+        return -1.0;
+    }
+    let d = (sum.xyz - odd.xyz) / n_a - odd.xyz / n_b;
+    let scale = 0.5 * (n_a * n_a + n_b * n_b) / (n * n);
+    return dot(d * d, vec3f(scale / 3.0));
+}
+
+// The independent-sample variance s²/n of a pixel's mean (averaged over channels) from its
+// sums and sums of squares: an upper bound for stratified samples, but with n − 1 degrees
+// of freedom instead of the replicates' one. Negative when unknown.
+fn iid_error2(sum: vec4f, sq: vec4f) -> f32 {
     let n = sum.w;
     if n < 2.0 {
         return -1.0;
     }
-    let sq = accum_sq[index].xyz;
-    let variance = max(sq - sum.xyz * sum.xyz / n, vec3f(0.0)) / (n - 1.0);
+    let variance = max(sq.xyz - sum.xyz * sum.xyz / n, vec3f(0.0)) / (n - 1.0);
     return dot(variance, vec3f(1.0 / 3.0)) / n;
 }
 
@@ -89,8 +91,12 @@ fn load_tile_error(group_origin: vec2i, local: u32) {
         let q = group_origin + vec2i(i32(k % TILE_ERROR_SIDE) - margin, i32(k / TILE_ERROR_SIDE) - margin);
         var e = vec2f(-1.0);
         if in_region(q) {
+            // Each of the pixel's sums read once for both figures (on a CPU driver every
+            // storage read is a loop over the lanes). The adaptive sampler is a sequence
+            // sampler, so it has replicates.
             let index = film_index(vec2u(q));
-            e = vec2f(pixel_error2(index), pixel_iid_error2(index));
+            let sum = accum_sum[index];
+            e = vec2f(replicate_error2(sum, accum_odd[index]), iid_error2(sum, accum_sq[index]));
         }
         tile_error[k] = e;
     }

@@ -10,7 +10,11 @@ own converged reference. For a target error E, a renderer's time is the least ti
 setting whose RMSE is at most E (no interpolation: the setting must reach E). Times are
 the whole process's wall-clock seconds (what a user waits, start-up included) and, beside
 them, each renderer's own render seconds (prism's --stats `seconds`, POV-Ray's Trace Time).
-Renders alternate between the renderers, so machine load hits both alike.
+Renders alternate between the renderers, each ladder spread evenly over the other's
+(ladders differ in length), and the whole interleaved ladder runs --repeats times (default
+2); a setting's seconds are its fastest repeat, so a moment of load elsewhere on the
+machine does not decide a row. Both renderers are deterministic per setting, so the
+repeats' images are the same.
 
 prism renders with its default sampler (sobol) at fixed samples per pixel, and with its
 adaptive sampler (`--sampler adaptive`) at a ladder of thresholds, minimum sample counts
@@ -36,7 +40,8 @@ SCENES = {
         # prism: shadow rays per light sample x samples per pixel (uniform sobol), then
         # adaptive: shadow rays, cap, threshold, minimum spp.
         "prism_ladder": [(r, s) for r in (1, 4, 20) for s in (1, 2, 4, 8, 16, 32, 64)]
-        + [(r, 256, t, m) for r in (1, 4) for m in (2, 8) for t in (0.02, 0.01, 0.005)],
+        + [(r, 256, t, m) for r in (1, 4) for m in (2, 4)
+           for t in (0.01, 0.005, 0.0025, 0.00125, 0.0006)],
         "prism_reference": (20, 256),
         # POV-Ray: area-light samples per axis, adaptive level, anti-aliasing options.
         "pov_ladder": [(an, ad, aa) for an in (3, 4, 6, 8, 12, 16) for ad in (-1, 1)
@@ -46,7 +51,8 @@ SCENES = {
     "glass_sphere": {
         "prism": "scenes/glass_sphere.toml", "pov": "glass_sphere.pov", "size": (512, 320),
         "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128)]
-        + [(None, 256, t, m) for m in (2, 8) for t in (0.04, 0.02, 0.01, 0.005, 0.003)],
+        + [(None, 256, t, m) for m in (2, 4)
+           for t in (0.02, 0.01, 0.005, 0.0025, 0.00125, 0.0006)],
         "prism_reference": (None, 512),
         "pov_ladder": [(0, -1, aa) for aa in ("", "+A0.3 +AM2 +R1", "+A0.3 +AM2 +R2",
                                                "+A0.3 +AM2 +R3", "+A0.1 +AM2 +R3",
@@ -57,10 +63,11 @@ SCENES = {
     "depth_of_field": {
         "prism": "scenes/depth_of_field.toml", "pov": "depth_of_field.pov", "size": (512, 320),
         "prism_ladder": [(None, s) for s in (1, 2, 4, 8, 16, 32, 64, 128, 256)]
-        + [(None, 256, t, m) for m in (2, 8) for t in (0.04, 0.02, 0.01, 0.005, 0.0025)],
+        + [(None, 256, t, m) for m in (2, 4) for t in (0.02, 0.01, 0.005, 0.0025, 0.00125)],
         "prism_reference": (None, 1024),
         # POV-Ray: focal-blur samples (maximum), adaptive variance 1/2^k, no anti-aliasing.
-        "pov_ladder": [(n, k, "") for n in (8, 16, 32, 64, 128, 256) for k in (7, 10)],
+        "pov_ladder": [(n, k, "") for n in (8, 12, 16, 24, 32, 48, 64, 128, 256)
+                       for k in (7, 8, 10)],
         "pov_reference": (1024, 14, ""),
     },
 }
@@ -126,6 +133,8 @@ def main():
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--prism", default=os.path.join(target_dir(), "release", "prism"))
     ap.add_argument("--json", help="write every render and the ratios here")
+    ap.add_argument("--repeats", type=int, default=2,
+                    help="times the whole ladder runs; each setting keeps its fastest")
     args = ap.parse_args()
     targets = [float(t) for t in args.targets.split(",")]
     work = tempfile.mkdtemp(prefix="prism-equal-error-")
@@ -142,26 +151,31 @@ def main():
                          0.01 if adaptive else None, min_spp, size=(64, 48))
         render_pov(s["pov"], s["size"], *s["pov_reference"], ref_v)
         ref_p, ref_v = load(ref_p), load(ref_v)
-        runs = []
         ladder = [("prism", x) for x in s["prism_ladder"]] + [("povray", x) for x in s["pov_ladder"]]
-        # Alternate the renderers through the ladders.
-        order = sorted(range(len(ladder)), key=lambda i: (i if ladder[i][0] == "prism"
-                                                          else i - len(s["prism_ladder"])) * 2
-                       + (ladder[i][0] == "povray"))
-        for i in order:
-            who, setting = ladder[i]
-            out = os.path.join(work, f"{name}_{i}.png")
-            if who == "prism":
-                rays, spp, *adaptive = setting
-                wall, own = render_prism(args.prism, s["prism"], rays, spp, out, work, *adaptive)
-                err = rmse(load(out), ref_p)
-            else:
-                wall, own = render_pov(s["pov"], s["size"], *setting, out)
-                err = rmse(load(out), ref_v)
-            runs.append({"renderer": who, "setting": setting, "wall_seconds": wall,
-                         "own_seconds": own, "rmse": err})
-            print(f"  {who:6} {str(setting):28} wall {wall:7.2f} s  own {own:7.2f} s  "
-                  f"RMSE {err:.5f}", file=sys.stderr)
+        # Alternate the renderers, each ladder spread evenly over its length: entry k of a
+        # ladder of n runs at (k + 0.5) / n of the way through.
+        counts = {"prism": len(s["prism_ladder"]), "povray": len(s["pov_ladder"])}
+        first = {"prism": 0, "povray": len(s["prism_ladder"])}
+        order = sorted(range(len(ladder)), key=lambda i: (
+            (i - first[ladder[i][0]] + 0.5) / counts[ladder[i][0]], ladder[i][0] == "povray"))
+        runs = [None] * len(ladder)
+        for repeat in range(args.repeats):
+            for i in order:
+                who, setting = ladder[i]
+                out = os.path.join(work, f"{name}_{i}.png")
+                if who == "prism":
+                    rays, spp, *adaptive = setting
+                    wall, own = render_prism(args.prism, s["prism"], rays, spp, out, work,
+                                             *adaptive)
+                    err = rmse(load(out), ref_p)
+                else:
+                    wall, own = render_pov(s["pov"], s["size"], *setting, out)
+                    err = rmse(load(out), ref_v)
+                print(f"  {repeat + 1}/{args.repeats} {who:6} {str(setting):28} wall {wall:7.2f} s"
+                      f"  own {own:7.2f} s  RMSE {err:.5f}", file=sys.stderr)
+                if runs[i] is None or wall < runs[i]["wall_seconds"]:
+                    runs[i] = {"renderer": who, "setting": setting, "wall_seconds": wall,
+                               "own_seconds": own, "rmse": err}
         best = []
         for e in targets:
             row = {"target_rmse": e}
