@@ -17,7 +17,7 @@ import argparse, glob, json, math, os, re, subprocess, sys, tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 UNIFORM_SPP = (4, 8, 16, 32, 64, 128)
-THRESHOLDS = (0.02, 0.01, 0.005, 0.0025)
+THRESHOLDS = (0.02, 0.01, 0.005, 0.0025, 0.00125)
 
 
 def render(prism, scene, out, size, extra):

@@ -38,7 +38,9 @@ pub fn rel_mse(a: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
 }
 
 /// The adaptive sampler's threshold at the ladder's first step (1 spp); step k uses this
-/// over √(2^k).
+/// over 2^k: a pixel's samples go as 1/threshold (it stops at a marginal gain of
+/// threshold² / min spp, shaders/estimate.wgsl), so the mean spp doubles with each step
+/// as the other samplers' does.
 pub const ADAPTIVE_LADDER_START: f32 = 0.04;
 
 /// How far the study has got, for a progress display.
@@ -87,7 +89,7 @@ pub fn converge(
             if sampler == SamplerKind::Adaptive {
                 // A ladder of thresholds instead of sample counts, so adaptive spans the
                 // same range of errors; the cap leaves room for the pixels that need it.
-                options.settings.adaptive_threshold = ADAPTIVE_LADDER_START / (spp as f32).sqrt();
+                options.settings.adaptive_threshold = ADAPTIVE_LADDER_START / spp as f32;
                 options.settings.spp = (4 * largest).max(options.settings.adaptive_min_spp);
             }
             // Compile outside the timing: the study measures rendering.
