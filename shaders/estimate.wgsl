@@ -125,9 +125,9 @@ fn decide_tile_error(group_origin: vec2i, local: u32) {
     }
 }
 
-// A pixel goes on while it is under the render's sample end and the next sample would lower the decision
-// error (the variance of the mean, v) of it or of a pixel in its 3×3 neighbourhood by more
-// than threshold² / adaptive_min_spp. One more sample of n lowers v = σ²/n by about v/n,
+// A pixel goes on while it is under the render's sample end and the next sample would
+// lower the decision error (the variance of the mean, v) of it or of a pixel in its 3×3
+// neighbourhood by more than threshold² / adaptive_min_spp. One more sample of n lowers v = σ²/n by about v/n,
 // so the rule is v > threshold² · n / adaptive_min_spp: at adaptive_min_spp samples the
 // plain threshold, and a bar that rises with the samples a pixel has had. Stopping every
 // pixel at one marginal gain spends samples as n ∝ σ, the allocation with the least mean

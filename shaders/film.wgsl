@@ -45,7 +45,6 @@ fn film_pixel(index: u32) -> vec2u {
 @group(FRAME_GROUP) @binding(ACTIVE_PIXELS_BINDING) var<storage, read_write> active_pixels: array<u32>;
 //#endif
 
-
 //#if sampler_adaptive
 // The samples an adaptive round adds to a pixel that has `taken`: a quarter more (at least
 // 4, and even, so the two replicates stay balanced), up to the render's sample end. Each
@@ -53,7 +52,7 @@ fn film_pixel(index: u32) -> vec2u {
 // (a target-error render) takes a step its own size. The host's rounds are sized by
 // `progressive::adaptive_step`, the same rule at the largest count.
 fn adaptive_round_samples(taken: u32) -> u32 {
-    let quarter = (max(taken / 4u, 4u) + 1u) & ~1u;
+    let quarter = (max(taken / ADAPTIVE_STEP_DIVISOR, ADAPTIVE_STEP_MIN) + 1u) & ~1u;
     return min(quarter, dispatch.sample_count - min(taken, dispatch.sample_count));
 }
 //#endif

@@ -238,10 +238,11 @@ fn header(features: Features, kernel: Kernel) -> String {
 /// The code enums' values and the other shared constants, from their Rust definitions.
 fn shared_codes() -> String {
     use crate::gpu::layout::{
-        COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN, COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW,
-        COUNT_SLOTS, COUNTER_FIRST_NAN_PIXEL, COUNTER_MAX_BRANCH_WEIGHT, COUNTER_MAX_WEIGHT_SUM,
-        COUNTER_WORDS, LIGHT_HARD_CONE, LIGHT_SOLID_ANGLE, LIGHT_SPOT,
-        MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE, code_constants,
+        ADAPTIVE_STEP_DIVISOR, ADAPTIVE_STEP_MIN, COUNT_CAMERA, COUNT_DROPPED, COUNT_NAN,
+        COUNT_PRUNED, COUNT_SECONDARY, COUNT_SHADOW, COUNT_SLOTS, COUNTER_FIRST_NAN_PIXEL,
+        COUNTER_MAX_BRANCH_WEIGHT, COUNTER_MAX_WEIGHT_SUM, COUNTER_WORDS, LIGHT_HARD_CONE,
+        LIGHT_SOLID_ANGLE, LIGHT_SPOT, MATERIAL_TRANSMISSIVE_SHADOWS, MEDIA_DEPTH, RAY_STACK_SIZE,
+        code_constants,
     };
     let mut out = String::new();
     for (name, value) in code_constants() {
@@ -268,6 +269,8 @@ fn shared_codes() -> String {
         ("COUNTER_MAX_BRANCH_WEIGHT", COUNTER_MAX_BRANCH_WEIGHT),
         ("COUNTER_MAX_WEIGHT_SUM", COUNTER_MAX_WEIGHT_SUM),
         ("COUNTER_FIRST_NAN_PIXEL", COUNTER_FIRST_NAN_PIXEL),
+        ("ADAPTIVE_STEP_DIVISOR", ADAPTIVE_STEP_DIVISOR),
+        ("ADAPTIVE_STEP_MIN", ADAPTIVE_STEP_MIN),
     ] {
         out.push_str(&format!("const {name}: u32 = {value}u;\n"));
     }

@@ -478,6 +478,12 @@ pub struct GpuCounters {
     pub first_nan_pixel: u32,
 }
 
+/// An adaptive round adds 1/ADAPTIVE_STEP_DIVISOR of a pixel's sample count, at least
+/// ADAPTIVE_STEP_MIN samples (`progressive::adaptive_step` on the host, the shader's
+/// `adaptive_round_samples` in shaders/film.wgsl).
+pub const ADAPTIVE_STEP_DIVISOR: u32 = 4;
+pub const ADAPTIVE_STEP_MIN: u32 = 4;
+
 /// The count slots of [`GpuCounters::counts`].
 pub const COUNT_CAMERA: u32 = 0;
 pub const COUNT_SHADOW: u32 = 1;

@@ -12,6 +12,7 @@ use super::stop::MIN_ERROR_TARGET;
 use crate::error::{Error, Result};
 use crate::gpu::GpuScene;
 use crate::gpu::flatten::sampling_features;
+use crate::gpu::layout::{ADAPTIVE_STEP_DIVISOR, ADAPTIVE_STEP_MIN};
 use crate::gpu::{Feature, Features};
 use crate::hash::StableHasher;
 use crate::scene::{IntegratorKind, MAX_IMAGE_SIDE, PathSampling, SamplerKind, check_image_side};
@@ -698,7 +699,7 @@ pub fn render_in(
 /// (shaders/film.wgsl) gives each pixel; the host sizes a round's dispatches by it at the
 /// largest count. A round costs at most about a quarter of the render so far.
 pub fn adaptive_step(n: u32) -> u32 {
-    ((n / 4).max(4) + 1) & !1
+    ((n / ADAPTIVE_STEP_DIVISOR).max(ADAPTIVE_STEP_MIN) + 1) & !1
 }
 
 /// The image's RMSE as the samples themselves estimate it: per pixel the variance of its

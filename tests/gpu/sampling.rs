@@ -681,6 +681,10 @@ fn adaptive_estimates_over_listed_tiles_equal_those_over_every_tile() {
         None,
         "after uniform samples every tile is visited"
     );
+    let counts = |session: &prism::render::Session| -> Vec<u32> {
+        let sums = session.read().unwrap().sum;
+        sums.iter().map(|p| p[3] as u32).collect()
+    };
     let (mut n, mut fewest, mut rounds) = (8, tiles, 0);
     loop {
         let listed = session.tiles_listed();
@@ -700,10 +704,6 @@ fn adaptive_estimates_over_listed_tiles_equal_those_over_every_tile() {
         if active == 0 || n >= cap {
             break;
         }
-        let counts = |session: &prism::render::Session| -> Vec<u32> {
-            let sums = session.read().unwrap().sum;
-            sums.iter().map(|p| p[3] as u32).collect()
-        };
         let before = counts(&session);
         let step = prism::render::progressive::adaptive_step(n).min(cap - n);
         session.add_adaptive_round(active, step).unwrap();
